@@ -1,0 +1,148 @@
+"""manifest.json: the contract between the trainer and the web app (shared/manifest.schema.json).
+
+build_manifest() assembles it from the pieces the trainer has; validate_manifest() checks it
+against the schema and the cross-field rules the schema cannot express, naming the field and
+both values on every mismatch; load_model_dir() reads a model folder back.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+from .features import FeatureSpec
+from .motion import Skeleton
+
+ROOT = Path(__file__).resolve().parent.parent
+SCHEMA_PATH = ROOT / "shared" / "manifest.schema.json"
+MODELS_DIR = ROOT / "web" / "public" / "models"
+
+
+def build_manifest(*, name: str, skeleton: Skeleton, frame_time: float, source_frame_time: float,
+                   spec: FeatureSpec, mean: np.ndarray, std: np.ndarray, start: dict,
+                   diffusion: dict, model: dict, training: dict, sampling: dict | None = None,
+                   clip: dict | None = None) -> dict:
+    """All arguments are plain values; mean and std are (C,) arrays. `diffusion` is the schedule
+    description of trainer.diffusion, `model` the ONNX description (file, inputs, outputs,
+    receptive_field, min_frames, parameters, opset), `training` its provenance."""
+    training = dict(training)
+    training.setdefault("date", _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
+    m = {
+        "format": "herd-manifest",
+        "version": 1,
+        "name": name,
+        "skeleton": skeleton.to_json(),
+        "frame_time": float(frame_time),
+        "source_frame_time": float(source_frame_time),
+        "features": spec.to_json(),
+        "normalization": {"mean": [float(v) for v in mean], "std": [float(v) for v in std]},
+        "start": {"position": [float(v) for v in start["position"]], "yaw": float(start["yaw"])},
+        "diffusion": diffusion,
+        "model": model,
+        "training": training,
+    }
+    if sampling:
+        m["sampling"] = sampling
+    if clip:
+        m["clip"] = clip
+    validate_manifest(m)
+    return m
+
+
+def manifest_problems(m: dict) -> list[str]:
+    """Every way `m` breaks the schema or the cross-field rules, as plain sentences."""
+    import jsonschema
+
+    schema = json.loads(SCHEMA_PATH.read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    problems = []
+    for e in sorted(validator.iter_errors(m), key=lambda e: list(e.absolute_path)):
+        where = "/".join(str(p) for p in e.absolute_path) or "(top level)"
+        problems.append(f"{where}: {e.message}")
+    if problems:
+        return problems
+    sk, ft = m["skeleton"], m["features"]
+    J = len(sk["names"])
+    for key in ("parents", "offsets", "channels"):
+        if len(sk[key]) != J:
+            problems.append(f"skeleton/{key}: has {len(sk[key])} entries, skeleton/names has {J}")
+    for j, p in enumerate(sk["parents"]):
+        if (j == 0) != (p == -1) or p >= j:
+            problems.append(f"skeleton/parents/{j}: is {p}; the root must be joint 0 with parent -1 and every parent must come before its child")
+    C = ft["num_channels"]
+    off = 0
+    for i, s in enumerate(ft["slices"]):
+        if s["offset"] != off:
+            problems.append(f"features/slices/{i} ({s['name']}): offset is {s['offset']}, the slices before it end at {off}")
+        off = s["offset"] + s["size"]
+        if s["joint"] is not None and s["joint"] >= J:
+            problems.append(f"features/slices/{i} ({s['name']}): joint is {s['joint']}, the skeleton has {J} joints")
+    if off != C:
+        problems.append(f"features/num_channels: is {C}, the slices add up to {off}")
+    for key in ("mean", "std"):
+        n = len(m["normalization"][key])
+        if n != C:
+            problems.append(f"normalization/{key}: has {n} values, features/num_channels is {C}")
+    for io in m["model"]["inputs"][:1] + m["model"]["outputs"]:
+        shape = io["shape"]
+        if len(shape) != 3 or shape[1] != C:
+            problems.append(f"model/{io['name']}: shape is {shape}, expected [\"B\", {C}, \"T\"] for {C} feature channels")
+    return problems
+
+
+def validate_manifest(m: dict, source: str = "manifest.json") -> None:
+    problems = manifest_problems(m)
+    if problems:
+        raise UserError(f"{source}: " + "; ".join(problems))
+
+
+def load_model_dir(folder: str | os.PathLike) -> tuple[dict, Path]:
+    """(manifest, path of model.onnx) of a model folder; UserError when either is missing or bad."""
+    folder = Path(folder)
+    mpath = folder / "manifest.json"
+    if not mpath.is_file():
+        raise UserError(f"{mpath}: no manifest.json in this model folder")
+    try:
+        m = json.loads(mpath.read_text())
+    except json.JSONDecodeError as e:
+        raise UserError(f"{mpath}:{e.lineno}:{e.colno}: not valid JSON ({e.msg})") from None
+    validate_manifest(m, str(mpath))
+    onnx_path = folder / m["model"]["file"]
+    if not onnx_path.is_file():
+        raise UserError(f"{onnx_path}: the manifest names this model file, which does not exist")
+    return m, onnx_path
+
+
+def register_model(folder: str | os.PathLike, manifest: dict) -> Path | None:
+    """Add or update the model in web/public/models/index.json when `folder` is under
+    web/public/models/; returns the index path, or None when the folder is elsewhere."""
+    from .io_utils import atomic_write_json
+
+    folder = Path(folder).resolve()
+    try:
+        rel = folder.relative_to(MODELS_DIR.resolve())
+    except ValueError:
+        return None
+    index_path = MODELS_DIR / "index.json"
+    index = {"default": None, "models": []}
+    if index_path.is_file():
+        index = json.loads(index_path.read_text())
+    entry = {
+        "name": manifest["name"],
+        "path": rel.as_posix(),
+        "source_file": manifest["training"]["source_file"],
+        "joints": len(manifest["skeleton"]["names"]),
+        "frames": manifest["training"]["clip_frames"],
+        "fps": round(1.0 / manifest["frame_time"], 3),
+        "date": manifest["training"]["date"],
+    }
+    index["models"] = [e for e in index["models"] if e["path"] != entry["path"]] + [entry]
+    index["models"].sort(key=lambda e: e["name"])
+    if not index.get("default"):
+        index["default"] = entry["path"]
+    atomic_write_json(index_path, index)
+    return index_path
