@@ -17,6 +17,7 @@ COMMANDS = {
     "train": ("trainer.train", "train a denoiser on one BVH clip and export model.onnx + manifest.json"),
     "sample": ("trainer.sample", "generate BVH variations from an exported model with onnxruntime"),
     "eval": ("trainer.cmd_eval", "sample a model and score the samples against the training clip"),
+    "evaluate": ("trainer.evaluate", "train and score the default config, baselines and the ablation on several clips"),
     "bench": ("trainer.bench", "measure training and sampling speed, write docs/benchmarks.md"),
     "vectors": ("trainer.vectors", "write the golden test vectors in shared/vectors/"),
 }

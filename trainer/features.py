@@ -8,18 +8,25 @@ Slice kinds, in this order:
 - root_velocity (2): the root's planar displacement from frame t to t+1, file units per frame,
   as (side, forward) components. root_encoding "heading": in the root's heading frame at t;
   "world": in world axes (side = the world axis up x forward0, forward = forward0).
-- yaw_rate (1, "heading" only): heading change from t to t+1, radians per frame, in (-pi, pi].
+- yaw_rate (1, "heading" only): heading change from t to t+1, radians per frame, in [-pi, pi].
 - root_rotation (R): "heading": the root's rotation with its heading removed (tilt);
-  "world": the root's global rotation.
+  "world": the root's global rotation. Present even for a root without rotation channels.
 - rotation (R each): local rotation of every other joint that has rotation channels.
-- position (3 each): local translation of non-root joints whose position channels change.
-- contact (1 each, optional): 1 when an end joint is on the ground and still, else 0.
-R is 6 for "6d", 4 for "quaternion" (w, x, y, z), 3 for "euler" (radians, the joint's order).
+- position (3 each): local translation (file units) of each non-root joint whose position channels
+  change by more than STATIC_TOLERANCE x rest size over the clip; the others are "static": dropped,
+  and restored on decode from spec.static_positions (the middle of their range).
+- contact (1 each, optional): 1 when a ground joint is on the ground and nearly still, else 0. A
+  ground joint is a leaf joint (no child JOINT) whose lowest point over the clip comes within
+  c = contact_threshold (CONTACT_FRACTION x rest size) of the ground; it is in contact at frame t
+  when it is within c / 4 of its own lowest height and its speed (central differences) is at
+  most 2 c per second.
+R is 6 for "6d", 4 for "quaternion" (w, x, y, z), 3 for "euler" (radians, continuous in time, in
+the joint's channel order; ZXY for a root without rotation channels).
 The last frame's root_velocity and yaw_rate repeat the previous frame's; decoding ignores them.
 
 Heading: theta = atan2(w . side, w . forward0) where w = R_root @ heading_axis, forward0 is +Z
 for a Y-up skeleton and +Y for a Z-up one, side = up x forward0. R_up(theta) turns forward0
-toward side.
+toward side. Frame 0's root position and heading are returned by encode as the "start" state.
 """
 from __future__ import annotations
 
@@ -34,6 +41,8 @@ from .motion import Motion, Skeleton, local_transforms
 REPRESENTATION_SIZE = {"6d": 6, "quaternion": 4, "euler": 3}
 ROOT_ENCODINGS = ("heading", "world")
 FORWARD0 = {1: np.array([0.0, 0.0, 1.0]), 2: np.array([0.0, 1.0, 0.0])}
+STATIC_TOLERANCE = 1e-6   # position channels varying at most this x rest size are static
+CONTACT_FRACTION = 0.08   # contact_threshold = this x rest size
 
 
 @dataclass
@@ -49,9 +58,12 @@ class Slice:
 class FeatureSpec:
     """Everything needed to encode a clip's motion into features and back.
 
-    up_axis: 1 for Y-up, 2 for Z-up. heading_axis: (3,) the root's local axis used for heading.
-    static_positions: [[joint, axis, value], ...] position channels that never change.
+    up_axis: 1 for Y-up, 2 for Z-up. heading_axis: (3,) the root's local axis (a unit coordinate
+    axis) that stays most horizontal over the clip; its projection on the ground gives the heading.
+    static_positions: [[joint, axis, value], ...] position channels of non-root joints that vary by
+    at most STATIC_TOLERANCE x rest size; value (file units) is the middle of their range.
     ground_height: lowest joint or End Site coordinate along up over the clip, file units.
+    contact_threshold: c of the contact rule, file units (0 when the layout has no contacts).
     """
 
     representation: str
@@ -166,13 +178,15 @@ def make_spec(motion: Motion, representation: str = "6d", root_encoding: str = "
         if skel.rotation_order(j):
             add(f"rotation:{skel.names[j]}", "rotation", R, j)
     static: list[list[float]] = []
+    size = skel.rest_size()
     for j in range(1, skel.num_joints):
         axes = skel.position_axes(j)
         if not axes:
             continue
         vals = trans[:, j, axes]
-        if np.all(vals.max(axis=0) - vals.min(axis=0) == 0.0):
-            static += [[j, a, float(trans[0, j, a])] for a in axes]
+        lo, hi = vals.min(axis=0), vals.max(axis=0)
+        if np.all(hi - lo <= STATIC_TOLERANCE * size):
+            static += [[j, a, float(0.5 * (lo[k] + hi[k]))] for k, a in enumerate(axes)]
         else:
             add(f"position:{skel.names[j]}", "position", 3, j)
     pos, glob = fk(skel.parents, trans, rots)
@@ -180,22 +194,25 @@ def make_spec(motion: Motion, representation: str = "6d", root_encoding: str = "
     ground = float(allpos[..., up].min())
     threshold = 0.0
     if contacts:
-        threshold = 0.02 * skel.rest_size()
+        threshold = CONTACT_FRACTION * size
         for j in contact_joints(skel):
-            add(f"contact:{skel.names[j]}", "contact", 1, j)
+            if pos[:, j, up].min() - ground <= threshold:
+                add(f"contact:{skel.names[j]}", "contact", 1, j)
     return FeatureSpec(representation, root_encoding, int(up), heading_axis.tolist(), slices,
                        static, ground, threshold)
 
 
 def contact_joints(skel: Skeleton) -> list[int]:
-    """Joints with no child joint (the ends of limbs)."""
+    """Candidate contact joints: non-root joints with no child joint (the ends of limbs). make_spec
+    keeps those that come near the ground."""
     has_child = set(int(p) for p in skel.parents if p >= 0)
     return [j for j in range(1, skel.num_joints) if j not in has_child]
 
 
 def encode(motion: Motion, spec: FeatureSpec) -> tuple[np.ndarray, dict]:
     """Features (C, T) float64, and the start state {"position": (3,), "yaw": float} that decode
-    needs to put the motion back where it was."""
+    needs to put the motion back where it was: frame 0's root translation (file units) and
+    heading (radians; 0 for root_encoding "world")."""
     skel = motion.skeleton
     trans, rots = local_transforms(motion)
     T = trans.shape[0]
@@ -217,6 +234,7 @@ def encode(motion: Motion, spec: FeatureSpec) -> tuple[np.ndarray, dict]:
         root_rot = R0
         start_yaw = 0.0
     vel = np.stack([d @ side, d @ fwd], axis=0)  # (2, T-1)
+    contact = _contacts(motion, spec) if spec.of_kind("contact") else {}
     for s in spec.slices:
         sl = slice(s.offset, s.offset + s.size)
         if s.kind == "root_height":
@@ -234,16 +252,23 @@ def encode(motion: Motion, spec: FeatureSpec) -> tuple[np.ndarray, dict]:
         elif s.kind == "position":
             x[sl] = trans[:, s.joint].T
         elif s.kind == "contact":
-            x[sl] = _contacts(motion, spec, s.joint)[None]
+            x[sl] = contact[s.joint][None]
     return x, {"position": p[0].tolist(), "yaw": start_yaw}
 
 
-def _contacts(motion: Motion, spec: FeatureSpec, joint: int) -> np.ndarray:
+def _contacts(motion: Motion, spec: FeatureSpec) -> dict[int, np.ndarray]:
+    """{joint: (T,) 0/1} for the spec's contact slices (rule in the module docstring)."""
     trans, rots = local_transforms(motion)
     pos, _ = fk(motion.skeleton.parents, trans, rots)
-    h = pos[:, joint, spec.up_axis] - spec.ground_height
-    speed = np.linalg.norm(np.diff(pos[:, joint], axis=0, prepend=pos[:1, joint]), axis=-1)
-    return ((h < spec.contact_threshold * 2) & (speed < spec.contact_threshold)).astype(np.float64)
+    c = spec.contact_threshold
+    out = {}
+    for s in spec.of_kind("contact"):
+        p = pos[:, s.joint]
+        h = p[:, spec.up_axis]
+        vel = np.gradient(p, axis=0) if len(p) > 1 else np.zeros_like(p)
+        speed = np.linalg.norm(vel, axis=-1) / motion.frame_time
+        out[s.joint] = ((h - h.min() <= 0.25 * c) & (speed <= 2.0 * c)).astype(np.float64)
+    return out
 
 
 def decode(x: np.ndarray, spec: FeatureSpec, skel: Skeleton, start: dict | None = None) -> tuple[np.ndarray, np.ndarray]:

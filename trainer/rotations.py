@@ -68,38 +68,66 @@ def _unwrap_to(angle: np.ndarray, ref: np.ndarray) -> np.ndarray:
     return angle - 360.0 * np.round((angle - ref) / 360.0)
 
 
+def _other_solution(e: np.ndarray) -> np.ndarray:
+    """(..., 3) -> the second Euler solution of the same rotation, (a+180, 180-b, c+180)."""
+    return np.stack([e[..., 0] + 180.0, 180.0 - e[..., 1], e[..., 2] + 180.0], axis=-1)
+
+
+def _wrapped_sq_distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(..., 3) x (..., 3) -> (...,) squared distance with each angle difference wrapped to [-180, 180]."""
+    d = _unwrap_to(x - y, 0.0)
+    return np.sum(d * d, axis=-1)
+
+
+def _unwrap_chain(sel: np.ndarray, prev: np.ndarray) -> np.ndarray:
+    """(n, 3) angles shifted by multiples of 360 so that each is nearest the one before it, the
+    first nearest `prev` (3,): the same as unwrapping frame by frame, in one pass."""
+    steps = np.diff(np.concatenate([prev[None], sel], axis=0), axis=0)
+    return sel - 360.0 * np.cumsum(np.round(steps / 360.0), axis=0)
+
+
 def matrix_to_euler_continuous(R: np.ndarray, order: str, first: np.ndarray | None = None) -> np.ndarray:
     """(F, 3, 3) -> (F, 3) degrees that change smoothly from frame to frame.
 
     Each frame takes, of the two Euler solutions (a, b, c) and (a+180, 180-b, c+180), each shifted
-    by multiples of 360, the one nearest the previous frame. Near gimbal lock the third angle keeps
-    its previous value. `first` (3,) picks the branch of frame 0 (default: the principal one).
+    by multiples of 360, the one nearest the previous frame. Near gimbal lock (|cos b| < 1e-6, not
+    on frame 0) the third angle keeps its previous value and the first is solved from it. `first`
+    (3,) picks the branch of frame 0 (default: the principal one).
+
+    Vectorized: the squared wrapped distance is unchanged when both frames switch solution, so
+    whether frame f switches relative to frame f-1 depends only on their principal solutions; the
+    branch is a running parity of those switches. Runs of gimbal-locked frames, which depend on the
+    angle chosen before them, are handled one run at a time.
     """
     i, j, k, s = _order_indices(order)
     R = np.asarray(R, dtype=np.float64)
     base = matrix_to_euler(R, order)
+    F = base.shape[0]
     out = np.empty_like(base)
-    prev = base[0] if first is None else np.asarray(first, dtype=np.float64)
-    for f in range(R.shape[0]):
-        e1 = base[f]
-        cb = np.cos(np.radians(e1[1]))
-        if abs(cb) < 1e-6 and f > 0:
+    if F == 0:
+        return out
+    lock = np.abs(np.cos(np.radians(base[:, 1]))) < 1e-6
+    lock[0] = False
+    prev = base[0] if first is None else np.asarray(first, dtype=np.float64).reshape(3)
+    edges = np.flatnonzero(np.diff(lock.astype(np.int8))) + 1
+    for a, b in zip(np.concatenate([[0], edges]), np.concatenate([edges, [F]])):
+        e = base[a:b]
+        if lock[a]:
             # Gimbal lock: only a +/- c is defined; keep c and solve a from R @ Rk(-c).
             c = prev[2]
-            Rp = R[f] @ axis_angle_matrix(k, np.radians(-c))
-            a = np.degrees(np.arctan2(s * Rp[k, j], Rp[j, j]))
-            cand = [np.array([a, e1[1], c])]
+            Rp = R[a:b] @ axis_angle_matrix(k, np.radians(-c))
+            first_angle = np.degrees(np.arctan2(s * Rp[:, k, j], Rp[:, j, j]))
+            sel = np.stack([first_angle, e[:, 1], np.full(b - a, c)], axis=-1)
         else:
-            e2 = np.array([e1[0] + 180.0, 180.0 - e1[1], e1[2] + 180.0])
-            cand = [e1, e2]
-        best, best_d = None, np.inf
-        for e in cand:
-            e = _unwrap_to(e, prev)
-            d = float(np.sum((e - prev) ** 2))
-            if d < best_d:
-                best, best_d = e, d
-        out[f] = best
-        prev = best
+            o = _other_solution(e)
+            # Frame a compares with the angle chosen before it (absolute); later frames with the
+            # principal solution of their predecessor (relative), hence the running parity.
+            ref = np.concatenate([prev[None], e[:-1]], axis=0)
+            switch = _wrapped_sq_distance(o, ref) < _wrapped_sq_distance(e, ref)
+            branch = (np.cumsum(switch) % 2).astype(bool)
+            sel = np.where(branch[:, None], o, e)
+        out[a:b] = _unwrap_chain(sel, prev)
+        prev = out[b - 1]
     return out
 
 
@@ -142,11 +170,15 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def quat_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
-    """Flip signs along `axis` (time) so consecutive quaternions have a non-negative dot product."""
+    """Flip signs along `axis` (time) so consecutive quaternions have a non-negative dot product.
+
+    Frame 0 keeps its sign; frame f is flipped when an odd number of the dot products between
+    consecutive input frames up to f are negative (one pass, no loop over frames)."""
     q = np.moveaxis(np.array(q, dtype=np.float64), axis, 0)
-    for f in range(1, q.shape[0]):
-        flip = np.sum(q[f] * q[f - 1], axis=-1, keepdims=True) < 0
-        q[f] = np.where(flip, -q[f], q[f])
+    if q.shape[0] > 1:
+        neg = np.sum(q[1:] * q[:-1], axis=-1, keepdims=True) < 0
+        flip = np.concatenate([np.zeros_like(neg[:1]), np.cumsum(neg, axis=0) % 2 == 1], axis=0)
+        q = np.where(flip, -q, q)
     return np.moveaxis(q, 0, axis)
 
 
