@@ -73,6 +73,9 @@ def manifest_problems(m: dict) -> list[str]:
     for j, p in enumerate(sk["parents"]):
         if (j == 0) != (p == -1) or p >= j:
             problems.append(f"skeleton/parents/{j}: is {p}; the root must be joint 0 with parent -1 and every parent must come before its child")
+    for i, e in enumerate(sk["end_sites"]):
+        if e["parent"] >= J:
+            problems.append(f"skeleton/end_sites/{i}/parent: is {e['parent']}, the skeleton has {J} joints")
     C = ft["num_channels"]
     off = 0
     for i, s in enumerate(ft["slices"]):
@@ -91,6 +94,10 @@ def manifest_problems(m: dict) -> list[str]:
         shape = io["shape"]
         if len(shape) != 3 or shape[1] != C:
             problems.append(f"model/{io['name']}: shape is {shape}, expected [\"B\", {C}, \"T\"] for {C} feature channels")
+    needed = ["root_height", "root_velocity", "root_rotation"] + (["yaw_rate"] if ft["root_encoding"] == "heading" else [])
+    for kind in needed:
+        if not any(s["kind"] == kind for s in ft["slices"]):
+            problems.append(f"features/slices: has no {kind} slice, which root_encoding \"{ft['root_encoding']}\" needs to decode")
     return problems
 
 

@@ -1,0 +1,123 @@
+import { describe, expect, it } from 'vitest';
+import { makeDiffusion, sampleSeed } from '../../web/src/core';
+import { clipOffset, clipWindow, closenessStep } from '../../web/src/crowd/closeness';
+import type { CrowdJob, CrowdPose } from '../../web/src/crowd/protocol';
+import { GenerationQueue, batchSpecs, jobWork, makeJob, planCrowd, type AgentSpec, type QueueModel } from '../../web/src/crowd/queue';
+
+const diffusion = makeDiffusion({ schedule: 'cosine', timesteps: 1000, prediction: 'x0' });
+const C = 3, clipFrames = 10;
+const clip = Float32Array.from({ length: C * clipFrames }, (_, i) => i);
+const model: QueueModel = { diffusion, channels: C, frameTime: 0.1, minFrames: 5, loopPad: 4, eta: 0, clip, clipFrames };
+
+describe('closeness (SDEdit start)', () => {
+  it('0 is pure noise; 1 is 1% of T; in between t0 falls linearly', () => {
+    expect(closenessStep(0, 1000)).toBeUndefined();
+    expect(closenessStep(1, 1000)).toBe(10);
+    expect(closenessStep(0.5, 1000)).toBe(Math.round(10 + 989 * 0.5));
+    expect(closenessStep(0.01, 1000)).toBe(Math.round(10 + 989 * 0.99));
+    expect(() => closenessStep(1.5, 1000)).toThrow(/closeness is 1.5/);
+  });
+
+  it('the clip window wraps around the clip, per channel', () => {
+    const w = clipWindow(clip, C, clipFrames, 4, 8);
+    expect(Array.from(w)).toEqual([8, 9, 0, 1, 18, 19, 10, 11, 28, 29, 20, 21]);
+    for (let s = 0; s < 50; s++) {
+      const o = clipOffset(s, clipFrames);
+      expect(Number.isInteger(o) && o >= 0 && o < clipFrames).toBe(true);
+    }
+  });
+});
+
+describe('crowd plan and batches', () => {
+  const settings = { count: 12, seed: 5, minSeconds: 1, maxSeconds: 2, steps: 6, loop: false, closeness: 0 };
+
+  it('draws each length from the range, seeded, at least min_frames', () => {
+    const a = planCrowd(settings, model), b = planCrowd(settings, model);
+    expect(a).toEqual(b);
+    expect(a.every((s) => s.frames >= 10 && s.frames <= 20)).toBe(true);
+    expect(new Set(a.map((s) => s.frames)).size).toBeGreaterThan(3);
+    expect(a.map((s) => s.variant)).toEqual(a.map((s) => s.index));
+    expect(planCrowd({ ...settings, minSeconds: 0.1, maxSeconds: 0.1 }, model).every((s) => s.frames === 5)).toBe(true);
+    expect(() => planCrowd({ ...settings, minSeconds: 3 }, model)).toThrow(/length range is 3 to 2 s/);
+  });
+
+  it('batches runs of equal length and consecutive variants; the batch seed makes sample k variant b0 + k', () => {
+    const specs = planCrowd({ ...settings, minSeconds: 1, maxSeconds: 1 }, model);
+    const batches = batchSpecs(specs, 5);
+    expect(batches.map((b) => b.length)).toEqual([5, 5, 2]);
+    const job = makeJob(batches[1], model);
+    for (let k = 0; k < job.batch; k++) expect(sampleSeed(job.seed, k)).toBe(sampleSeed(5, 5 + k));
+    const mixed = batchSpecs([specs[0], { ...specs[1], frames: 11 }, specs[2], specs[3]], 4);
+    expect(mixed.map((b) => b.map((s) => s.index))).toEqual([[0], [1], [2, 3]]);
+  });
+
+  it('an SDEdit job carries t0 and one clip window per agent; work counts loop padding and fewer steps', () => {
+    const specs = planCrowd({ ...settings, minSeconds: 1, maxSeconds: 1, closeness: 0.5 }, model).slice(0, 2);
+    const job = makeJob(specs, model);
+    expect(job.startStep).toBe(closenessStep(0.5, 1000));
+    expect(job.startX0!.length).toBe(2 * C * 10);
+    const off = clipOffset(sampleSeed(5, 1), clipFrames);
+    expect(job.startX0![C * 10]).toBe(clip[off]); // agent 1, channel 0, frame 0
+    const plain: AgentSpec = { ...specs[0], closeness: 0 };
+    expect(jobWork([plain], model)).toBe(10 * 6);
+    expect(jobWork([{ ...plain, loop: true }], model)).toBe((10 + 8) * 6);
+    expect(jobWork([{ ...plain, closeness: 0.5 }], model)).toBeLessThan(10 * 6); // only the steps below t0
+    expect(() => makeJob(specs, { ...model, clip: null })).toThrow(/needs the training clip/);
+  });
+});
+
+function fakePose(frames: number): CrowdPose {
+  return { frames, joints: 1, trans: new Float64Array(frames * 3), rots: new Float64Array(frames * 9), cycle: null };
+}
+
+describe('generation queue', () => {
+  it('runs every batch in order, reports one rising progress, and puts a regeneration first', async () => {
+    const jobs: CrowdJob[] = [];
+    const arrived: number[] = [];
+    const progress: number[] = [];
+    let idle: (e: unknown) => void = () => {};
+    const finished = new Promise((r) => { idle = r; });
+    const runner = async (job: CrowdJob, onStep: (d: number, t: number) => void) => {
+      jobs.push(job);
+      for (let s = 1; s <= 3; s++) { await Promise.resolve(); onStep(s, 3); }
+      return Array.from({ length: job.batch }, () => fakePose(job.frames));
+    };
+    const q = new GenerationQueue(model, runner, {
+      agent: (s) => arrived.push(s.index), progress: (d, t) => progress.push(d / t), idle: (e) => idle(e),
+    }, 2);
+    const specs = planCrowd({ count: 6, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 3, loop: false, closeness: 0 }, model);
+    q.add(specs);
+    q.add([{ ...specs[4], seed: 99, variant: 0 }], true); // jumps ahead of the batches not yet started
+    expect(await finished).toBeNull();
+    expect(arrived).toEqual([0, 1, 4, 2, 3, 4, 5]);
+    expect(jobs.map((j) => j.batch)).toEqual([2, 1, 2, 2]);
+    for (let i = 1; i < progress.length; i++) expect(progress[i]).toBeGreaterThanOrEqual(progress[i - 1] - 1e-12);
+    expect(progress[progress.length - 1]).toBe(1);
+  });
+
+  it('a failing batch stops the queue and reports the error; clear() drops the rest silently', async () => {
+    let idleErr: unknown = 'not yet';
+    const done = new Promise<void>((r) => {
+      const q = new GenerationQueue(model, async () => { throw new Error('boom'); }, {
+        agent: () => {}, progress: () => {}, idle: (e) => { idleErr = e; r(); },
+      });
+      q.add(planCrowd({ count: 3, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0 }, model));
+    });
+    await done;
+    expect((idleErr as Error).message).toBe('boom');
+
+    const arrived: number[] = [];
+    let release: () => void = () => {};
+    const gate = new Promise<void>((r) => { release = r; });
+    const ended = new Promise<unknown>((r) => {
+      const q = new GenerationQueue(model, async (job) => { await gate; return [fakePose(job.frames)]; }, {
+        agent: (s) => arrived.push(s.index), progress: () => {}, idle: r,
+      });
+      q.add(planCrowd({ count: 3, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0 }, model));
+      q.clear();
+      release();
+    });
+    expect(await ended).toBeNull();
+    expect(arrived).toEqual([]);
+  });
+});

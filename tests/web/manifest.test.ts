@@ -1,0 +1,134 @@
+import { describe, expect, it } from 'vitest';
+import { checkModelIO, ManifestError, parseManifest, type Manifest } from '../../web/src/core';
+import { goldenSuite } from './util';
+
+/** A small valid manifest: a root and one joint, 6D heading features, C = 16. */
+function baseManifest(): any {
+  const C = 16;
+  const slices = [
+    { name: 'root_height', kind: 'root_height', offset: 0, size: 1, joint: 0 },
+    { name: 'root_velocity', kind: 'root_velocity', offset: 1, size: 2, joint: 0 },
+    { name: 'yaw_rate', kind: 'yaw_rate', offset: 3, size: 1, joint: 0 },
+    { name: 'root_rotation', kind: 'root_rotation', offset: 4, size: 6, joint: 0 },
+    { name: 'rotation:Leg', kind: 'rotation', offset: 10, size: 6, joint: 1 },
+  ];
+  return {
+    format: 'herd-manifest', version: 1, name: 'two',
+    skeleton: {
+      names: ['Hips', 'Leg'], parents: [-1, 0], offsets: [[0, 0, 0], [0, -5, 0]],
+      channels: [['Xposition', 'Yposition', 'Zposition', 'Zrotation', 'Xrotation', 'Yrotation'], ['Zrotation', 'Xrotation', 'Yrotation']],
+      end_sites: [{ parent: 1, offset: [0, -5, 0] }],
+    },
+    frame_time: 1 / 30,
+    features: {
+      representation: '6d', root_encoding: 'heading', up_axis: 1, heading_axis: [0, 0, 1], slices,
+      static_positions: [], ground_height: 0, contact_threshold: 0, num_channels: C,
+    },
+    normalization: { mean: new Array(C).fill(0), std: new Array(C).fill(1) },
+    start: { position: [0, 10, 0], yaw: 0 },
+    diffusion: { schedule: 'cosine', timesteps: 1000, prediction: 'x0', cosine_s: 0.008, max_beta: 0.999 },
+    model: {
+      file: 'model.onnx',
+      inputs: [{ name: 'x', dtype: 'float32', shape: ['B', C, 'T'] }, { name: 't', dtype: 'float32', shape: ['B'] }],
+      outputs: [{ name: 'x0', dtype: 'float32', shape: ['B', C, 'T'] }],
+      receptive_field: 9, min_frames: 4, parameters: 1000, opset: 18,
+    },
+    training: { source_file: 'two.bvh', clip_frames: 100, config: {}, date: '2026-01-01T00:00:00+00:00' },
+  };
+}
+
+function problemsOf(json: unknown): string[] {
+  try {
+    parseManifest(json, 'models/two/manifest.json');
+  } catch (e) {
+    expect(e).toBeInstanceOf(ManifestError);
+    expect((e as Error).message.startsWith('models/two/manifest.json: ')).toBe(true);
+    return (e as ManifestError).problems;
+  }
+  throw new Error('parseManifest accepted an invalid manifest');
+}
+
+describe('manifest: parseManifest', () => {
+  it('accepts a valid manifest and returns it typed', () => {
+    const m: Manifest = parseManifest(baseManifest());
+    expect(m.features.num_channels).toBe(16);
+  });
+
+  it('wrong num_channels: names the field, its value and the slices total', () => {
+    const m = baseManifest();
+    m.features.num_channels = 250;
+    const p = problemsOf(m);
+    expect(p).toContain('features/num_channels: is 250, the slices add up to 16');
+    expect(p).toContain('normalization/mean: has 16 values, features/num_channels is 250');
+    expect(p.some((s) => s.startsWith('model/x: shape is ["B",16,"T"]') && s.includes('250 feature channels'))).toBe(true);
+  });
+
+  it('a missing field is named', () => {
+    const m = baseManifest();
+    delete m.skeleton;
+    expect(problemsOf(m)).toEqual(['skeleton: is missing; it is a required field']);
+    const m2 = baseManifest();
+    delete m2.features.ground_height;
+    expect(problemsOf(m2)).toEqual(['features/ground_height: is missing; it is a required field']);
+  });
+
+  it('wrong mean length: both lengths', () => {
+    const m = baseManifest();
+    m.normalization.mean.push(0, 0);
+    expect(problemsOf(m)).toEqual(['normalization/mean: has 18 values, features/num_channels is 16']);
+  });
+
+  it('schema errors name the field and both values', () => {
+    const m = baseManifest();
+    m.diffusion.schedule = 'sigmoid';
+    m.frame_time = -1;
+    m.features.up_axis = 0;
+    m.extra = 1;
+    const p = problemsOf(m);
+    expect(p).toContain('diffusion/schedule: is "sigmoid", expected one of "cosine", "linear"');
+    expect(p).toContain('frame_time: is -1, expected a number > 0');
+    expect(p).toContain('features/up_axis: is 0, expected one of 1, 2');
+    expect(p).toContain('(top level): has the field "extra", which the schema does not allow');
+  });
+
+  it('cross-field rules: slices contiguous, joints in range, parents order, model shape', () => {
+    const m = baseManifest();
+    m.features.slices[2].offset = 4;
+    m.features.slices[4].joint = 7;
+    m.skeleton.parents = [-1, 1];
+    m.model.outputs[0].shape = ['B', 'T'];
+    const p = problemsOf(m);
+    expect(p).toContain('features/slices/2 (yaw_rate): offset is 4, the slices before it end at 3');
+    expect(p).toContain('features/slices/4 (rotation:Leg): joint is 7, the skeleton has 2 joints');
+    expect(p.some((s) => s.startsWith('skeleton/parents/1: is 1;'))).toBe(true);
+    expect(p).toContain('model/x0: shape is ["B","T"], expected ["B", 16, "T"] for 16 feature channels');
+  });
+
+  it('not an object at all', () => {
+    expect(problemsOf('hello')).toEqual(['(top level): is "hello", expected a value of type object']);
+  });
+});
+
+describe('manifest: checkModelIO', () => {
+  const m = parseManifest(baseManifest());
+  it('no problems when the model agrees', () => {
+    expect(checkModelIO(m, ['x', 't'], ['x0'], [['B', 16, 'T'], ['B']])).toEqual([]);
+    expect(checkModelIO(m, ['x', 't'], ['x0'])).toEqual([]);
+  });
+  it('channel count mismatch', () => {
+    expect(checkModelIO(m, ['x', 't'], ['x0'], [['B', 250, 'T'], ['B']]))
+      .toEqual(["the manifest says 16 feature channels, the model's input x has 250"]);
+  });
+  it('names and ranks', () => {
+    const p = checkModelIO(m, ['x', 'timestep'], ['out'], [['B', 16, 'T', 1], ['B']]);
+    expect(p).toContain("the manifest names the model inputs x, t, the model's are x, timestep");
+    expect(p).toContain("the manifest names the model outputs x0, the model's are out");
+    expect(p).toContain('the manifest says input x has 3 dimensions ["B",16,"T"], the model\'s has 4 ["B",16,"T",1]');
+  });
+});
+
+goldenSuite('tiny/manifest.json', (doc) => {
+  it('the trainer-written manifest passes every check', () => {
+    expect(() => parseManifest(doc, 'shared/vectors/tiny/manifest.json')).not.toThrow();
+  });
+});

@@ -1,0 +1,157 @@
+/**
+ * The sampling loop of shared/DIFFUSION.md: from seeded noise to a clean motion in normalized
+ * feature space, (B, C, L) float32 C-order, with the network behind an async function so the
+ * same loop runs with onnxruntime-web in a Web Worker and with a stub in tests.
+ *
+ * Noise: sample b of user seed S uses seed_b = sampleSeed(S, b); draw k = 0 is the start (x_T,
+ * or the q_sample noise of an SDEdit start), draw k = 1, 2, ... the noise of the k-th step taken.
+ * Buffers are allocated once per call; a step allocates nothing but the net's own output.
+ */
+import { ddim_sigma, ddim_step, p_sample, q_sample, respaced_timesteps, type Diffusion } from './diffusion';
+import type { Manifest } from './manifest';
+import { fillNoise, sampleSeed } from './rng';
+
+/**
+ * x0 = net(x_t, t): x (B, C, L) normalized features, t (B) float32 step indices; returns (B, C, L).
+ * x and t are the sampler's own buffers, rewritten after the promise settles: read or copy them,
+ * never keep or transfer them.
+ */
+export type Net = (x: Float32Array, t: Float32Array, B: number, C: number, L: number) => Promise<Float32Array>;
+
+export interface SampleOptions {
+  /** B, motions generated together. */
+  batch: number;
+  /** L, frames per motion. */
+  frames: number;
+  /** K respaced steps for 'ddim'; ignored for 'ancestral' (all T steps). */
+  steps: number;
+  mode: 'ddim' | 'ancestral';
+  /** DDIM stochasticity, default 0 (deterministic). */
+  eta?: number;
+  /** User seed, a 32-bit unsigned integer. */
+  seed: number;
+  /** SDEdit: the timestep t0 (0..T-1) to start at from a noised startX0; default: T - 1 from pure noise. */
+  startStep?: number;
+  /** SDEdit start: normalized clip features (B, C, L). Required when startStep is given. */
+  startX0?: Float32Array;
+  /** Called after every step with (steps done, steps in all). */
+  onStep?: (done: number, total: number) => void;
+  /** Aborting stops the loop before the next step: sample() then rejects with an AbortError. */
+  signal?: AbortSignal;
+}
+
+/** The timesteps visited, highest first: all of T-1..0, or the respaced entries, from t0 down when set. */
+export function sampleTimesteps(diff: Diffusion, opts: Pick<SampleOptions, 'steps' | 'mode' | 'startStep'>): number[] {
+  const T = diff.T;
+  let ts: number[];
+  if (opts.mode === 'ancestral') ts = Array.from({ length: T }, (_, i) => T - 1 - i);
+  else if (opts.mode === 'ddim') ts = respaced_timesteps(T, opts.steps).reverse();
+  else throw new Error(`mode is ${JSON.stringify(opts.mode)}, expected "ddim" or "ancestral"`);
+  if (opts.startStep !== undefined) {
+    const t0 = opts.startStep;
+    if (!(Number.isInteger(t0) && t0 >= 0 && t0 < T)) throw new Error(`startStep is ${t0}, expected a whole number from 0 to ${T - 1}`);
+    ts = [t0, ...ts.filter((t) => t < t0)];
+  }
+  return ts;
+}
+
+function abortError(): Error {
+  return new DOMException('sampling was cancelled', 'AbortError');
+}
+
+/** Generate `batch` motions; returns the normalized x0 (B, C, L). */
+export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleOptions): Promise<Float32Array> {
+  const B = opts.batch, L = opts.frames, eta = opts.eta ?? 0;
+  if (!(Number.isInteger(B) && B >= 1)) throw new Error(`batch is ${B}, expected a whole number >= 1`);
+  if (!(Number.isInteger(L) && L >= 1)) throw new Error(`frames is ${L}, expected a whole number >= 1`);
+  if (!(eta >= 0)) throw new Error(`eta is ${eta}, expected a number >= 0`);
+  const ts = sampleTimesteps(diff, opts);
+  const size = C * L, n = B * size;
+  const seeds = Array.from({ length: B }, (_, b) => sampleSeed(opts.seed >>> 0, b));
+  const x = new Float32Array(n), noise = new Float32Array(n), tArr = new Float32Array(B);
+  const views = seeds.map((_, b) => noise.subarray(b * size, (b + 1) * size));
+  const fill = (k: number) => {
+    for (let b = 0; b < B; b++) fillNoise(views[b], seeds[b], k, C, L);
+  };
+  fill(0);
+  if (opts.startStep !== undefined) {
+    if (!opts.startX0 || opts.startX0.length !== n) {
+      throw new Error(`startX0 has ${opts.startX0?.length ?? 0} values, expected B * C * L = ${n} for an SDEdit start`);
+    }
+    q_sample(diff, opts.startX0, ts[0], noise, x);
+  } else {
+    x.set(noise);
+  }
+  const total = ts.length;
+  for (let s = 0; s < total; s++) {
+    if (opts.signal?.aborted) throw abortError();
+    const t = ts[s];
+    tArr.fill(t);
+    const x0 = await net(x, tArr, B, C, L);
+    if (opts.signal?.aborted) throw abortError();
+    if (x0.length !== n) throw new Error(`the network returned ${x0.length} values, expected B * C * L = ${n}`);
+    const k = s + 1; // draw k is the noise of the k-th step
+    if (opts.mode === 'ancestral') {
+      if (t > 0) fill(k);
+      p_sample(diff, x, x0, t, noise, x);
+    } else {
+      const tPrev = s + 1 < total ? ts[s + 1] : -1;
+      if (ddim_sigma(diff, t, tPrev, eta) !== 0) fill(k);
+      ddim_step(diff, x, x0, t, tPrev, eta, noise, x);
+    }
+    opts.onStep?.(s + 1, total);
+  }
+  return x;
+}
+
+/** x = z * std + mean per channel: (B, C, L) normalized float32 -> (B, C, L) float64 feature values. */
+export function denormalize(m: Manifest, z: Float32Array, B: number, L: number): Float64Array {
+  const C = m.features.num_channels, { mean, std } = m.normalization;
+  if (z.length !== B * C * L) throw new Error(`denormalize: ${z.length} values, expected B * C * L = ${B} * ${C} * ${L}`);
+  const out = new Float64Array(z.length);
+  for (let b = 0; b < B; b++) {
+    for (let c = 0; c < C; c++) {
+      const o = (b * C + c) * L, s = std[c], mu = mean[c];
+      for (let i = 0; i < L; i++) out[o + i] = z[o + i] * s + mu;
+    }
+  }
+  return out;
+}
+
+/** z = (x - mean) / std per channel: (B, C, L) feature values -> normalized float32. */
+export function normalize(m: Manifest, x: ArrayLike<number>, B: number, L: number, out?: Float32Array): Float32Array {
+  const C = m.features.num_channels, { mean, std } = m.normalization;
+  if (x.length !== B * C * L) throw new Error(`normalize: ${x.length} values, expected B * C * L = ${B} * ${C} * ${L}`);
+  const z = out ?? new Float32Array(x.length);
+  for (let b = 0; b < B; b++) {
+    for (let c = 0; c < C; c++) {
+      const o = (b * C + c) * L, s = std[c], mu = mean[c];
+      for (let i = 0; i < L; i++) z[o + i] = (x[o + i] - mu) / s;
+    }
+  }
+  return z;
+}
+
+/** Minimal slice of onnxruntime-web the adapter needs (so core does not import the runtime). */
+export interface OrtLike {
+  Tensor: new (type: 'float32', data: Float32Array, dims: readonly number[]) => unknown;
+}
+export interface OrtSessionLike {
+  run(feeds: Record<string, unknown>): Promise<Record<string, unknown>>;
+}
+
+/**
+ * A Net backed by an onnxruntime-web InferenceSession, feeding the inputs and reading the output
+ * the manifest names. Pass the imported `ort` module: `ortNet(ort, session, manifest)`.
+ */
+export function ortNet(ort: OrtLike, session: OrtSessionLike, m: Manifest): Net {
+  const [xName, tName] = m.model.inputs.map((i) => i.name);
+  const outName = m.model.outputs[0].name;
+  return async (x, t, B, C, L) => {
+    const feeds = { [xName]: new ort.Tensor('float32', x, [B, C, L]), [tName]: new ort.Tensor('float32', t, [B]) };
+    const res = await session.run(feeds);
+    const y = res[outName] as { data: unknown } | undefined;
+    if (!y || !(y.data instanceof Float32Array)) throw new Error(`the model gave no float32 output named ${JSON.stringify(outName)}`);
+    return y.data;
+  };
+}
