@@ -1,3 +1,5 @@
+import { existsSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
 import { defineConfig } from 'vite';
 
 // Cross-origin isolation (COOP + COEP) lets onnxruntime-web use several WASM threads;
@@ -7,13 +9,30 @@ const isolation = {
   'Cross-Origin-Embedder-Policy': 'require-corp',
 };
 
+const ortDist = fileURLToPath(new URL('./node_modules/onnxruntime-web/dist/', import.meta.url));
+// Every page of the app (web/*.html) is an entry of the production build.
+const pages = Object.fromEntries(['index', 'crowd']
+  .map((name) => [name, fileURLToPath(new URL(`./web/${name}.html`, import.meta.url))])
+  .filter(([, path]) => existsSync(path)));
+
 export default defineConfig({
   root: 'web',
   publicDir: 'public',
   base: './',
-  build: { outDir: '../dist', emptyOutDir: true, target: 'es2022' },
+  // three.js alone is ~700 kB minified; ORT's 15 MB .wasm is a separate asset.
+  build: { outDir: '../dist', emptyOutDir: true, target: 'es2022', chunkSizeWarningLimit: 1024, rolldownOptions: { input: pages } },
   server: { headers: isolation, fs: { allow: ['..'] } },
   preview: { headers: isolation },
   worker: { format: 'es' },
-  optimizeDeps: { exclude: ['onnxruntime-web'] },
+  // Not pre-bundled: ORT's runtime files must stay the standalone files it loads by URL.
+  optimizeDeps: { exclude: ['onnxruntime-web', 'onnxruntime-web-dist'] },
+  resolve: {
+    alias: [
+      // ORT's "extern wasm" build: it loads ort-wasm-simd-threaded.mjs/.wasm from env.wasm.wasmPaths
+      // (set by web/src/app/worker.ts), so ORT's thread workers never load a Vite chunk.
+      { find: /^onnxruntime-web\/wasm$/, replacement: `${ortDist}ort.wasm.min.mjs` },
+      // The two runtime files themselves, imported with ?url so the build copies them as assets.
+      { find: /^onnxruntime-web-dist\//, replacement: ortDist },
+    ],
+  },
 });

@@ -6,7 +6,8 @@ Conventions used across the whole project (Python and TypeScript alike):
 - Euler angles are in degrees, in the joint's own channel order: channels "Zrotation Xrotation
   Yrotation" mean R = Rz(a0) @ Rx(a1) @ Ry(a2) (intrinsic rotations, column vectors).
 - A joint's local translation is its OFFSET, except for the axes it has position channels for,
-  whose values replace the offset's (the convention of Blender and three.js).
+  whose values replace the offset's (Blender's convention; three.js's BVHLoader adds the OFFSET
+  to them instead, which differs only for joints with both position channels and a non-zero OFFSET).
 - Quaternions are (w, x, y, z).
 """
 from __future__ import annotations

@@ -1,0 +1,389 @@
+/**
+ * The page's controller: opens a model (bundled or dropped), runs generations in the worker with
+ * a progress bar and Cancel, lists the motions with their BVH downloads, and drives playback.
+ * Every user-fixable failure ends up in the page's error panel, never only in the console.
+ */
+import { BVHError, ManifestError, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest } from '../core/index';
+import type { Manifest } from '../core/index';
+import { bvhFileName, bvhText, saveText } from './download';
+import { Cancelled, Engine, EngineError } from './engine';
+import { ModelFileError, fetchIndex, fetchModel, readDroppedFiles, type ModelFiles } from './models';
+import { Playback } from './playback';
+import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from './protocol';
+import { makeRig, rigPositions, type Rig } from './rig';
+import { $, clearError, formatSeconds, readNumber, showError } from './ui';
+import { Viewer, type Actor } from './viewer';
+
+const CLIP_COLOR = '#b0b6c2';
+/** Largest batch x frames x channels one generation may ask for (the sampler keeps a few float32
+ *  copies, ONNX Runtime its activations: about 100 bytes per value in all). */
+const MAX_VALUES = 8e6;
+
+/** ONNX Runtime WASM threads: ?threads=N in the page URL, else one per core but one (left to the
+ *  page and the browser), up to 4. On 2 cores 1 thread samples faster than 2 (docs/benchmarks.md). */
+function wasmThreads(): number {
+  const asked = Number(new URLSearchParams(location.search).get('threads'));
+  if (Number.isInteger(asked) && asked >= 1) return Math.min(asked, 16);
+  return Math.max(1, Math.min((navigator.hardwareConcurrency || 1) - 1, 4));
+}
+
+/** Warm-up budget after loading, ms: ?warmup_ms=N in the page URL, else 1500. */
+function warmupMs(): number {
+  const asked = Number(new URLSearchParams(location.search).get('warmup_ms') ?? 1500);
+  return Number.isFinite(asked) && asked >= 0 ? asked : 1500;
+}
+const PALETTE = ['#5fb3ff', '#ff9f43', '#2ed573', '#ff6b81', '#a29bfe', '#feca57', '#48dbfb', '#ff7f50'];
+
+interface Loaded {
+  manifest: Manifest;
+  rig: Rig;
+  info: RuntimeInfo;
+  clip: Actor | null;
+}
+
+interface Variation {
+  pose: PoseData;
+  actor: Actor;
+  seed: number;
+  index: number;
+  seconds: number;
+}
+
+/** Everything a test or benchmark may read back (window.__herd). */
+export interface AppState {
+  status: 'starting' | 'loading' | 'ready' | 'generating' | 'error';
+  model: string | null;
+  info: RuntimeInfo | null;
+  lastTimings: (GenerateTimings & { params: GenerateParams; wallMs: number }) | null;
+  /** Steps done and in all of the running (or last) generation. */
+  progress: { done: number; total: number };
+  /** The last cancelled generation, as the worker saw it. */
+  lastCancel: { requestedAt: number; stoppedAt: number; total: number } | null;
+  /** Shown motions: the clip (when shown) first, then the variations. */
+  shown: { label: string; frames: number; kind: 'clip' | 'variation'; file: string | null }[];
+  points: number;
+  frameTime: number;
+  /** (F * P * 3) positions of shown motion i, file units, as drawn (before layout shift). */
+  positions(i: number): number[];
+  /** BVH text of variation i (0-based among variations) and its download file name. */
+  bvh(i: number): { name: string; text: string };
+}
+
+export class App {
+  private viewer: Viewer;
+  private engine = new Engine();
+  private playback: Playback;
+  private model: Loaded | null = null;
+  private variations: Variation[] = [];
+  readonly state: AppState;
+
+  constructor() {
+    this.viewer = new Viewer($('viewport'));
+    this.playback = new Playback(this.viewer);
+    const self = this;
+    this.state = {
+      status: 'starting', model: null, info: null, lastTimings: null, progress: { done: 0, total: 0 }, lastCancel: null, shown: [], points: 0, frameTime: 0,
+      positions: (i) => Array.from(self.shownActors()[i].positions),
+      bvh: (i) => self.variationBvh(i),
+    };
+    this.bindControls();
+  }
+
+  private setStatus(s: AppState['status']): void {
+    this.state.status = s;
+    document.body.dataset.status = s;
+    const busy = s === 'generating' || s === 'loading';
+    $<HTMLButtonElement>('generate').disabled = busy || !this.model;
+    $<HTMLButtonElement>('cancel').disabled = s !== 'generating';
+    $<HTMLSelectElement>('model-select').disabled = busy;
+  }
+
+  // ---- models --------------------------------------------------------------------------------
+
+  async start(): Promise<void> {
+    this.setStatus('loading');
+    try {
+      const index = await fetchIndex();
+      const sel = $<HTMLSelectElement>('model-select');
+      sel.replaceChildren(...index.models.map((e) => {
+        const o = document.createElement('option');
+        o.value = e.path;
+        o.textContent = `${e.name} (${e.joints} joints, ${e.frames} frames @ ${e.fps} fps)`;
+        return o;
+      }));
+      const first = index.default ?? index.models[0]?.path;
+      if (!first) {
+        this.setStatus('error');
+        showError('No bundled model yet', ['models/index.json lists no models: drop a model.onnx and its manifest.json to start']);
+        return;
+      }
+      sel.value = first;
+      await this.open(() => fetchModel(first));
+    } catch (e) {
+      this.fail('Could not open the bundled model', e);
+    }
+  }
+
+  /** Open a model; on any failure the previous model (if any) stays loaded. */
+  private async open(get: () => Promise<ModelFiles>): Promise<void> {
+    clearError();
+    this.setStatus('loading');
+    $('model-info').textContent = 'Loading model…';
+    let source = 'this model';
+    try {
+      const files = await get();
+      source = files.source;
+      const manifest = parseManifest(files.manifest, files.source);
+      // Everything that can fail on the page's side before the worker swaps its session.
+      const rig = makeRig(manifest);
+      const clip = this.clipActor(manifest, rig, files);
+      const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName);
+      this.model = { manifest, rig, info, clip };
+      this.variations = [];
+      this.state.model = manifest.name;
+      this.state.info = info;
+      this.state.points = rig.points;
+      this.state.frameTime = manifest.frame_time;
+      this.viewer.setRig(rig);
+      this.applyDefaults(manifest);
+      $('gen-info').textContent = '';
+      $('progress').hidden = true;
+      this.showMotions();
+      $('model-info').textContent =
+        `${manifest.name}: ${manifest.skeleton.names.length} joints, learned from ${manifest.training.source_file} ` +
+        `(${manifest.training.clip_frames} frames @ ${(1 / manifest.frame_time).toFixed(1)} fps); ` +
+        `${manifest.model.parameters.toLocaleString('en')} parameters; ONNX Runtime ${info.backend}, ` +
+        `${info.threads} thread${info.threads > 1 ? 's' : ''}${info.crossOriginIsolated ? '' : ' (page not cross-origin isolated)'}.`;
+      this.setStatus('ready');
+    } catch (e) {
+      $('model-info').textContent = this.model ? `Still using ${this.model.manifest.name}.` : 'No model loaded.';
+      this.fail(`Could not open ${source}`, e);
+    }
+  }
+
+  /** The training clip as an actor: its normalized features (clip.f32) decoded at the clip's
+   *  start, or else its BVH (clip.bvh), which must have the manifest's hierarchy. */
+  private clipActor(m: Manifest, rig: Rig, files: ModelFiles): Actor | null {
+    const label = `training clip (${m.training.source_file})`;
+    const z = files.clipFeatures;
+    if (z) {
+      const C = m.features.num_channels, L = m.training.clip_frames;
+      if (z.length !== C * L) {
+        throw new ModelFileError('the training clip features do not fit the manifest', [
+          `${m.clip?.features ?? 'clip.f32'}: has ${z.length} float32 values, the manifest says ${C} channels x ${L} frames = ${C * L}`]);
+      }
+      const pose = decode(m, denormalize(m, z, 1, L), L, m.start);
+      return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: L };
+    }
+    if (files.clipBvh === null) return null;
+    const source = m.clip?.bvh ?? 'clip.bvh';
+    let bvh;
+    try {
+      bvh = parseBvh(files.clipBvh, source);
+    } catch (e) {
+      if (e instanceof BVHError) throw new ModelFileError(`${source} is not a valid BVH file`, [e.message]);
+      throw e;
+    }
+    const a = bvh.skeleton.names, b = m.skeleton.names;
+    if (a.length !== b.length || a.some((n, j) => n !== b[j])) {
+      throw new ModelFileError(`${source} is not the manifest's skeleton`, [
+        `${source}: has ${a.length} joints (${a.slice(0, 3).join(', ')}…), the manifest's skeleton has ${b.length} (${b.slice(0, 3).join(', ')}…)`]);
+    }
+    const pose = localPoseFromBvh(m.skeleton, bvh.data, bvh.frames);
+    return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: bvh.frames };
+  }
+
+  private applyDefaults(m: Manifest): void {
+    const steps = m.sampling?.steps;
+    if (steps) $<HTMLInputElement>('steps').value = String(steps);
+    $<HTMLInputElement>('steps').max = String(m.diffusion.timesteps);
+    const minSeconds = m.model.min_frames * m.frame_time;
+    $<HTMLInputElement>('length').min = String(Math.ceil(minSeconds * 10) / 10);
+  }
+
+  // ---- generation ----------------------------------------------------------------------------
+
+  private readParams(m: Manifest): GenerateParams {
+    const problems: string[] = [];
+    const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
+      const v = readNumber(id, label, min, max, integer);
+      if (typeof v === 'string') { problems.push(v); return NaN; }
+      return v;
+    };
+    const batch = get('n-variations', 'Variations', 1, 64, true);
+    const seconds = get('length', 'Length', m.model.min_frames * m.frame_time, 600, false);
+    const mode = $<HTMLSelectElement>('mode').value as GenerateParams['mode'];
+    const steps = mode === 'ancestral' ? m.diffusion.timesteps : get('steps', 'Steps', 1, m.diffusion.timesteps, true);
+    const seed = get('seed', 'Seed', 0, 2 ** 32 - 1, true);
+    if (problems.length) throw new ModelFileError('Check the generation settings', problems);
+    const frames = Math.max(m.model.min_frames, Math.round(seconds / m.frame_time));
+    const values = batch * frames * m.features.num_channels;
+    if (values > MAX_VALUES) {
+      const most = Math.floor(MAX_VALUES / (frames * m.features.num_channels));
+      throw new ModelFileError('Check the generation settings', [
+        `${batch} variations x ${frames} frames x ${m.features.num_channels} channels = ${(values / 1e6).toFixed(1)} million values per step, ` +
+        `more than the ${MAX_VALUES / 1e6} million this page works with: ask for at most ${most} variations of this length, or shorter ones`]);
+    }
+    return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed };
+  }
+
+  async generate(): Promise<void> {
+    const model = this.model;
+    if (!model || this.state.status === 'generating') return;
+    clearError();
+    let params: GenerateParams;
+    try {
+      params = this.readParams(model.manifest);
+    } catch (e) {
+      this.fail('Check the generation settings', e, false);
+      return;
+    }
+    this.setStatus('generating');
+    const bar = $<HTMLProgressElement>('progress-bar'), text = $('progress-text');
+    $('progress').hidden = false;
+    bar.value = 0;
+    text.textContent = 'starting…';
+    const t0 = performance.now();
+    this.state.progress = { done: 0, total: 0 };
+    try {
+      const { poses, timings } = await this.engine.generate(params, (done, total, elapsed) => {
+        this.state.progress = { done, total };
+        bar.value = done / total;
+        const left = done ? (elapsed / done) * (total - done) / 1000 : NaN;
+        text.textContent = `step ${done}/${total}, ${formatSeconds(left)} left`;
+      });
+      const wallMs = performance.now() - t0;
+      const seconds = params.frames * model.manifest.frame_time;
+      this.variations = poses.map((pose, b) => ({
+        pose, seed: params.seed, index: b, seconds,
+        actor: {
+          label: `seed ${params.seed} #${b + 1}`, color: PALETTE[b % PALETTE.length],
+          positions: rigPositions(model.rig, pose), frames: pose.frames,
+        },
+      }));
+      this.state.lastTimings = { ...timings, params, wallMs };
+      $('gen-info').textContent =
+        `${params.batch} variation${params.batch > 1 ? 's' : ''} of ${seconds.toFixed(1)} s, ${timings.netCalls} steps (${params.mode}) ` +
+        `in ${(wallMs / 1000).toFixed(2)} s (${(timings.sampleMs / params.batch).toFixed(0)} ms of sampling per variation).`;
+      this.showMotions();
+      this.playback.restart();
+      text.textContent = 'done';
+    } catch (e) {
+      if (e instanceof Cancelled) {
+        this.state.lastCancel = { requestedAt: e.requestedAt, stoppedAt: e.stoppedAt, total: e.total };
+        text.textContent = 'cancelled';
+        $('gen-info').textContent = `Generation cancelled after ${e.stoppedAt} of ${e.total} steps.`;
+      } else {
+        this.fail('Generation failed', e, false);
+      }
+    } finally {
+      this.setStatus('ready');
+    }
+  }
+
+  // ---- motions and downloads -----------------------------------------------------------------
+
+  private shownActors(): Actor[] {
+    const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked ? [this.model.clip] : [];
+    return [...clip, ...this.variations.map((v) => v.actor)];
+  }
+
+  private variationBvh(i: number): { name: string; text: string } {
+    const v = this.variations[i], m = this.model!.manifest;
+    return { name: bvhFileName(m.name, v.seed, v.seconds, v.index), text: bvhText(m, v.pose) };
+  }
+
+  private showMotions(): void {
+    const actors = this.shownActors();
+    this.viewer.setActors(actors);
+    this.playback.setDuration(Math.max(0, ...actors.map((a) => (a.frames - 1) * this.model!.manifest.frame_time)));
+    const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked;
+    this.state.shown = actors.map((a, i) => {
+      const isClip = !!clip && i === 0;
+      return { label: a.label, frames: a.frames, kind: isClip ? 'clip' : 'variation', file: isClip ? null : this.variationBvh(i - (clip ? 1 : 0)).name };
+    });
+    const list = $('variation-list');
+    list.replaceChildren();
+    const row = (a: Actor, cls: string) => {
+      const li = document.createElement('li');
+      li.className = cls;
+      const sw = document.createElement('span');
+      sw.className = 'swatch';
+      sw.style.background = a.color;
+      const name = document.createElement('span');
+      name.className = 'name';
+      name.textContent = `${a.label}, ${((a.frames - 1) * this.model!.manifest.frame_time).toFixed(1)} s`;
+      li.append(sw, name);
+      list.appendChild(li);
+      return li;
+    };
+    if (this.model?.clip) row(this.model.clip, 'clip');
+    this.variations.forEach((v, i) => {
+      const li = row(v.actor, 'variation');
+      const btn = document.createElement('button');
+      btn.type = 'button';
+      btn.className = 'download';
+      btn.textContent = 'BVH';
+      btn.title = `Download ${this.variationBvh(i).name}`;
+      btn.onclick = () => {
+        try {
+          const { name, text } = this.variationBvh(i);
+          saveText(text, name);
+        } catch (e) {
+          this.fail('Could not write the BVH file', e, false);
+        }
+      };
+      li.appendChild(btn);
+    });
+  }
+
+  // ---- wiring --------------------------------------------------------------------------------
+
+  private fail(headline: string, e: unknown, setError = true): void {
+    if (e instanceof ManifestError) {
+      showError(headline, e.problems);
+    } else if (e instanceof EngineError || e instanceof ModelFileError) {
+      // Their message is a one-line summary ("broken.json is not valid JSON"), the problems the details.
+      showError(`${headline}: ${e.message}`, e.problems);
+    } else {
+      showError(headline, [e instanceof Error ? e.message : String(e)]);
+    }
+    if (setError) this.setStatus(this.model ? 'ready' : 'error');
+  }
+
+  private bindControls(): void {
+    $('gen-form').addEventListener('submit', (ev) => {
+      ev.preventDefault();
+      void this.generate();
+    });
+    $('cancel').addEventListener('click', () => this.engine.cancel());
+    $<HTMLSelectElement>('mode').addEventListener('change', () => {
+      $<HTMLInputElement>('steps').disabled = $<HTMLSelectElement>('mode').value === 'ancestral';
+    });
+    $<HTMLSelectElement>('model-select').addEventListener('change', (ev) => {
+      const path = (ev.target as HTMLSelectElement).value;
+      void this.open(() => fetchModel(path));
+    });
+    $<HTMLInputElement>('show-clip').addEventListener('change', () => this.model && this.showMotions());
+    const openFiles = (files: File[]) => {
+      if (this.state.status === 'generating') {
+        showError('Wait for the generation to finish (or cancel it) before opening another model');
+        return;
+      }
+      void this.open(() => readDroppedFiles(files));
+    };
+    $<HTMLInputElement>('file-input').addEventListener('change', (ev) => {
+      const input = ev.target as HTMLInputElement;
+      openFiles([...(input.files ?? [])]);
+      input.value = '';
+    });
+    const zone = $('dropzone');
+    window.addEventListener('dragover', (ev) => { ev.preventDefault(); zone.classList.add('over'); });
+    window.addEventListener('dragleave', () => zone.classList.remove('over'));
+    window.addEventListener('drop', (ev) => {
+      ev.preventDefault();
+      zone.classList.remove('over');
+      openFiles([...(ev.dataTransfer?.files ?? [])]);
+    });
+  }
+}

@@ -1,0 +1,113 @@
+/**
+ * Where models come from: the bundled list (models/index.json, served from web/public/models/)
+ * or files a user drops or picks at run time (model.onnx + manifest.json, optionally clip.bvh and
+ * clip.f32). Either way the result is a ModelFiles; nothing is validated here beyond "is it
+ * there and is it JSON" — parseManifest and the worker's checkModelIO do the rest.
+ */
+
+export interface ModelIndexEntry {
+  name: string;
+  path: string;
+  source_file: string;
+  joints: number;
+  frames: number;
+  fps: number;
+  date: string;
+}
+
+export interface ModelIndex {
+  default: string | null;
+  models: ModelIndexEntry[];
+}
+
+export interface ModelFiles {
+  /** Where the manifest came from, for messages ("models/spider/manifest.json", "dropped manifest.json"). */
+  source: string;
+  manifest: unknown;
+  model: ArrayBuffer;
+  modelName: string;
+  clipBvh: string | null;
+  /** NORMALIZED clip features, (C, clip_frames) float32. */
+  clipFeatures: Float32Array | null;
+}
+
+/** A problem the user can fix, with the plain-language details. */
+export class ModelFileError extends Error {
+  constructor(message: string, readonly problems: string[] = []) {
+    super(message);
+  }
+}
+
+function parseJson(text: string, source: string): unknown {
+  try {
+    return JSON.parse(text);
+  } catch (e) {
+    throw new ModelFileError(`${source} is not valid JSON`, [`${source}: ${(e as Error).message}`]);
+  }
+}
+
+async function fetchOk(url: string, what: string): Promise<Response> {
+  let r: Response;
+  try {
+    r = await fetch(url);
+  } catch (e) {
+    throw new ModelFileError(`could not fetch ${what}`, [`${url}: ${(e as Error).message}`]);
+  }
+  if (!r.ok) throw new ModelFileError(`could not fetch ${what}`, [`${url}: HTTP ${r.status} ${r.statusText}`]);
+  return r;
+}
+
+const base = new URL('models/', document.baseURI);
+
+export async function fetchIndex(): Promise<ModelIndex> {
+  const url = new URL('index.json', base).href;
+  const r = await fetchOk(url, 'the list of bundled models');
+  const idx = parseJson(await r.text(), 'models/index.json') as Partial<ModelIndex>;
+  if (!idx || !Array.isArray(idx.models)) {
+    throw new ModelFileError('models/index.json has no "models" list', ['models/index.json: expected {"default": path, "models": [...]}']);
+  }
+  return { default: idx.default ?? null, models: idx.models };
+}
+
+/** The files of a bundled model folder (path relative to models/). */
+export async function fetchModel(path: string): Promise<ModelFiles> {
+  const folder = new URL(path.replace(/\/?$/, '/'), base);
+  const source = `models/${path}/manifest.json`;
+  const manifest = parseJson(await (await fetchOk(new URL('manifest.json', folder).href, source)).text(), source) as
+    { model?: { file?: string }; clip?: { bvh?: string; features?: string } };
+  const file = manifest?.model?.file ?? 'model.onnx';
+  const model = await (await fetchOk(new URL(file, folder).href, `models/${path}/${file}`)).arrayBuffer();
+  const optional = async (name: string | undefined) => {
+    if (!name) return null;
+    const r = await fetch(new URL(name, folder).href);
+    return r.ok ? r : null;
+  };
+  const bvh = await optional(manifest?.clip?.bvh);
+  const f32 = await optional(manifest?.clip?.features);
+  return {
+    source, manifest, model, modelName: `models/${path}/${file}`,
+    clipBvh: bvh ? await bvh.text() : null,
+    clipFeatures: f32 ? new Float32Array(await f32.arrayBuffer()) : null,
+  };
+}
+
+/** Sort dropped/picked files by extension; needs exactly one .onnx and one .json. */
+export async function readDroppedFiles(files: File[]): Promise<ModelFiles> {
+  const by = (ext: string) => files.filter((f) => f.name.toLowerCase().endsWith(ext));
+  const onnx = by('.onnx'), json = by('.json'), bvh = by('.bvh'), f32 = by('.f32');
+  const problems: string[] = [];
+  if (onnx.length !== 1) problems.push(`expected one .onnx model file, got ${onnx.length}${onnx.length ? ` (${onnx.map((f) => f.name).join(', ')})` : ''}`);
+  if (json.length !== 1) problems.push(`expected one manifest .json file, got ${json.length}${json.length ? ` (${json.map((f) => f.name).join(', ')})` : ''}`);
+  const unknown = files.filter((f) => !/\.(onnx|json|bvh|f32)$/i.test(f.name));
+  if (unknown.length) problems.push(`not a model file: ${unknown.map((f) => f.name).join(', ')} (expected .onnx, .json, .bvh or .f32)`);
+  if (problems.length) throw new ModelFileError('these files are not a model', problems);
+  const source = `dropped ${json[0].name}`;
+  return {
+    source,
+    manifest: parseJson(await json[0].text(), source),
+    model: await onnx[0].arrayBuffer(),
+    modelName: onnx[0].name,
+    clipBvh: bvh[0] ? await bvh[0].text() : null,
+    clipFeatures: f32[0] ? new Float32Array(await f32[0].arrayBuffer()) : null,
+  };
+}

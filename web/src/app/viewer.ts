@@ -1,0 +1,254 @@
+/**
+ * The three.js stage: every motion (the training clip and each variation) drawn as a skeleton of
+ * solid bones and joints, side by side on a ground grid with shadows, under an orbit camera that
+ * can follow the motions' roots.
+ *
+ * Positions are precomputed per motion (FK of every frame, joints then End Sites, file units) and
+ * interpolated between frames at draw time. Bones are matched by the manifest's joint indices,
+ * never by name. Z-up skeletons (manifest.features.up_axis == 2) are turned to three.js's Y-up
+ * by one rotation of the whole world group; the ground sits at features.ground_height.
+ */
+import * as THREE from 'three';
+import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import type { Rig } from './rig';
+
+export interface Actor {
+  label: string;
+  color: string;
+  /** (F, P, 3) positions of the rig's P points (joints then End Sites), file units. */
+  positions: Float64Array;
+  frames: number;
+}
+
+interface Shown {
+  actor: Actor;
+  group: THREE.Group;
+  joints: THREE.InstancedMesh;
+  bones: THREE.InstancedMesh;
+  /** Layout shift in file units, so motions stand side by side. */
+  shift: THREE.Vector3;
+}
+
+const UP = new THREE.Vector3(0, 1, 0);
+
+/** Whether this browser's WebGL is a CPU rasterizer (headless Chromium, VMs without a GPU). */
+function isSoftwareGL(): boolean {
+  const gl = document.createElement('canvas').getContext('webgl2');
+  if (!gl) return true;
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  gl.getExtension('WEBGL_lose_context')?.loseContext();
+  return /swiftshader|llvmpipe|software|basic render/i.test(name);
+}
+
+export class Viewer {
+  readonly renderer: THREE.WebGLRenderer;
+  readonly scene = new THREE.Scene();
+  readonly camera = new THREE.PerspectiveCamera(45, 1, 0.1, 1000);
+  readonly controls: OrbitControls;
+  follow = true;
+  /** True when WebGL runs on a software rasterizer. */
+  readonly software: boolean;
+  private world = new THREE.Group();
+  private light = new THREE.DirectionalLight(0xffffff, 2.2);
+  private ground: THREE.Mesh;
+  private grid: THREE.GridHelper | null = null;
+  private shown: Shown[] = [];
+  private rig: Rig | null = null;
+  private size = 1;
+  private lastFollow = new THREE.Vector3();
+  private tmp = { a: new THREE.Vector3(), b: new THREE.Vector3(), m: new THREE.Matrix4(), q: new THREE.Quaternion(), s: new THREE.Vector3() };
+
+  constructor(private container: HTMLElement) {
+    this.software = isSoftwareGL();
+    // A software rasterizer (SwiftShader, llvmpipe) shares the CPU with the sampler: no MSAA,
+    // 1x pixels, a smaller shadow map, and Playback caps the frame rate.
+    this.renderer = new THREE.WebGLRenderer({ antialias: !this.software });
+    this.renderer.setPixelRatio(this.software ? 1 : Math.min(window.devicePixelRatio, 2));
+    this.renderer.shadowMap.enabled = true;
+    this.renderer.shadowMap.type = THREE.PCFShadowMap;
+    container.appendChild(this.renderer.domElement);
+    this.scene.background = new THREE.Color(0x20242c);
+    this.scene.fog = new THREE.Fog(0x20242c, 10, 100);
+    this.scene.add(new THREE.HemisphereLight(0xdfe8ff, 0x30343c, 1.2));
+    this.light.castShadow = true;
+    const shadow = this.software ? 1024 : 2048;
+    this.light.shadow.mapSize.set(shadow, shadow);
+    this.scene.add(this.light, this.light.target);
+    this.ground = new THREE.Mesh(new THREE.PlaneGeometry(1, 1), new THREE.ShadowMaterial({ opacity: 0.35 }));
+    this.ground.rotation.x = -Math.PI / 2;
+    this.ground.receiveShadow = true;
+    this.scene.add(this.ground, this.world);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.enableDamping = true;
+    new ResizeObserver(() => this.resize()).observe(container);
+    this.resize();
+  }
+
+  private resize(): void {
+    const w = Math.max(1, this.container.clientWidth), h = Math.max(1, this.container.clientHeight);
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  /** A new skeleton: scale the grid, lights and camera to its size; drop every shown motion. */
+  setRig(rig: Rig): void {
+    this.clear();
+    this.rig = rig;
+    this.size = rig.size;
+    this.world.rotation.set(rig.upAxis === 2 ? -Math.PI / 2 : 0, 0, 0);
+    const s = this.size;
+    if (this.grid) this.scene.remove(this.grid);
+    const extent = s * 60;
+    this.grid = new THREE.GridHelper(extent, 120, 0x59606e, 0x3a3f4a);
+    this.grid.position.y = rig.groundHeight;
+    this.scene.add(this.grid);
+    this.ground.scale.set(extent, extent, 1);
+    this.ground.position.y = rig.groundHeight + s * 1e-4;
+    const fog = this.scene.fog as THREE.Fog;
+    fog.near = s * 10;
+    fog.far = s * 28;
+    this.camera.near = s * 0.01;
+    this.camera.far = s * 400;
+    this.camera.updateProjectionMatrix();
+    const cam = this.light.shadow.camera;
+    cam.left = cam.bottom = -s * 4;
+    cam.right = cam.top = s * 4;
+    cam.near = s * 0.1;
+    cam.far = s * 20;
+    cam.updateProjectionMatrix();
+  }
+
+  clear(): void {
+    for (const sh of this.shown) {
+      this.world.remove(sh.group);
+      sh.joints.geometry.dispose();
+      sh.bones.geometry.dispose();
+      (sh.joints.material as THREE.Material).dispose();
+      (sh.bones.material as THREE.Material).dispose();
+    }
+    this.shown = [];
+  }
+
+  /** Show these motions side by side along the file's X axis, in order. */
+  setActors(actors: Actor[]): void {
+    if (!this.rig) throw new Error('setRig first');
+    this.clear();
+    const rig = this.rig;
+    const spacing = this.size * 1.3;
+    const r = this.size * 0.012;
+    actors.forEach((actor, i) => {
+      const color = new THREE.Color(actor.color);
+      const mat = new THREE.MeshStandardMaterial({ color, roughness: 0.55, metalness: 0.05 });
+      const jointMat = new THREE.MeshStandardMaterial({ color: color.clone().multiplyScalar(0.7), roughness: 0.5 });
+      const joints = new THREE.InstancedMesh(new THREE.SphereGeometry(r * 1.6, 12, 8), jointMat, rig.points);
+      const bones = new THREE.InstancedMesh(new THREE.CylinderGeometry(r, r, 1, 10, 1), mat, Math.max(1, rig.segments.length));
+      for (const m of [joints, bones]) {
+        m.castShadow = true;
+        m.frustumCulled = false;
+      }
+      bones.count = rig.segments.length;
+      const group = new THREE.Group();
+      group.add(joints, bones);
+      this.world.add(group);
+      // Stand motion i in slot i: its first root position moved to x = (i - (n-1)/2) * spacing.
+      const p = actor.positions;
+      const shift = new THREE.Vector3((i - (actors.length - 1) / 2) * spacing - p[0], 0, 0);
+      if (rig.upAxis === 2) shift.y = -p[1];
+      else shift.z = -p[2];
+      this.shown.push({ actor, group, joints, bones, shift });
+    });
+    this.frameCamera();
+  }
+
+  /** Point the camera at the whole row of motions. */
+  frameCamera(): void {
+    const n = Math.max(1, this.shown.length);
+    const target = this.followPoint(0, new THREE.Vector3());
+    const d = this.size * (1.6 + 0.55 * n);
+    this.controls.target.copy(target);
+    this.camera.position.copy(target).add(new THREE.Vector3(d * 0.3, d * 0.3, d));
+    this.lastFollow.copy(target);
+    this.controls.update();
+  }
+
+  /** Mean root position of the shown motions at time t (display coordinates). */
+  private followPoint(t: number, out: THREE.Vector3): THREE.Vector3 {
+    out.set(0, 0, 0);
+    if (!this.shown.length || !this.rig) return out;
+    for (const sh of this.shown) {
+      this.pointAt(sh, this.frameOf(sh.actor, t), 0, this.tmp.a);
+      out.add(this.tmp.a);
+    }
+    out.divideScalar(this.shown.length);
+    this.world.updateMatrixWorld();
+    out.applyMatrix4(this.world.matrixWorld);
+    out.y = this.rig.groundHeight + this.size * 0.3;
+    return out;
+  }
+
+  /** Fractional frame of `actor` at time t seconds (looping over its own length). */
+  private frameOf(actor: Actor, t: number): number {
+    const ft = this.rig!.frameTime;
+    const f = t / ft;
+    return actor.frames > 1 ? f % (actor.frames - 1) : 0;
+  }
+
+  /** Point k of a shown motion at fractional frame f, world-group coordinates (shift applied). */
+  private pointAt(sh: Shown, f: number, k: number, out: THREE.Vector3): THREE.Vector3 {
+    const P = this.rig!.points;
+    const f0 = Math.floor(f), f1 = Math.min(f0 + 1, sh.actor.frames - 1), w = f - f0;
+    const p = sh.actor.positions, i0 = (f0 * P + k) * 3, i1 = (f1 * P + k) * 3;
+    out.set(p[i0] + w * (p[i1] - p[i0]), p[i0 + 1] + w * (p[i1 + 1] - p[i0 + 1]), p[i0 + 2] + w * (p[i1 + 2] - p[i0 + 2]));
+    return out.add(sh.shift);
+  }
+
+  /** Pose every shown motion at time t seconds, move the follow camera, and draw. */
+  render(t: number): void {
+    const rig = this.rig;
+    if (rig) {
+      const { a, b, m, q, s } = this.tmp;
+      for (const sh of this.shown) {
+        const f = this.frameOf(sh.actor, t);
+        for (let k = 0; k < rig.points; k++) {
+          this.pointAt(sh, f, k, a);
+          m.makeTranslation(a.x, a.y, a.z);
+          sh.joints.setMatrixAt(k, m);
+        }
+        rig.segments.forEach(([i, j], n) => {
+          this.pointAt(sh, f, i, a);
+          this.pointAt(sh, f, j, b);
+          b.sub(a);
+          const len = b.length();
+          q.setFromUnitVectors(UP, len > 1e-12 ? b.clone().divideScalar(len) : UP);
+          a.addScaledVector(b, 0.5);
+          s.set(1, Math.max(len, 1e-6), 1);
+          m.compose(a, q, s);
+          sh.bones.setMatrixAt(n, m);
+        });
+        sh.joints.instanceMatrix.needsUpdate = true;
+        sh.bones.instanceMatrix.needsUpdate = true;
+      }
+      const target = this.followPoint(t, this.tmp.a.clone());
+      if (this.follow && this.shown.length) {
+        const delta = target.clone().sub(this.lastFollow);
+        this.camera.position.add(delta);
+        this.controls.target.add(delta);
+      }
+      this.lastFollow.copy(target);
+      const lt = this.follow ? target : this.controls.target;
+      this.light.target.position.copy(lt);
+      this.light.position.copy(lt).add(new THREE.Vector3(this.size * 2, this.size * 6, this.size * 3));
+      this.ground.position.x = lt.x;
+      this.ground.position.z = lt.z;
+      if (this.grid) {
+        const cell = this.size / 2; // 120 divisions over 60 sizes
+        this.grid.position.x = Math.round(lt.x / cell) * cell;
+        this.grid.position.z = Math.round(lt.z / cell) * cell;
+      }
+    }
+    this.controls.update();
+    this.renderer.render(this.scene, this.camera);
+  }
+}

@@ -1,0 +1,208 @@
+/**
+ * The sampling worker: owns the ONNX Runtime session and runs the whole diffusion loop off the
+ * main thread, so the page never freezes.
+ *
+ * onnxruntime-web is imported dynamically from here, never from the page's entry chunk, and in
+ * its "extern wasm" build (vite.config.ts aliases it) with explicit file URLs: ORT's own
+ * thread workers then load the standalone ort-wasm-simd-threaded.mjs, not a Vite chunk (a Vite
+ * chunk with preload code throws inside a worker and InferenceSession.create hangs forever).
+ *
+ * Cancel: the loop yields to the event loop once per step (a MessageChannel round trip, not a
+ * clamped setTimeout), so a 'cancel' message is seen within one step.
+ */
+/// <reference lib="webworker" />
+import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
+import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
+import type * as OrtTypes from 'onnxruntime-web';
+import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample } from '../core/index';
+import type { Manifest } from '../core/index';
+import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
+
+declare const self: DedicatedWorkerGlobalScope;
+
+let ort: typeof OrtTypes | null = null;
+let session: OrtTypes.InferenceSession | null = null;
+let manifest: Manifest | null = null;
+let running: { id: number; abort: AbortController; done: number; total: number; requestedAt: number } | null = null;
+/** Ids of generate requests cancelled before they started. */
+const cancelledEarly = new Set<number>();
+/** Progress messages are posted at most this often (and after the last step). */
+const PROGRESS_MS = 30;
+
+function post(msg: FromWorker, transfer: Transferable[] = []): void {
+  self.postMessage(msg, transfer);
+}
+
+/** One macrotask turn: lets queued 'cancel' messages run between diffusion steps. */
+const channel = new MessageChannel();
+const waiting: (() => void)[] = [];
+channel.port1.onmessage = () => waiting.shift()?.();
+function yieldToEvents(): Promise<void> {
+  return new Promise((resolve) => {
+    waiting.push(resolve);
+    channel.port2.postMessage(0);
+  });
+}
+
+async function loadOrt(threads: number): Promise<typeof OrtTypes> {
+  if (!ort) {
+    ort = await import('onnxruntime-web/wasm');
+    ort.env.wasm.wasmPaths = {
+      mjs: new URL(ortWasmMjsUrl, self.location.href).href,
+      wasm: new URL(ortWasmUrl, self.location.href).href,
+    };
+    ort.env.wasm.numThreads = self.crossOriginIsolated ? threads : 1;
+  }
+  return ort;
+}
+
+/** Every input's dims (numbers or symbolic names), or undefined when ORT does not tell them all. */
+function tensorShapes(meta: readonly OrtTypes.InferenceSession.ValueMetadata[] | undefined): (number | string)[][] | undefined {
+  if (!meta || !meta.every((m) => m.isTensor)) return undefined;
+  return meta.map((m) => [...(m as OrtTypes.InferenceSession.TensorValueMetadata).shape]);
+}
+
+async function load(msg: Extract<ToWorker, { type: 'load' }>): Promise<void> {
+  const m = parseManifest(msg.manifest, msg.source);
+  const rt = await loadOrt(msg.threads);
+  const t0 = performance.now();
+  let s: OrtTypes.InferenceSession;
+  try {
+    s = await rt.InferenceSession.create(new Uint8Array(msg.model), { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+  } catch (e) {
+    throw new Error(`${msg.modelName}: ONNX Runtime could not open this model (${e instanceof Error ? e.message : String(e)})`);
+  }
+  const loadMs = performance.now() - t0;
+  const problems = checkModelIO(m, [...s.inputNames], [...s.outputNames], tensorShapes(s.inputMetadata));
+  if (problems.length) {
+    await s.release();
+    post({ type: 'error', id: msg.id, message: `${msg.modelName} does not match ${msg.source}`, problems });
+    return;
+  }
+  if (session) await session.release();
+  session = s;
+  manifest = m;
+  post({
+    type: 'loaded', id: msg.id,
+    info: {
+      backend: 'wasm', threads: rt.env.wasm.numThreads ?? 1, crossOriginIsolated: self.crossOriginIsolated,
+      inputNames: [...s.inputNames], outputNames: [...s.outputNames], loadMs,
+    },
+  });
+}
+
+async function generate(id: number, p: GenerateParams): Promise<void> {
+  if (!session || !manifest || !ort) throw new Error('no model is loaded yet');
+  if (cancelledEarly.delete(id)) {
+    post({ type: 'cancelled', id, requestedAt: 0, stoppedAt: 0, total: 0 });
+    return;
+  }
+  const m = manifest, s = session, rt = ort;
+  const C = m.features.num_channels;
+  const [xName, tName] = [m.model.inputs[0].name, m.model.inputs[1].name];
+  const outName = m.model.outputs[0].name;
+  const abort = new AbortController();
+  const run = { id, abort, done: 0, total: 0, requestedAt: -1 };
+  running = run;
+  let lastPost = -Infinity;
+  let netCalls = 0, netMs = 0;
+  const net = async (x: Float32Array, t: Float32Array, B: number, Cn: number, L: number): Promise<Float32Array> => {
+    await yieldToEvents();
+    if (abort.signal.aborted) throw new DOMException('cancelled', 'AbortError');
+    const feeds = { [xName]: new rt.Tensor('float32', x, [B, Cn, L]), [tName]: new rt.Tensor('float32', t, [B]) };
+    const n0 = performance.now();
+    const out = await s.run(feeds);
+    netMs += performance.now() - n0;
+    netCalls++;
+    const data = out[outName].data as Float32Array;
+    for (const k in out) out[k].dispose();
+    return data;
+  };
+  const t0 = performance.now();
+  let z: Float32Array;
+  try {
+    z = await sample(net, makeDiffusion(m.diffusion), C, {
+      batch: p.batch, frames: p.frames, steps: p.steps, mode: p.mode, eta: p.eta, seed: p.seed, signal: abort.signal,
+      onStep: (done: number, total: number) => {
+        run.done = done;
+        run.total = total;
+        const now = performance.now();
+        if (now - lastPost >= PROGRESS_MS || done === total) {
+          lastPost = now;
+          post({ type: 'progress', id, done, total, elapsedMs: now - t0 });
+        }
+      },
+    });
+  } catch (e) {
+    if (abort.signal.aborted) {
+      post({ type: 'cancelled', id, requestedAt: run.requestedAt, stoppedAt: run.done, total: run.total });
+      return;
+    }
+    throw e;
+  } finally {
+    running = null;
+  }
+  const sampleMs = performance.now() - t0;
+  const t1 = performance.now();
+  const L = p.frames;
+  const x = denormalize(m, z, p.batch, L);
+  const poses: PoseData[] = [];
+  for (let b = 0; b < p.batch; b++) {
+    const pose = decode(m, x.subarray(b * C * L, (b + 1) * C * L), L);
+    poses.push({ frames: pose.frames, joints: pose.joints, trans: pose.trans, rots: pose.rots });
+  }
+  const decodeMs = performance.now() - t1;
+  post({ type: 'result', id, poses, timings: { sampleMs, netMs, decodeMs, netCalls } },
+    [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer]))] as ArrayBuffer[]);
+}
+
+/**
+ * A few network calls on zeros right after loading. V8 compiles WASM lazily and tiers hot code
+ * up to its optimizing compiler only after it ran a while, so the first generations are several
+ * times slower than later ones; this moves part of that cost to the idle time after loading.
+ */
+async function warmUp(budgetMs: number): Promise<void> {
+  if (!session || !manifest || !ort) return;
+  const m = manifest, C = m.features.num_channels, L = Math.max(m.model.min_frames, Math.round(10 / m.frame_time));
+  const x = new ort.Tensor('float32', new Float32Array(C * L), [1, C, L]);
+  const t = new ort.Tensor('float32', new Float32Array([m.diffusion.timesteps - 1]), [1]);
+  const t0 = performance.now();
+  for (let i = 0; i < 50 && performance.now() - t0 < budgetMs; i++) {
+    const out = await session.run({ [m.model.inputs[0].name]: x, [m.model.inputs[1].name]: t });
+    for (const k in out) out[k].dispose();
+    await yieldToEvents();
+  }
+}
+
+function describe(e: unknown): { message: string; problems: string[] } {
+  const problems = (e as { problems?: unknown }).problems;
+  return {
+    message: e instanceof Error ? e.message : String(e),
+    problems: Array.isArray(problems) ? problems.map(String) : [],
+  };
+}
+
+/** Jobs (load, warm-up, generate) run one after another: an ORT session runs one call at a time. */
+let queue: Promise<void> = Promise.resolve();
+function enqueue(job: () => Promise<void>, id: number): void {
+  queue = queue.then(job).catch((e) => post({ type: 'error', id, ...describe(e) }));
+}
+
+self.onmessage = (ev: MessageEvent<ToWorker>) => {
+  const msg = ev.data;
+  if (msg.type === 'cancel') {
+    if (running && running.id === msg.id) {
+      running.requestedAt = running.done;
+      running.abort.abort();
+    } else {
+      cancelledEarly.add(msg.id); // still queued behind another job
+    }
+    return;
+  }
+  if (msg.type === 'load') {
+    enqueue(() => load(msg), msg.id);
+    enqueue(() => warmUp(msg.warmupMs), -1);
+  } else {
+    enqueue(() => generate(msg.id, msg.params), msg.id);
+  }
+};
