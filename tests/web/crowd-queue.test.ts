@@ -31,12 +31,16 @@ describe('closeness (SDEdit start)', () => {
 describe('crowd plan and batches', () => {
   const settings = { count: 12, seed: 5, minSeconds: 1, maxSeconds: 2, steps: 6, loop: false, closeness: 0 };
 
-  it('draws each length from the range, seeded, at least min_frames', () => {
+  it('draws each length from the range on a 0.5 s grid, seeded, sorted so equal lengths are neighbours', () => {
     const a = planCrowd(settings, model), b = planCrowd(settings, model);
     expect(a).toEqual(b);
     expect(a.every((s) => s.frames >= 10 && s.frames <= 20)).toBe(true);
-    expect(new Set(a.map((s) => s.frames)).size).toBeGreaterThan(3);
+    expect(new Set(a.map((s) => s.frames))).toEqual(new Set([10, 15, 20]));
+    for (let i = 1; i < a.length; i++) expect(a[i].frames).toBeGreaterThanOrEqual(a[i - 1].frames);
     expect(a.map((s) => s.variant)).toEqual(a.map((s) => s.index));
+    const fine = planCrowd({ ...settings, count: 2000, maxSeconds: 11 }, model, 0.1);
+    expect(new Set(fine.map((s) => s.frames)).size).toBe(101); // every 0.1 s from 1 to 11 s drawn
+    expect(planCrowd({ ...settings, seed: 6 }, model)).not.toEqual(a);
     expect(planCrowd({ ...settings, minSeconds: 0.1, maxSeconds: 0.1 }, model).every((s) => s.frames === 5)).toBe(true);
     expect(() => planCrowd({ ...settings, minSeconds: 3 }, model)).toThrow(/length range is 3 to 2 s/);
   });

@@ -1,0 +1,464 @@
+/**
+ * The crowd page's controller: opens the bundled model, generates a crowd through the queue and
+ * its worker with one progress bar, places each agent as its motion arrives, animates them all,
+ * lets a click select an agent (detail panel with its own viewer, regenerate with a new seed,
+ * BVH download) and downloads the whole crowd as a zip. Every failure a user can act on lands in
+ * the page's error panel.
+ */
+import { ManifestError, makeDiffusion, parseManifest, sampleSeed } from '../core/index';
+import type { Manifest } from '../core/index';
+import { saveText } from '../app/download';
+import { ModelFileError, fetchIndex, fetchModel } from '../app/models';
+import { makeRig, rigPositions, type Rig } from '../app/rig';
+import { $, clearError, formatSeconds, readNumber, showError } from '../app/ui';
+import { Viewer } from '../app/viewer';
+import { closenessStep } from './closeness';
+import { Cancelled, CrowdEngine, EngineError } from './engine';
+import { agentBvh, agentFileName, crowdZip, type ExportAgent } from './export';
+import { loopPad, type Cycle } from './loop';
+import { Placer, footprintOfTrack, rootTrack, type Placement } from './placement';
+import type { CrowdPose, RuntimeInfo } from './protocol';
+import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
+import { CrowdRenderer, agentColor, softwareRenderer } from './renderer';
+
+/** Agents per network call (when their lengths agree); crowd.html?batch=N overrides it, for benchmarks. */
+const MAX_BATCH = 4;
+
+interface Agent extends ExportAgent {
+  cycle: Cycle | null;
+  regenerations: number;
+}
+
+/** Everything a test or benchmark reads back (window.__crowd). */
+export interface CrowdState {
+  status: 'starting' | 'loading' | 'ready' | 'generating' | 'error';
+  model: string | null;
+  info: RuntimeInfo | null;
+  /** Crowd size asked for, agents shown, overall progress 0..1. */
+  count: number;
+  shown: number;
+  progress: number;
+  selected: number | null;
+  /** The WebGL renderer string (e.g. SwiftShader: software rendering). */
+  glRenderer: string | null;
+  /** The last finished crowd generation. */
+  lastRun: { count: number; steps: number; seconds: number[]; wallMs: number; batches: number; netCalls: number; loop: boolean; closeness: number } | null;
+  /** Mean frame interval and per-frame posing / draw-call cost over the frames since resetTiming(). */
+  timing(): { frames: number; frameMs: number; poseMs: number; drawMs: number };
+  resetTiming(): void;
+  screenOf(i: number): [number, number] | null;
+  rootOf(i: number): [number, number, number] | null;
+  placements(): { index: number; a: number; b: number; heading: number; radius: number; ca: number; cb: number }[];
+  /** Show n agents reusing the motions generated so far (cycling through them), newly placed: for rendering benchmarks. */
+  replicate(n: number): void;
+}
+
+export class CrowdPage {
+  private engine = new CrowdEngine();
+  private manifest: Manifest | null = null;
+  private rig: Rig | null = null;
+  private queueModel: QueueModel | null = null;
+  private queue: GenerationQueue | null = null;
+  private renderer: CrowdRenderer | null = null;
+  private placer: Placer | null = null;
+  private agents: (Agent | null)[] = [];
+  private detail: Viewer | null = null;
+  private playing = true;
+  private time = 0;
+  private last = performance.now();
+  private lastDraw = 0;
+  private stats = { frames: 0, frameMs: 0, poseMs: 0, drawMs: 0, since: performance.now() };
+  private runStart = 0;
+  private runSettings: CrowdSettings | null = null;
+  private runBatches = 0;
+  private runNetCalls = 0;
+  private cancelled = false;
+  private framedRadius = 0;
+  readonly state: CrowdState;
+
+  constructor() {
+    const self = this;
+    this.state = {
+      status: 'starting', model: null, info: null, count: 0, shown: 0, progress: 0, selected: null, glRenderer: null, lastRun: null,
+      timing: () => {
+        const s = self.stats, n = Math.max(1, s.frames);
+        return { frames: s.frames, frameMs: s.frames ? (performance.now() - s.since) / s.frames : 0, poseMs: s.poseMs / n, drawMs: s.drawMs / n };
+      },
+      resetTiming: () => { self.stats = { frames: 0, frameMs: 0, poseMs: 0, drawMs: 0, since: performance.now() }; },
+      screenOf: (i) => self.renderer?.screenOf(i) ?? null,
+      rootOf: (i) => self.renderer?.rootOf(i) ?? null,
+      placements: () => self.agents.flatMap((g, index) => {
+        const fp = self.placer?.footprints[index];
+        return g && fp ? [{ index, ...g.placement, radius: fp.radius, ca: fp.ca, cb: fp.cb }] : [];
+      }),
+      replicate: (n) => self.replicate(n),
+    };
+    this.bind();
+    requestAnimationFrame((t) => this.tick(t));
+  }
+
+  private setStatus(s: CrowdState['status']): void {
+    this.state.status = s;
+    document.body.dataset.status = s;
+    const busy = s === 'generating' || s === 'loading';
+    $<HTMLButtonElement>('generate').disabled = busy || !this.manifest;
+    $<HTMLButtonElement>('cancel').disabled = s !== 'generating';
+    $<HTMLSelectElement>('model-select').disabled = busy;
+    $<HTMLButtonElement>('download-zip').disabled = busy || !this.agents.some((g) => g);
+    $<HTMLButtonElement>('agent-regenerate').disabled = s === 'loading';
+  }
+
+  private fail(headline: string, e: unknown): void {
+    const problems = e instanceof ManifestError || e instanceof EngineError || e instanceof ModelFileError ? e.problems : [];
+    showError(headline, problems.length ? problems : [e instanceof Error ? e.message : String(e)]);
+  }
+
+  // ---- model -----------------------------------------------------------------------------------
+
+  async start(): Promise<void> {
+    this.setStatus('loading');
+    try {
+      const index = await fetchIndex();
+      const sel = $<HTMLSelectElement>('model-select');
+      sel.replaceChildren(...index.models.map((e) => {
+        const o = document.createElement('option');
+        o.value = e.path;
+        o.textContent = `${e.name} (${e.joints} joints)`;
+        return o;
+      }));
+      const first = new URLSearchParams(location.search).get('model') ?? index.default ?? index.models[0]?.path;
+      if (!first) throw new ModelFileError('No bundled model yet', ['models/index.json lists no models']);
+      sel.value = first;
+      await this.open(first);
+    } catch (e) {
+      this.setStatus('error');
+      this.fail('Could not open the bundled model', e);
+    }
+  }
+
+  private async open(path: string): Promise<void> {
+    clearError();
+    this.setStatus('loading');
+    $('model-info').textContent = 'Loading model…';
+    try {
+      const files = await fetchModel(path);
+      const m = parseManifest(files.manifest, files.source);
+      const threads = Math.max(1, Math.min(navigator.hardwareConcurrency || 1, 8));
+      const info = await this.engine.load(files.manifest, files.source, files.model, threads);
+      const C = m.features.num_channels, clipFrames = m.training.clip_frames;
+      const clip = files.clipFeatures && files.clipFeatures.length === C * clipFrames ? files.clipFeatures : null;
+      this.cancelCrowd();
+      this.manifest = m;
+      this.rig = makeRig(m);
+      this.queueModel = {
+        diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
+        loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames,
+      };
+      this.queue = new GenerationQueue(this.queueModel, (job, onStep) => this.engine.run(job, onStep).then((r) => {
+        this.runBatches++;
+        this.runNetCalls += r.timings.netCalls;
+        return r.poses;
+      }), {
+        agent: (spec, pose) => this.arrive(spec, pose),
+        progress: (done, total) => this.progress(done, total),
+        idle: (err) => this.idle(err),
+      }, Math.max(1, Math.floor(Number(new URLSearchParams(location.search).get('batch'))) || MAX_BATCH));
+      const viewport = $('viewport');
+      this.renderer?.renderer.dispose();
+      viewport.replaceChildren();
+      this.renderer = new CrowdRenderer(viewport, this.rig, 500);
+      this.detail?.renderer.dispose();
+      this.detail = null;
+      $('detail-view').replaceChildren();
+      this.select(null);
+      this.renderer.shadows = $<HTMLInputElement>('shadows').checked;
+      // Solid instanced bones unless the browser renders on the CPU, where one set of lines is far cheaper.
+      const gpu = softwareRenderer(this.renderer.renderer.getContext());
+      this.state.glRenderer = gpu.name;
+      $<HTMLInputElement>('solid-bones').checked = !gpu.software;
+      this.renderer.boneStyle = gpu.software ? 'lines' : 'mesh';
+      this.renderer.poser.carry = $<HTMLInputElement>('carry').checked;
+      this.agents = [];
+      $<HTMLInputElement>('closeness').disabled = !clip;
+      this.state.model = m.name;
+      this.state.info = info;
+      $('model-info').textContent = `${m.name}: ${m.skeleton.names.length} joints, ${(1 / m.frame_time).toFixed(1)} fps, ` +
+        `${m.model.parameters.toLocaleString('en')} parameters; ONNX Runtime wasm, ${info.threads} thread${info.threads > 1 ? 's' : ''}` +
+        (clip ? '.' : '; no training clip features, so closeness is unavailable.');
+      this.setStatus('ready');
+    } catch (e) {
+      this.setStatus(this.manifest ? 'ready' : 'error');
+      this.fail(`Could not open models/${path}`, e);
+    }
+  }
+
+  // ---- generation ------------------------------------------------------------------------------
+
+  private readSettings(m: Manifest): CrowdSettings {
+    const problems: string[] = [];
+    const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
+      const v = readNumber(id, label, min, max, integer);
+      if (typeof v === 'string') { problems.push(v); return NaN; }
+      return v;
+    };
+    const minLen = m.model.min_frames * m.frame_time;
+    const s: CrowdSettings = {
+      count: get('count', 'Agents', 1, 500, true),
+      minSeconds: get('min-length', 'Shortest', minLen, 600, false),
+      maxSeconds: get('max-length', 'Longest', minLen, 600, false),
+      steps: get('steps', 'Steps', 1, m.diffusion.timesteps, true),
+      seed: get('seed', 'Seed', 0, 2 ** 32 - 1, true),
+      loop: $<HTMLInputElement>('loop').checked,
+      closeness: this.queueModel?.clip ? Number($<HTMLInputElement>('closeness').value) / 100 : 0,
+    };
+    if (s.maxSeconds < s.minSeconds) problems.push(`Longest: ${s.maxSeconds} s is shorter than Shortest, ${s.minSeconds} s`);
+    if (problems.length) throw new ModelFileError('Check the crowd settings', problems);
+    return s;
+  }
+
+  generate(): void {
+    const m = this.manifest;
+    if (!m || !this.queue || !this.renderer || this.state.status === 'generating') return;
+    clearError();
+    let s: CrowdSettings;
+    try {
+      s = this.readSettings(m);
+    } catch (e) {
+      this.fail('Check the crowd settings', e);
+      return;
+    }
+    this.cancelCrowd();
+    this.renderer.clear();
+    this.agents = new Array(s.count).fill(null);
+    this.placer = new Placer(s.seed, s.count);
+    this.select(null);
+    this.state.count = s.count;
+    this.state.shown = 0;
+    this.runSettings = s;
+    this.runStart = performance.now();
+    this.runBatches = 0;
+    this.runNetCalls = 0;
+    this.setStatus('generating');
+    $('progress').hidden = false;
+    this.queue.add(planCrowd(s, this.queueModel!));
+  }
+
+  private cancelCrowd(): void {
+    if (this.queue?.busy) {
+      this.cancelled = true;
+      this.queue.clear();
+      this.engine.cancel();
+    }
+  }
+
+  private progress(done: number, total: number): void {
+    const frac = total ? done / total : 0, elapsed = (performance.now() - this.runStart) / 1000;
+    this.state.progress = frac;
+    $<HTMLProgressElement>('progress-bar').value = frac;
+    const left = frac > 0.01 ? elapsed * (1 - frac) / frac : NaN;
+    $('progress-text').textContent = `${this.state.shown}/${this.agents.length} agents, ${formatSeconds(left)} left`;
+  }
+
+  /** A motion arrived: place the agent (its old spot first, after a regeneration) and show it. */
+  private arrive(spec: AgentSpec, pose: CrowdPose): void {
+    const m = this.manifest!, rig = this.rig!, placer = this.placer!, r = this.renderer!;
+    const old = this.agents[spec.index];
+    const fp = footprintOfTrack(rootTrack(pose.trans, pose.frames, pose.joints, m.features.up_axis), rig.size / 2);
+    const first = placer.discRadius === 0;
+    const regen = old ? old.regenerations + 1 : 0;
+    const placement: Placement = placer.place(spec.index, fp, old?.placement, regen);
+    if (first) this.frame();
+    const agent: Agent = { spec, pose, cycle: pose.cycle, placement, regenerations: regen };
+    this.agents[spec.index] = agent;
+    r.setAgent(spec.index, { pose, cycle: pose.cycle, placement, t0: this.time });
+    this.state.shown = this.agents.filter((g) => g).length;
+    if (this.state.selected === spec.index) this.select(spec.index);
+  }
+
+  private idle(err: unknown): void {
+    const s = this.runSettings;
+    if (err && !(err instanceof Cancelled)) this.fail('Generation failed', err);
+    if (s && !err && !this.cancelled && this.state.shown === this.agents.length) {
+      const wallMs = performance.now() - this.runStart;
+      this.state.lastRun = {
+        count: s.count, steps: s.steps, wallMs, batches: this.runBatches, netCalls: this.runNetCalls, loop: s.loop, closeness: s.closeness,
+        seconds: this.agents.map((g) => g!.spec.frames * this.manifest!.frame_time),
+      };
+      $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.runBatches} batches, ${s.steps} steps` +
+        `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}).`;
+      // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).
+      if (this.placer!.discRadius > this.framedRadius * 1.05) this.frame();
+    }
+    const what = this.cancelled || err instanceof Cancelled ? 'cancelled' : err ? 'failed' : 'done';
+    $('progress-text').textContent = `${this.state.shown}/${this.agents.length} agents, ${what}`;
+    this.cancelled = false;
+    this.runSettings = null;
+    this.setStatus('ready');
+  }
+
+  private frame(): void {
+    this.framedRadius = this.placer!.discRadius;
+    this.renderer!.frame(this.framedRadius);
+  }
+
+  // ---- one agent -------------------------------------------------------------------------------
+
+  private select(i: number | null): void {
+    this.state.selected = i;
+    this.renderer?.select(i);
+    const agent = i === null ? null : this.agents[i];
+    $('agent-section').hidden = !agent;
+    if (!agent || !this.rig || !this.manifest) return;
+    const m = this.manifest, s = agent.spec, ft = m.frame_time;
+    $('agent-title').textContent = `#${s.index}`;
+    $('agent-info').textContent = `seed ${s.seed}, variant ${s.variant} (sample seed ${sampleSeed(s.seed, s.variant)}); ` +
+      `${(s.frames * ft).toFixed(1)} s, ${s.steps} steps${s.loop ? ', seamless loop' : ''}` +
+      `${s.closeness ? `, closeness ${Math.round(s.closeness * 100)}%` : ''}; heading ${(agent.placement.heading * 180 / Math.PI).toFixed(0)}°.`;
+    if (!this.detail) {
+      this.detail = new Viewer($('detail-view'));
+      this.detail.setRig(this.rig);
+    }
+    this.detail.setActors([{ label: `agent ${s.index}`, color: `#${agentColor(s.index).getHexString()}`, positions: rigPositions(this.rig, agent.pose), frames: agent.pose.frames }]);
+  }
+
+  private regenerate(): void {
+    const i = this.state.selected, agent = i === null ? null : this.agents[i];
+    if (!agent || !this.queue || !this.manifest) return;
+    clearError();
+    const seed = crypto.getRandomValues(new Uint32Array(1))[0];
+    let closeness = agent.spec.closeness, loop = agent.spec.loop, steps = agent.spec.steps;
+    try {
+      const s = this.readSettings(this.manifest);
+      ({ closeness, loop, steps } = s);
+    } catch { /* keep the agent's own settings when the form is not valid */ }
+    if (!this.queue.busy) {
+      this.runStart = performance.now();
+      this.runBatches = 0;
+      this.setStatus('generating');
+      $('progress').hidden = false;
+    }
+    this.queue.add([{ ...agent.spec, seed, variant: 0, closeness, loop, steps }], true);
+  }
+
+  private downloadAgent(): void {
+    const i = this.state.selected, agent = i === null ? null : this.agents[i];
+    if (!agent || !this.manifest) return;
+    try {
+      saveText(agentBvh(this.manifest, agent), agentFileName(this.manifest.name, agent.spec, this.manifest.frame_time, this.agents.length));
+    } catch (e) {
+      this.fail('Could not write the BVH file', e);
+    }
+  }
+
+  private downloadZip(): void {
+    const m = this.manifest;
+    if (!m) return;
+    try {
+      const agents = this.agents.filter((g): g is Agent => !!g);
+      const bytes = crowdZip(m, agents, this.agents.length);
+      const url = URL.createObjectURL(new Blob([bytes as BlobPart], { type: 'application/zip' }));
+      const a = document.createElement('a');
+      a.href = url;
+      a.download = `${m.name.replace(/[^A-Za-z0-9_-]+/g, '_')}_crowd_seed${agents[0]?.spec.seed ?? 0}_${agents.length}.zip`;
+      document.body.appendChild(a);
+      a.click();
+      a.remove();
+      setTimeout(() => URL.revokeObjectURL(url), 10_000);
+    } catch (e) {
+      this.fail('Could not write the crowd zip', e);
+    }
+  }
+
+  /** Benchmark aid: n agents reusing the generated motions, placed afresh with the same seed. */
+  private replicate(n: number): void {
+    const src = this.agents.filter((g): g is Agent => !!g), r = this.renderer, m = this.manifest;
+    if (!src.length || !r || !m) throw new Error('replicate: generate a crowd first');
+    const count = Math.min(500, n);
+    this.cancelCrowd();
+    r.clear();
+    this.placer = new Placer(src[0].spec.seed, count);
+    this.agents = new Array(count).fill(null);
+    this.select(null);
+    for (let i = 0; i < count; i++) {
+      const g = src[i % src.length];
+      this.arrive({ ...g.spec, index: i }, { ...g.pose, cycle: g.cycle });
+    }
+    this.state.count = count;
+    this.frame();
+  }
+
+  // ---- wiring and the animation loop ------------------------------------------------------------
+
+  private bind(): void {
+    $('crowd-form').addEventListener('submit', (ev) => {
+      ev.preventDefault();
+      this.generate();
+    });
+    $('cancel').addEventListener('click', () => this.cancelCrowd());
+    $('download-zip').addEventListener('click', () => this.downloadZip());
+    $('agent-regenerate').addEventListener('click', () => this.regenerate());
+    $('agent-download').addEventListener('click', () => this.downloadAgent());
+    $('agent-close').addEventListener('click', () => this.select(null));
+    $<HTMLSelectElement>('model-select').addEventListener('change', (ev) => void this.open((ev.target as HTMLSelectElement).value));
+    const closeness = $<HTMLInputElement>('closeness');
+    const showCloseness = () => {
+      const c = Number(closeness.value) / 100, T = this.manifest?.diffusion.timesteps ?? 1000;
+      const t0 = closenessStep(c, T);
+      $('closeness-text').textContent = t0 === undefined ? 'fully new' : `from the clip noised to step ${t0} of ${T}`;
+    };
+    closeness.addEventListener('input', showCloseness);
+    showCloseness();
+    $<HTMLInputElement>('carry').addEventListener('change', (ev) => {
+      if (this.renderer) this.renderer.poser.carry = (ev.target as HTMLInputElement).checked;
+    });
+    $<HTMLInputElement>('solid-bones').addEventListener('change', (ev) => {
+      if (this.renderer) this.renderer.boneStyle = (ev.target as HTMLInputElement).checked ? 'mesh' : 'lines';
+    });
+    $<HTMLInputElement>('shadows').addEventListener('change', (ev) => {
+      if (this.renderer) this.renderer.shadows = (ev.target as HTMLInputElement).checked;
+    });
+    const togglePlay = () => {
+      this.playing = !this.playing;
+      $('play').textContent = this.playing ? 'Pause' : 'Play';
+    };
+    $('play').addEventListener('click', togglePlay);
+    window.addEventListener('keydown', (ev) => {
+      const tag = (ev.target as HTMLElement).tagName;
+      if (ev.code === 'Space' && tag !== 'INPUT' && tag !== 'SELECT' && tag !== 'BUTTON') {
+        ev.preventDefault();
+        togglePlay();
+      }
+    });
+    // A click (not an orbit drag) selects the agent under the mouse.
+    const vp = $('viewport');
+    let down: [number, number] | null = null;
+    vp.addEventListener('pointerdown', (ev) => { down = [ev.clientX, ev.clientY]; });
+    vp.addEventListener('pointerup', (ev) => {
+      if (!down || Math.hypot(ev.clientX - down[0], ev.clientY - down[1]) > 5 || !this.renderer) return;
+      down = null;
+      this.select(this.renderer.pick(ev.clientX, ev.clientY));
+    });
+  }
+
+  private tick(now: number): void {
+    const dt = Math.min(0.1, (now - this.last) / 1000);
+    this.last = now;
+    if (this.playing) this.time += dt;
+    // While the worker samples, draw at most 2 frames a second: on a machine without a GPU the
+    // drawing and the sampling share the CPU, and new agents still show up within half a second.
+    const busy = this.state.status === 'generating' && now - this.lastDraw < 500;
+    if (this.renderer && !busy) {
+      this.lastDraw = now;
+      const t = this.renderer.render(this.time);
+      this.stats.frames++;
+      this.stats.poseMs += t.poseMs;
+      this.stats.drawMs += t.drawMs;
+      if (this.stats.frames % 30 === 0) {
+        const f = this.state.timing();
+        $('frame-text').textContent = `${f.frameMs.toFixed(1)} ms/frame, posing ${f.poseMs.toFixed(1)} ms`;
+      }
+      if (!$('agent-section').hidden) this.detail?.render(this.time);
+    }
+    requestAnimationFrame((t) => this.tick(t));
+  }
+}

@@ -1,0 +1,193 @@
+/**
+ * The crowd's generation queue: turns N agent specs into batches for the sampling worker, runs
+ * them one after another, reports ONE progress fraction for everything queued, and hands each
+ * agent over as soon as its batch finishes. A regeneration jumps to the front of the queue.
+ *
+ * An agent is variant b of user seed S (sample seed sampleSeed(S, b), shared/DIFFUSION.md); a
+ * batch is a run of agents with consecutive variants of one seed and identical settings, sent
+ * with batch seed S + b0 * 0x9E3779B9 so its sample k is exactly variant b0 + k.
+ *
+ * Work is counted in frame-steps (agents x frames seen by the net x steps), which is what a
+ * network call costs, so the bar moves evenly over batches of different lengths.
+ */
+import { sampleSeed, sampleTimesteps } from '../core/index';
+import type { Diffusion } from '../core/index';
+import { clipOffset, clipWindow, closenessStep } from './closeness';
+import type { CrowdJob, CrowdPose } from './protocol';
+
+const BATCH_SEED_STEP = 0x9e3779b9;
+
+export interface AgentSpec {
+  /** Slot in the crowd, 0..N-1. */
+  index: number;
+  /** User seed S and variant b: the agent's sample seed is sampleSeed(S, b). */
+  seed: number;
+  variant: number;
+  frames: number;
+  steps: number;
+  loop: boolean;
+  /** 0 = fully new (pure noise) .. 1 = almost the original clip (SDEdit start). */
+  closeness: number;
+}
+
+export interface CrowdSettings {
+  count: number;
+  seed: number;
+  /** Length range, seconds; each agent's length is drawn uniformly from it. */
+  minSeconds: number;
+  maxSeconds: number;
+  steps: number;
+  loop: boolean;
+  closeness: number;
+}
+
+/** What the queue needs from the model: schedule, channels, the clip for SDEdit, the length rules. */
+export interface QueueModel {
+  diffusion: Diffusion;
+  channels: number;
+  frameTime: number;
+  minFrames: number;
+  /** Frames of circular padding loopNet adds on each side (loopPad(manifest)). */
+  loopPad: number;
+  eta: number;
+  /** Normalized clip features (C, clipFrames), or null when the model folder has none. */
+  clip: Float32Array | null;
+  clipFrames: number;
+}
+
+/**
+ * The agents of a crowd: agent i is variant i of seed S; its length is drawn uniformly from
+ * [min, max] seconds (a stream of its own, apart from the agents' noise) on a grid of `quantum`
+ * seconds, at least minFrames. The drawn lengths are handed out in increasing order of i, so
+ * agents of equal length are neighbours and share batches (a batch needs one length: a loop must
+ * be sampled at exactly its own length), which costs less per agent than one agent per call
+ * (measured: docs/benchmarks.md "## Crowd").
+ */
+export function planCrowd(s: CrowdSettings, model: Pick<QueueModel, 'frameTime' | 'minFrames'>, quantum = 0.5): AgentSpec[] {
+  if (!(s.minSeconds > 0 && s.maxSeconds >= s.minSeconds)) {
+    throw new Error(`length range is ${s.minSeconds} to ${s.maxSeconds} s, expected 0 < min <= max`);
+  }
+  const lengthSeed = sampleSeed(s.seed >>> 0, 0x4c454e); // "LEN": a stream apart from every agent's own
+  const steps = Math.floor((s.maxSeconds - s.minSeconds) / quantum + 1e-9);
+  const frames = Array.from({ length: s.count }, (_, i) => {
+    const k = Math.min(steps, Math.floor((sampleSeed(lengthSeed, i) / 4294967296) * (steps + 1)));
+    return Math.max(model.minFrames, Math.round((s.minSeconds + k * quantum) / model.frameTime));
+  }).sort((a, b) => a - b);
+  return frames.map((f, i) => ({ index: i, seed: s.seed >>> 0, variant: i, frames: f, steps: s.steps, loop: s.loop, closeness: s.closeness }));
+}
+
+/** Runs of consecutive specs that can share a batch (same seed, settings and length, consecutive variants), at most maxBatch long. */
+export function batchSpecs(specs: AgentSpec[], maxBatch: number): AgentSpec[][] {
+  const out: AgentSpec[][] = [];
+  for (const s of specs) {
+    const last = out[out.length - 1], p = last?.[last.length - 1];
+    const fits = p && last.length < maxBatch && p.seed === s.seed && p.variant + 1 === s.variant && p.frames === s.frames &&
+      p.steps === s.steps && p.loop === s.loop && p.closeness === s.closeness;
+    if (fits) last.push(s);
+    else out.push([s]);
+  }
+  return out;
+}
+
+/** The worker request for one batch: batch seed, SDEdit start and the clip windows. */
+export function makeJob(batch: AgentSpec[], model: QueueModel): CrowdJob {
+  const first = batch[0], B = batch.length, L = first.frames, C = model.channels;
+  const job: CrowdJob = {
+    batch: B, frames: L, steps: first.steps, eta: model.eta, loop: first.loop,
+    seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0,
+  };
+  const t0 = closenessStep(first.closeness, model.diffusion.T);
+  if (t0 !== undefined) {
+    if (!model.clip) throw new Error('closeness to the original needs the training clip (manifest.clip.features, clip.f32), which this model folder lacks');
+    const x0 = new Float32Array(B * C * L);
+    batch.forEach((s, b) => {
+      const offset = clipOffset(sampleSeed(s.seed, s.variant), model.clipFrames);
+      clipWindow(model.clip!, C, model.clipFrames, L, offset, x0, b * C * L);
+    });
+    job.startStep = t0;
+    job.startX0 = x0;
+  }
+  return job;
+}
+
+/** Cost of a batch in frame-steps. */
+export function jobWork(batch: AgentSpec[], model: QueueModel): number {
+  const s = batch[0];
+  const steps = sampleTimesteps(model.diffusion, { steps: s.steps, mode: 'ddim', startStep: closenessStep(s.closeness, model.diffusion.T) }).length;
+  return batch.length * (s.frames + (s.loop ? 2 * model.loopPad : 0)) * steps;
+}
+
+export type Runner = (job: CrowdJob, onStep: (done: number, total: number) => void) => Promise<CrowdPose[]>;
+
+interface Queued {
+  specs: AgentSpec[];
+  work: number;
+}
+
+export interface QueueEvents {
+  /** An agent's motion is ready. */
+  agent(spec: AgentSpec, pose: CrowdPose): void;
+  /** Overall progress: work done / all work queued since the queue was last idle. */
+  progress(done: number, total: number): void;
+  /** The queue ran dry (or was cancelled); error is set when a batch failed. */
+  idle(error: unknown | null): void;
+}
+
+export class GenerationQueue {
+  private queued: Queued[] = [];
+  private doneWork = 0;
+  private totalWork = 0;
+  private running = false;
+  private generation = 0;
+
+  constructor(private model: QueueModel, private runner: Runner, private events: QueueEvents, readonly maxBatch = 1) {}
+
+  get busy(): boolean {
+    return this.running;
+  }
+
+  /** Queue agents at the back (a new crowd) or, with front, ahead of everything (a regeneration). */
+  add(specs: AgentSpec[], front = false): void {
+    const items = batchSpecs(specs, this.maxBatch).map((b) => ({ specs: b, work: jobWork(b, this.model) }));
+    this.totalWork += items.reduce((s, q) => s + q.work, 0);
+    if (front) this.queued.unshift(...items);
+    else this.queued.push(...items);
+    this.events.progress(this.doneWork, this.totalWork);
+    if (!this.running) void this.pump();
+  }
+
+  /** Drop everything queued; the running batch's result is ignored. The caller also cancels the worker. */
+  clear(): void {
+    this.queued = [];
+    this.generation++;
+    this.doneWork = 0;
+    this.totalWork = 0;
+  }
+
+  private async pump(): Promise<void> {
+    this.running = true;
+    let error: unknown = null;
+    while (this.queued.length) {
+      const item = this.queued.shift()!;
+      const gen = this.generation;
+      try {
+        const poses = await this.runner(makeJob(item.specs, this.model), (done, total) => {
+          if (gen === this.generation) this.events.progress(this.doneWork + (done / total) * item.work, this.totalWork);
+        });
+        if (gen !== this.generation) continue;
+        this.doneWork += item.work;
+        item.specs.forEach((s, b) => this.events.agent(s, poses[b]));
+        this.events.progress(this.doneWork, this.totalWork);
+      } catch (e) {
+        if (gen !== this.generation) continue; // cleared while it ran: the failure is a cancel
+        error = e;
+        this.queued = [];
+        break;
+      }
+    }
+    this.running = false;
+    this.doneWork = 0;
+    this.totalWork = 0;
+    this.events.idle(error);
+  }
+}

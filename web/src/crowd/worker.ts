@@ -1,0 +1,157 @@
+/**
+ * The crowd's sampling worker: owns one ONNX Runtime session and runs each batch of agents
+ * through core sample(), optionally from a noised clip (SDEdit) and through loopNet.
+ *
+ * onnxruntime-web is loaded exactly as web/src/app/worker.ts does: a dynamic import of its
+ * "extern wasm" build with explicit URLs of the runtime's .mjs/.wasm files, so ORT's thread
+ * workers never load a Vite chunk and ORT stays out of the page's entry chunk.
+ *
+ * Cancel: before every network call the loop yields one macrotask (a MessageChannel round trip),
+ * so a 'cancel' message is handled within one step.
+ */
+/// <reference lib="webworker" />
+import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
+import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
+import type * as OrtTypes from 'onnxruntime-web';
+import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample } from '../core/index';
+import type { Diffusion, Manifest, Net } from '../core/index';
+import { decodeLoop, loopNet, loopPad } from './loop';
+import type { CrowdJob, CrowdPose, FromCrowdWorker, ToCrowdWorker } from './protocol';
+
+declare const self: DedicatedWorkerGlobalScope;
+
+let ort: typeof OrtTypes | null = null;
+let session: OrtTypes.InferenceSession | null = null;
+let manifest: Manifest | null = null;
+let diffusion: Diffusion | null = null;
+let running: { id: number; abort: AbortController } | null = null;
+
+function post(msg: FromCrowdWorker, transfer: Transferable[] = []): void {
+  self.postMessage(msg, transfer);
+}
+
+const channel = new MessageChannel();
+const waiting: (() => void)[] = [];
+channel.port1.onmessage = () => waiting.shift()?.();
+function yieldToEvents(): Promise<void> {
+  return new Promise((resolve) => {
+    waiting.push(resolve);
+    channel.port2.postMessage(0);
+  });
+}
+
+async function loadOrt(threads: number): Promise<typeof OrtTypes> {
+  if (!ort) {
+    ort = await import('onnxruntime-web/wasm');
+    ort.env.wasm.wasmPaths = {
+      mjs: new URL(ortWasmMjsUrl, self.location.href).href,
+      wasm: new URL(ortWasmUrl, self.location.href).href,
+    };
+    ort.env.wasm.numThreads = self.crossOriginIsolated ? threads : 1;
+  }
+  return ort;
+}
+
+function tensorShapes(meta: readonly OrtTypes.InferenceSession.ValueMetadata[] | undefined): (number | string)[][] | undefined {
+  if (!meta || !meta.every((m) => m.isTensor)) return undefined;
+  return meta.map((m) => [...(m as OrtTypes.InferenceSession.TensorValueMetadata).shape]);
+}
+
+async function load(msg: Extract<ToCrowdWorker, { type: 'load' }>): Promise<void> {
+  const m = parseManifest(msg.manifest, msg.source);
+  const rt = await loadOrt(msg.threads);
+  const t0 = performance.now();
+  let s: OrtTypes.InferenceSession;
+  try {
+    s = await rt.InferenceSession.create(new Uint8Array(msg.model), { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+  } catch (e) {
+    throw new Error(`${m.model.file}: ONNX Runtime could not open this model (${e instanceof Error ? e.message : String(e)})`);
+  }
+  const loadMs = performance.now() - t0;
+  const problems = checkModelIO(m, [...s.inputNames], [...s.outputNames], tensorShapes(s.inputMetadata));
+  if (problems.length) {
+    await s.release();
+    post({ type: 'error', id: msg.id, message: `${m.model.file} does not match ${msg.source}`, problems });
+    return;
+  }
+  if (session) await session.release();
+  session = s;
+  manifest = m;
+  diffusion = makeDiffusion(m.diffusion);
+  post({
+    type: 'loaded', id: msg.id,
+    info: {
+      backend: 'wasm', threads: rt.env.wasm.numThreads ?? 1, crossOriginIsolated: self.crossOriginIsolated,
+      inputNames: [...s.inputNames], outputNames: [...s.outputNames], loadMs,
+    },
+  });
+}
+
+async function generate(id: number, job: CrowdJob): Promise<void> {
+  if (!session || !manifest || !ort || !diffusion) throw new Error('no model is loaded yet');
+  const m = manifest, s = session, rt = ort;
+  const C = m.features.num_channels, B = job.batch, L = job.frames;
+  const [xName, tName] = [m.model.inputs[0].name, m.model.inputs[1].name];
+  const outName = m.model.outputs[0].name;
+  const abort = new AbortController();
+  running = { id, abort };
+  let netCalls = 0;
+  const ortNet: Net = async (x, t, Bn, Cn, Ln) => {
+    await yieldToEvents();
+    if (abort.signal.aborted) throw new DOMException('cancelled', 'AbortError');
+    const out = await s.run({ [xName]: new rt.Tensor('float32', x, [Bn, Cn, Ln]), [tName]: new rt.Tensor('float32', t, [Bn]) });
+    netCalls++;
+    const data = out[outName].data as Float32Array;
+    for (const k in out) out[k].dispose();
+    return data;
+  };
+  const net = job.loop ? loopNet(ortNet, loopPad(m)) : ortNet;
+  const t0 = performance.now();
+  let z: Float32Array;
+  try {
+    z = await sample(net, diffusion, C, {
+      batch: B, frames: L, steps: job.steps, mode: 'ddim', eta: job.eta, seed: job.seed, signal: abort.signal,
+      startStep: job.startStep, startX0: job.startX0,
+      onStep: (done, total) => post({ type: 'progress', id, done, total }),
+    });
+  } catch (e) {
+    if (abort.signal.aborted) {
+      post({ type: 'cancelled', id });
+      return;
+    }
+    throw e;
+  } finally {
+    running = null;
+  }
+  const sampleMs = performance.now() - t0;
+  const t1 = performance.now();
+  const x = denormalize(m, z, B, L);
+  const poses: CrowdPose[] = [];
+  for (let b = 0; b < B; b++) {
+    const xb = x.subarray(b * C * L, (b + 1) * C * L);
+    if (job.loop) {
+      const { pose, cycle } = decodeLoop(m, xb, L);
+      poses.push({ ...pose, cycle });
+    } else {
+      poses.push({ ...decode(m, xb, L), cycle: null });
+    }
+  }
+  const decodeMs = performance.now() - t1;
+  post({ type: 'result', id, poses, timings: { sampleMs, decodeMs, netCalls } },
+    poses.flatMap((q) => [q.trans.buffer, q.rots.buffer]) as ArrayBuffer[]);
+}
+
+function describe(e: unknown): { message: string; problems: string[] } {
+  const problems = (e as { problems?: unknown }).problems;
+  return { message: e instanceof Error ? e.message : String(e), problems: Array.isArray(problems) ? problems.map(String) : [] };
+}
+
+self.onmessage = (ev: MessageEvent<ToCrowdWorker>) => {
+  const msg = ev.data;
+  if (msg.type === 'cancel') {
+    if (running && running.id === msg.id) running.abort.abort();
+    return;
+  }
+  const job = msg.type === 'load' ? load(msg) : generate(msg.id, msg.job);
+  job.catch((e) => post({ type: 'error', id: msg.id, ...describe(e) }));
+};
