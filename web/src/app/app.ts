@@ -224,7 +224,8 @@ export class App {
         `${batch} variations x ${frames} frames x ${m.features.num_channels} channels = ${(values / 1e6).toFixed(1)} million values per step, ` +
         `more than the ${MAX_VALUES / 1e6} million this page works with: ask for at most ${most} variations of this length, or shorter ones`]);
     }
-    return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed };
+    const loop = $<HTMLInputElement>('loop').checked;
+    return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop };
   }
 
   async generate(): Promise<void> {

@@ -20,6 +20,9 @@ export interface GenerateParams {
   eta: number;
   /** User seed (uint32); variation b uses sampleSeed(seed, b) as in shared/DIFFUSION.md. */
   seed: number;
+  /** Seamless loop: the network sees time as a circle (web/src/crowd/loop.ts), so the last frame
+   *  flows into the first. */
+  loop?: boolean;
 }
 
 export type ToWorker =

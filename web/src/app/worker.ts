@@ -15,6 +15,7 @@ import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
 import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
 import type * as OrtTypes from 'onnxruntime-web';
 import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample } from '../core/index';
+import { loopNet, loopPad } from '../crowd/loop';
 import type { Manifest } from '../core/index';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
 
@@ -121,7 +122,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const t0 = performance.now();
   let z: Float32Array;
   try {
-    z = await sample(net, makeDiffusion(m.diffusion), C, {
+    z = await sample(p.loop ? loopNet(net, loopPad(m)) : net, makeDiffusion(m.diffusion), C, {
       batch: p.batch, frames: p.frames, steps: p.steps, mode: p.mode, eta: p.eta, seed: p.seed, signal: abort.signal,
       onStep: (done: number, total: number) => {
         run.done = done;
