@@ -1,0 +1,66 @@
+"""trainer/model.py: shapes for any length, the receptive field, the timestep input."""
+import dataclasses
+
+import pytest
+import torch
+
+from trainer.config import TrainConfig
+from trainer.model import Denoiser, count_parameters, min_frames, receptive_field, timestep_embedding
+
+SMALL = TrainConfig(depth=3, width=16, kernel=5, time_dim=16)
+
+
+@pytest.mark.parametrize("T", [1, 2, 17, 64, 301])
+def test_output_has_the_input_shape_for_any_length(T):
+    torch.manual_seed(0)
+    net = Denoiser(11, SMALL).eval()
+    x = torch.randn(3, 11, T)
+    y = net(x, torch.tensor([0.0, 10.0, 999.0]))
+    assert y.shape == x.shape and torch.isfinite(y).all()
+
+
+@pytest.mark.parametrize("depth,kernel", [(3, 5), (6, 7), (2, 3), (4, 1)])
+def test_receptive_field_is_the_span_of_the_gradient_of_one_output_frame(depth, kernel):
+    cfg = dataclasses.replace(SMALL, depth=depth, kernel=kernel)
+    torch.manual_seed(1)
+    net = Denoiser(5, cfg).double().eval()
+    L, mid = 101, 50
+    x = torch.randn(1, 5, L, dtype=torch.float64, requires_grad=True)
+    net(x, torch.tensor([300.0], dtype=torch.float64))[0, :, mid].sum().backward()
+    nz = torch.nonzero(x.grad.abs().sum(dim=1)[0] > 0).flatten()
+    span = int(nz.max() - nz.min() + 1)
+    assert span == receptive_field(cfg) == depth * (kernel - 1) + 1
+    assert int(nz.min()) == mid - (span - 1) // 2  # centred
+
+
+def test_output_depends_on_the_timestep_and_the_parameters_count():
+    torch.manual_seed(0)
+    net = Denoiser(7, SMALL).eval()
+    x = torch.randn(2, 7, 20)
+    a, b = net(x, torch.tensor([5.0, 5.0])), net(x, torch.tensor([5.0, 900.0]))
+    assert torch.allclose(a[0], b[0]) and not torch.allclose(a[1], b[1], atol=1e-4)
+    assert count_parameters(net) == sum(p.numel() for p in net.parameters()) > 0
+    wide = Denoiser(7, dataclasses.replace(SMALL, width=32))
+    assert count_parameters(wide) > count_parameters(net)
+
+
+def test_auto_kernel_follows_the_clip_length():
+    cfg = TrainConfig()  # kernel 0: auto
+    assert cfg.resolved(384).kernel == 15 and receptive_field(cfg.resolved(384)) == 85  # 0.22 * 384 = 84.5
+    assert cfg.resolved(90).kernel == 5 and cfg.resolved(3).kernel == 3
+    assert dataclasses.replace(cfg, kernel=7).resolved(384).kernel == 7
+    for F in (10, 50, 200, 1000):
+        rf = receptive_field(cfg.resolved(F))
+        assert abs(rf - 0.22 * F) <= cfg.depth or cfg.resolved(F).kernel == 3
+    with pytest.raises(ValueError, match="auto"):
+        Denoiser(5, cfg)
+
+
+def test_min_frames_and_timestep_embedding():
+    cfg = TrainConfig(kernel=7)
+    assert min_frames(cfg) == receptive_field(cfg) // 2 + 1 == 19
+    assert min_frames(dataclasses.replace(SMALL, kernel=1)) == 2
+    e = timestep_embedding(torch.tensor([0.0, 1.0]), 8)
+    assert e.shape == (2, 8)
+    assert torch.allclose(e[0], torch.tensor([1.0] * 4 + [0.0] * 4))
+    assert torch.allclose(e[1, 0], torch.cos(torch.tensor(1.0)))

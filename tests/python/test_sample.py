@@ -1,0 +1,99 @@
+"""trainer/sample.py: the sample command and generate() on a tiny trained model."""
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trainer.__main__ import main
+from trainer.bvh import read_bvh, save_bvh
+from trainer.config import TrainConfig
+from trainer.errors import UserError
+from trainer.manifest import load_model_dir
+from trainer.rng import batch_noise
+from trainer.sample import generate, sample_features
+from trainer.train import Trainer, load_clip, write_model_dir
+from trainer.vectors import small_motion
+
+ROOT = Path(__file__).resolve().parents[2]
+CFG = TrainConfig(width=16, depth=2, kernel=3, time_dim=16, batch=8, max_steps=30)
+
+
+@pytest.fixture(scope="module")
+def model_dir(tmp_path_factory) -> Path:
+    tmp = tmp_path_factory.mktemp("model")
+    save_bvh(small_motion(60), tmp / "walker.bvh")
+    tr = Trainer(CFG, load_clip(str(tmp / "walker.bvh"), CFG, 3))
+    tr.fit(progress=False)
+    write_model_dir(tmp / "walker", tr)
+    return tmp / "walker"
+
+
+def test_sample_command_writes_bvh_with_the_training_hierarchy(model_dir, tmp_path):
+    out = tmp_path / "out"
+    assert main(["sample", str(model_dir), "--n", "3", "--seconds", "1.5", "--steps", "8", "--seed", "4",
+                 "--out", str(out)]) == 0
+    files = sorted(out.glob("*.bvh"))
+    assert [f.name for f in files] == ["sample_00.bvh", "sample_01.bvh", "sample_02.bvh"]
+    clip = read_bvh(str(model_dir / "clip.bvh"))
+    header = (model_dir / "clip.bvh").read_text().split("MOTION")[0]
+    for f in files:
+        m = read_bvh(str(f))
+        assert f.read_text().split("MOTION")[0] == header
+        assert m.num_frames == 45 and m.frame_time == pytest.approx(clip.frame_time)
+        assert np.all(np.isfinite(m.data))
+
+
+def test_generate_is_seeded_and_sample_b_does_not_depend_on_n(model_dir):
+    a = generate(model_dir, 2, frames=20, steps=6, seed=11, progress=False)
+    b = generate(model_dir, 3, frames=20, steps=6, seed=11, progress=False)
+    c = generate(model_dir, 1, frames=20, steps=6, seed=12, progress=False)
+    np.testing.assert_allclose(a[0].data, b[0].data, atol=1e-6)
+    np.testing.assert_allclose(a[1].data, b[1].data, atol=1e-6)
+    assert not np.allclose(a[0].data, a[1].data, atol=1e-3)
+    assert not np.allclose(a[0].data, c[0].data, atol=1e-3)
+    # default length: the training clip's; start at the origin (planar)
+    d = generate(model_dir, 1, steps=4, progress=False)[0]
+    assert d.num_frames == 60
+    assert d.data[0, 0] == pytest.approx(0.0, abs=1e-9) and d.data[0, 2] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_noise_comes_from_the_shared_rng(model_dir):
+    manifest, _ = load_model_dir(model_dir)
+    C = manifest["features"]["num_channels"]
+    seen = []
+
+    def net(x, t):
+        seen.append((x.copy(), t.copy()))
+        return np.zeros_like(x)
+
+    z = sample_features(manifest, net, 2, 10, steps=3, seed=5)
+    np.testing.assert_array_equal(seen[0][0], batch_noise(5, 0, 2, C, 10).astype(np.float32))
+    assert [float(t[0]) for _, t in seen] == [999.0, 500.0, 0.0]
+    np.testing.assert_array_equal(z, 0.0)  # eta = 0: the last step returns the net's x0
+    seen.clear()
+    sample_features(manifest, net, 1, 10, steps=3, seed=5, eta=1.0)
+    assert len(seen) == 3
+
+
+def test_ancestral_mode_and_length_checks(model_dir, tmp_path):
+    manifest, _ = load_model_dir(model_dir)
+    anc = generate(model_dir, 1, frames=8, seed=3, mode="ancestral", progress=False)[0]
+    ddim = generate(model_dir, 1, frames=8, seed=3, steps=10, progress=False)[0]
+    assert anc.num_frames == 8 and np.all(np.isfinite(anc.data))
+    assert not np.allclose(anc.data, ddim.data, atol=1e-3)
+    with pytest.raises(UserError, match="at least 3"):
+        generate(model_dir, 1, frames=2, progress=False)
+    with pytest.raises(UserError, match="no manifest.json"):
+        generate(tmp_path, 1, progress=False)
+
+
+def test_sampling_never_imports_torch(model_dir):
+    code = ("import sys; from trainer.sample import generate; "
+            f"generate({str(model_dir)!r}, 1, frames=12, steps=3, progress=False); "
+            "assert 'torch' not in sys.modules, 'torch was imported'")
+    r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

@@ -1,0 +1,140 @@
+"""The denoiser: a ConvNeXt over TIME that predicts the clean motion x0 from a noised x_t and t.
+
+In the style of SinFusion's NextNet, but 1-D: the motion's feature channels are the conv
+channels and the convolutions run along the frames. Every block is
+
+    h -> replicate-pad -> depthwise conv over time (kernel k) -> + timestep embedding
+      -> LayerNorm over channels (per frame) -> pointwise W -> e*W -> GELU -> e*W -> W -> * gamma -> + h
+
+The normalisation is per frame (over channels only), never over time, so one output frame
+depends on exactly `receptive_field(cfg) = depth * (kernel - 1) + 1` input frames: a single
+example model gets its diversity from a receptive field much shorter than the clip.
+
+Padding: "replicate" (ONNX Pad mode "edge"). Zero padding would show the network the mean pose
+(0 in normalised space) past the ends, a pose that never occurs and which the model then learns
+to blend into at the boundaries; reflect padding plays time backwards (feet sliding backwards)
+and needs T > pad. Replicate holds the first/last pose, is defined for any T >= 1, and keeps the
+output length equal to the input length.
+
+Output parametrisation: by default the head predicts x0 directly. cfg.skip = True instead uses
+x0 = sqrt(ab_t) x_t + sqrt(1 - ab_t) F(x_t, t) (v-prediction written as x0; ab_t looked up from the
+schedule inside the graph). It is off by default because it trains worse here: F then has to
+carry the noise itself through the W-wide body, and C > W for most skeletons (crab: C = 340,
+W = 96; after ~560 steps x0 MSE 0.157 with skip vs 0.066 without). Direct x0 prediction through
+the bottleneck projects every output onto the low-dimensional motion the clip spans.
+
+Shapes: x (B, C, T) float32 normalised features, t (B,) float32 step index 0..T_steps-1 (not
+scaled) -> x0 (B, C, T).
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from .config import TrainConfig
+
+
+def receptive_field(cfg: TrainConfig) -> int:
+    """Input frames one output frame depends on (stem and head are pointwise); cfg resolved."""
+    if cfg.kernel < 1:
+        raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames) first")
+    return cfg.depth * (cfg.kernel - 1) + 1
+
+
+def min_frames(cfg: TrainConfig) -> int:
+    """Shortest motion the model may be asked for (and the shortest clip it trains on): a frame
+    must see at least one full side of its receptive field of real frames, else every output is
+    mostly padding and the model has nothing to vary."""
+    return max(2, receptive_field(cfg) // 2 + 1)
+
+
+def timestep_embedding(t: torch.Tensor, dim: int, max_period: float = 10000.0) -> torch.Tensor:
+    """(B,) float step index -> (B, dim) sinusoidal embedding [cos(t f_i), sin(t f_i)]."""
+    half = dim // 2
+    dtype = t.dtype if t.is_floating_point() else torch.float32
+    freqs = torch.exp(torch.arange(half, dtype=dtype, device=t.device) * (-math.log(max_period) / half))
+    args = t[:, None].to(dtype) * freqs[None]
+    return torch.cat([torch.cos(args), torch.sin(args)], dim=1)
+
+
+class ChannelNorm(nn.Module):
+    """LayerNorm over the channel axis of (B, W, T), independently per frame. Written out (mean,
+    variance, sqrt, div) so the ONNX graph uses only ReduceMean/Sub/Mul/Sqrt/Div."""
+
+    def __init__(self, width: int, eps: float = 1e-5):
+        super().__init__()
+        self.weight = nn.Parameter(torch.ones(width, 1))
+        self.bias = nn.Parameter(torch.zeros(width, 1))
+        self.eps = eps
+
+    def forward(self, h: torch.Tensor) -> torch.Tensor:
+        mu = h.mean(dim=1, keepdim=True)
+        d = h - mu
+        var = (d * d).mean(dim=1, keepdim=True)
+        return d / torch.sqrt(var + self.eps) * self.weight + self.bias
+
+
+class Block(nn.Module):
+    """One ConvNeXt block over time, (B, W, T) + embedding (B, E) -> (B, W, T)."""
+
+    def __init__(self, width: int, kernel: int, expansion: int, emb_dim: int):
+        super().__init__()
+        self.pad = (kernel - 1) // 2
+        self.dwconv = nn.Conv1d(width, width, kernel, groups=width)
+        self.temb = nn.Linear(emb_dim, width)
+        self.norm = ChannelNorm(width)
+        self.pw1 = nn.Conv1d(width, expansion * width, 1)
+        self.pw2 = nn.Conv1d(expansion * width, width, 1)
+        self.gamma = nn.Parameter(torch.full((width, 1), 0.1))
+
+    def forward(self, h: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
+        y = F.pad(h, (self.pad, self.pad), mode="replicate") if self.pad else h
+        y = self.dwconv(y) + self.temb(emb)[:, :, None]
+        y = self.pw2(F.gelu(self.pw1(self.norm(y))))
+        return h + self.gamma * y
+
+
+class Denoiser(nn.Module):
+    """x0 = net(x_t, t). channels: C, the feature count; the rest comes from cfg (depth, width,
+    kernel, expansion, time_dim, skip). alphas_cumprod: (T,) the schedule's, needed when cfg.skip
+    (default: trainer.diffusion.Diffusion(cfg.schedule, cfg.timesteps))."""
+
+    def __init__(self, channels: int, cfg: TrainConfig, alphas_cumprod=None):
+        super().__init__()
+        if cfg.kernel < 1:
+            raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames) first")
+        self.channels = channels
+        self.skip = cfg.skip
+        if cfg.skip:
+            if alphas_cumprod is None:
+                from .diffusion import Diffusion
+
+                alphas_cumprod = Diffusion(cfg.schedule, cfg.timesteps).alphas_cumprod
+            ab = torch.as_tensor(alphas_cumprod, dtype=torch.float64)
+            self.register_buffer("sqrt_ab", ab.sqrt().float(), persistent=False)
+            self.register_buffer("sqrt_1mab", (1 - ab).sqrt().float(), persistent=False)
+        self.time_dim = cfg.time_dim
+        emb = 4 * cfg.time_dim
+        self.time_mlp = nn.Sequential(nn.Linear(cfg.time_dim, emb), nn.GELU(), nn.Linear(emb, emb))
+        self.stem = nn.Conv1d(channels, cfg.width, 1)
+        self.blocks = nn.ModuleList(Block(cfg.width, cfg.kernel, cfg.expansion, emb) for _ in range(cfg.depth))
+        self.head_norm = ChannelNorm(cfg.width)
+        self.head = nn.Conv1d(cfg.width, channels, 1)
+
+    def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        emb = self.time_mlp(timestep_embedding(t, self.time_dim))
+        h = self.stem(x)
+        for block in self.blocks:
+            h = block(h, emb)
+        out = self.head(self.head_norm(h))
+        if not self.skip:
+            return out
+        i = t.long().clamp(0, self.sqrt_ab.shape[0] - 1)
+        return self.sqrt_ab[i].view(-1, 1, 1) * x + self.sqrt_1mab[i].view(-1, 1, 1) * out
+
+
+def count_parameters(net: nn.Module) -> int:
+    return int(sum(p.numel() for p in net.parameters()))

@@ -1,0 +1,107 @@
+"""The sample command and generate(): exported model folder -> new BVH motions.
+
+    python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E]
+                                 [--mode ddim|ancestral] [--at-clip-start] --out OUTDIR
+
+numpy + onnxruntime only (no torch), so it is exactly what the browser does: noise from
+trainer.rng (shared/DIFFUSION.md), the sampler of trainer.diffusion, denormalise with the
+manifest's stats, decode the features, write BVH with the training clip's hierarchy and frame
+rate. Sample b of seed S is the same motion however many samples are asked for.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from .diffusion import Diffusion
+from .errors import UserError
+from .features import FeatureSpec, decode
+from .manifest import load_model_dir
+from .motion import Motion, Skeleton, from_local_transforms
+from .rng import batch_noise
+
+
+class OnnxNet:
+    """net(x (B, C, L) float32, t (B,) float32) -> x0 (B, C, L) float32 on onnxruntime CPU.
+    threads: intra-op threads (0 = onnxruntime's default, one per core)."""
+
+    def __init__(self, onnx_path: str | Path, threads: int = 1):
+        import onnxruntime as ort
+
+        opts = ort.SessionOptions()
+        if threads:
+            opts.intra_op_num_threads = threads
+        self.session = ort.InferenceSession(str(onnx_path), sess_options=opts, providers=["CPUExecutionProvider"])
+
+    def __call__(self, x: np.ndarray, t: np.ndarray) -> np.ndarray:
+        return self.session.run(["x0"], {"x": np.ascontiguousarray(x, dtype=np.float32),
+                                         "t": np.ascontiguousarray(t, dtype=np.float32)})[0]
+
+
+def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
+                    mode: str = "ddim", progress: bool = False, callback=None) -> np.ndarray:
+    """Normalised features (n, C, frames) float64 of samples 0..n-1 of `seed`."""
+    C = manifest["features"]["num_channels"]
+    lo = manifest["model"]["min_frames"]
+    if frames < lo:
+        raise UserError(f"asked for {frames} frames; this model needs at least {lo} (model.min_frames)")
+    if mode not in ("ddim", "ancestral"):
+        raise UserError(f"--mode: expected ddim or ancestral, got {mode!r}")
+    diff = Diffusion.from_json(manifest["diffusion"])
+    noise_fn = lambda k: batch_noise(seed, k, n, C, frames)  # noqa: E731
+    if mode == "ancestral":
+        return diff.p_sample_loop(net, noise_fn, progress=progress, callback=callback)
+    return diff.ddim_sample(net, noise_fn, steps=steps, eta=eta, progress=progress, callback=callback)
+
+
+def to_motion(manifest: dict, z: np.ndarray, start: dict | None = None) -> Motion:
+    """One sample's normalised features (C, L) -> Motion at the training frame rate. start:
+    {"position", "yaw"} of frame 0 (default: the origin, yaw 0)."""
+    spec = FeatureSpec.from_json(manifest["features"])
+    skel = Skeleton.from_json(manifest["skeleton"])
+    norm = manifest["normalization"]
+    x = z * np.asarray(norm["std"])[:, None] + np.asarray(norm["mean"])[:, None]
+    trans, rots = decode(x, spec, skel, start)
+    return from_local_transforms(skel, trans, rots, manifest["frame_time"])
+
+
+def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed: int = 0, eta: float = 0.0,
+             mode: str = "ddim", progress: bool = True, start: dict | None = None) -> list[Motion]:
+    """n new motions from the model folder; frames defaults to the training clip's length."""
+    manifest, onnx_path = load_model_dir(model_dir)
+    frames = int(frames or manifest["training"]["clip_frames"])
+    z = sample_features(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress)
+    return [to_motion(manifest, z[b], start) for b in range(n)]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model_dir", help="model folder (manifest.json + model.onnx)")
+    p.add_argument("--n", type=int, default=5, help="number of motions")
+    p.add_argument("--seconds", type=float, default=None, help="length (default: the training clip's)")
+    p.add_argument("--steps", type=int, default=50, help="DDIM steps (ddim mode)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--eta", type=float, default=0.0, help="DDIM eta: 0 deterministic, 1 ancestral-like")
+    p.add_argument("--mode", choices=["ddim", "ancestral"], default="ddim",
+                   help="ddim: respaced over --steps; ancestral: all T posterior steps")
+    p.add_argument("--at-clip-start", action="store_true", help="start where the training clip starts (default: origin, yaw 0)")
+    p.add_argument("--out", required=True, help="folder for sample_00.bvh ...")
+
+
+def run(args: argparse.Namespace) -> int:
+    from .bvh import save_bvh
+
+    if args.n < 1 or args.steps < 1:
+        raise UserError("--n and --steps must be at least 1")
+    manifest, _ = load_model_dir(args.model_dir)
+    frames = None
+    if args.seconds is not None:
+        frames = max(1, int(round(args.seconds / manifest["frame_time"])))
+    start = manifest["start"] if args.at_clip_start else None
+    motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start)
+    out = Path(args.out)
+    for b, m in enumerate(motions):
+        save_bvh(m, out / f"sample_{b:02d}.bvh")
+    print(f"wrote {len(motions)} BVH files of {motions[0].num_frames} frames to {out}")
+    return 0

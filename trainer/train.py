@@ -1,0 +1,427 @@
+"""The train command: one BVH clip in, DIR/{model.onnx, manifest.json, clip.bvh, clip.f32} out.
+
+    python -m trainer train INPUT.bvh --out DIR [--minutes M] [--seed S] [--fps N] [--resume]
+                                      [--device auto|cpu|cuda] [any TrainConfig field as a flag]
+
+Steps: read the BVH; resample to cfg.fps when the clip is faster; features (trainer.features);
+normalise per channel; train the x0-predicting Denoiser on random temporal crops (Adam, warm-up
+then cosine decay, EMA, gradient clipping) until the time budget or cfg.max_steps; export the
+EMA weights. DIR/checkpoint.pt is written atomically every cfg.checkpoint_minutes, at the end and
+on Ctrl-C (which then exports what it has). --resume continues from it; --minutes is the total
+budget across runs. The same seed and max_steps give the same weights; a run bounded only by
+--minutes is not bit-reproducible, because its learning-rate schedule follows the clock.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import io
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .config import TrainConfig, add_config_arguments, config_from_args
+from .errors import UserError
+from .features import FORWARD0, FeatureSpec, encode, make_spec
+from .motion import Motion
+
+CHECKPOINT = "checkpoint.pt"
+
+
+# --------------------------------------------------------------------------- data
+@dataclass
+class Clip:
+    """The training clip at training fps and its features. x: (C, F) float64 raw features,
+    z: (C, F) float32 normalised, mean/std: (C,)."""
+
+    source: str
+    motion: Motion
+    source_frame_time: float
+    spec: FeatureSpec
+    x: np.ndarray
+    z: np.ndarray
+    mean: np.ndarray
+    std: np.ndarray
+    start: dict
+
+
+def normalization(x: np.ndarray, spec: FeatureSpec, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per-channel mean and std over the clip, (C,) each. A channel's std is floored at `floor`
+    times the largest std among channels of its slice kind (so a joint that hardly moves is not
+    blown up into noise); a channel that never changes gets std 1."""
+    mean, std = x.mean(axis=1), x.std(axis=1)
+    out = std.copy()
+    for kind in {s.kind for s in spec.slices}:
+        idx = np.concatenate([np.arange(s.offset, s.offset + s.size) for s in spec.of_kind(kind)])
+        out[idx] = np.maximum(std[idx], floor * std[idx].max())
+    out[(std == 0) | (out < 1e-8)] = 1.0
+    return mean, out
+
+
+def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Clip:
+    """Read, resample and encode; UserError (writing nothing) when the clip cannot be trained on.
+    min_frames: default, that of the network cfg gives for this clip (trainer.model.min_frames)."""
+    from .bvh import read_bvh
+    from .model import min_frames as net_min_frames
+
+    if not os.path.isfile(path):
+        raise UserError(f"{path}: no such file")
+    motion = read_bvh(path)
+    source_ft = motion.frame_time
+    if motion.fps > cfg.fps * 1.01:  # 30.0003 fps (Frame Time 0.033333) is 30
+        from .resample import resample
+
+        motion = resample(motion, cfg.fps)
+    F = motion.num_frames
+    if min_frames is None:
+        min_frames = net_min_frames(cfg.resolved(F))
+    if F < min_frames:
+        raise UserError(f"{path}: the clip has {F} frames at {motion.fps:.4g} fps; this network needs at least "
+                        f"{min_frames} (use a smaller --depth or --kernel)")
+    if F < 2 or np.all(motion.data.max(axis=0) - motion.data.min(axis=0) == 0):
+        raise UserError(f"{path}: no motion to learn: every channel is constant over all {F} frames")
+    spec = make_spec(motion, cfg.representation, cfg.root_encoding, cfg.up_axis, cfg.contacts)
+    x, start = encode(motion, spec)
+    mean, std = normalization(x, spec, cfg.std_floor)
+    z = ((x - mean[:, None]) / std[:, None]).astype(np.float32)
+    return Clip(path, motion, source_ft, spec, x, z, mean, std, start)
+
+
+def crop_length(cfg: TrainConfig, clip_frames: int) -> int:
+    """cfg.crop_frames, or 1.5 receptive fields (at least 64); never more than the clip."""
+    from .model import receptive_field
+
+    n = cfg.crop_frames or max(64, int(1.5 * receptive_field(cfg.resolved(clip_frames))))
+    return max(2, min(n, clip_frames))
+
+
+# --------------------------------------------------------------------------- losses
+class Losses:
+    """x0 MSE plus the optional velocity, FK and foot-contact terms (TrainConfig weights).
+
+    FK positions are root-relative (the root at the origin, turned by the root_rotation channels:
+    the tilt without heading for root_encoding "heading"), computed in torch from the
+    denormalised 6D features and divided by the rest size. The contact term
+    penalises, where the clip's contact channel is 1, the planar speed of that joint: its
+    root-relative displacement plus the root's planar displacement (both in the heading frame)."""
+
+    def __init__(self, cfg: TrainConfig, clip: Clip, device):
+        import torch
+
+        self.cfg, self.spec = cfg, clip.spec
+        self.mean = torch.tensor(clip.mean, dtype=torch.float32, device=device)[None, :, None]
+        self.std = torch.tensor(clip.std, dtype=torch.float32, device=device)[None, :, None]
+        if (cfg.fk_loss or cfg.contact_loss) and clip.spec.representation != "6d":
+            raise UserError("config fk_loss/contact_loss: need representation 6d")
+        skel = clip.motion.skeleton
+        self.parents = [int(p) for p in skel.parents]
+        offs = np.broadcast_to(skel.offsets, (1, skel.num_joints, 3)).copy()
+        for j, a, v in clip.spec.static_positions:
+            offs[0, int(j), int(a)] = v
+        self.offsets = torch.tensor(offs, dtype=torch.float32, device=device)
+        self.scale = 1.0 / skel.rest_size()
+        self.up = clip.spec.up_axis
+
+    def __call__(self, pred, x0, weight=None):
+        """pred, x0: (B, C, L); weight: (B,) per-crop weight of the x0 term (None: 1)."""
+        import torch.nn.functional as F
+
+        if weight is None:
+            loss = F.mse_loss(pred, x0)
+        else:
+            loss = (((pred - x0) ** 2).mean(dim=(1, 2)) * weight).mean()
+        parts = {"x0": loss}
+        if self.cfg.velocity_loss:
+            parts["velocity"] = F.mse_loss(pred.diff(dim=2), x0.diff(dim=2))
+            loss = loss + self.cfg.velocity_loss * parts["velocity"]
+        if self.cfg.fk_loss or self.cfg.contact_loss:
+            p_pos, g_pos = self.positions(pred), self.positions(x0)
+            if self.cfg.fk_loss:
+                parts["fk"] = F.mse_loss(p_pos, g_pos)
+                loss = loss + self.cfg.fk_loss * parts["fk"]
+            if self.cfg.contact_loss:
+                parts["contact"] = self.contact(pred, p_pos, x0)
+                loss = loss + self.cfg.contact_loss * parts["contact"]
+        return loss, parts
+
+    def positions(self, z):
+        """(B, C, L) normalised features -> (B, L, J, 3) root-relative joint positions / rest size."""
+        import torch
+
+        x = z * self.std + self.mean
+        B, _, L = x.shape
+        J = len(self.parents)
+        trans = self.offsets.expand(B * L, J, 3).clone()
+        rots = [None] * J
+        for s in self.spec.slices:
+            v = x[:, s.offset:s.offset + s.size].permute(0, 2, 1).reshape(B * L, s.size)
+            if s.kind in ("root_rotation", "rotation"):
+                rots[s.joint] = _sixd_to_matrix(v)
+            elif s.kind == "position":
+                trans[:, s.joint] = v
+        eye = torch.eye(3, device=x.device).expand(B * L, 3, 3)
+        glob, pos = [None] * J, [None] * J
+        for j, p in enumerate(self.parents):
+            R = rots[j] if rots[j] is not None else eye
+            if p < 0:
+                glob[j], pos[j] = R, torch.zeros_like(trans[:, 0])
+            else:
+                glob[j] = glob[p] @ R
+                pos[j] = pos[p] + (glob[p] @ trans[:, j, :, None])[..., 0]
+        return torch.stack(pos, dim=1).reshape(B, L, J, 3) * self.scale
+
+    def contact(self, pred_z, pos, x0_z):
+        import torch
+
+        x = pred_z * self.std + self.mean
+        g = x0_z * self.std + self.mean
+        vel = self.spec.slice("root_velocity")
+        root = x[:, vel.offset:vel.offset + 2, :-1].permute(0, 2, 1) * self.scale  # (B, L-1, 2) side, forward
+        up = np.eye(3)[self.up]
+        fwd = FORWARD0[self.up]
+        axes = torch.tensor(np.stack([np.cross(up, fwd), fwd], axis=1), dtype=x.dtype, device=x.device)  # (3, 2)
+        d = pos.diff(dim=1)  # (B, L-1, J, 3)
+        total = 0.0
+        for s in self.spec.of_kind("contact"):
+            on = (g[:, s.offset, :-1] > 0.5).float()  # (B, L-1)
+            step = d[..., s.joint, :] @ axes + root  # (B, L-1, 2) planar displacement in the heading frame
+            total = total + (on * (step ** 2).sum(-1)).mean()
+        return total / max(1, len(self.spec.of_kind("contact")))
+
+
+def _sixd_to_matrix(d6):
+    """(N, 6) -> (N, 3, 3), Gram-Schmidt, the same as trainer.rotations.sixd_to_matrix."""
+    import torch
+
+    a1, a2 = d6[:, 0:3], d6[:, 3:6]
+    b1 = a1 / a1.norm(dim=1, keepdim=True).clamp_min(1e-8)
+    a2 = a2 - (b1 * a2).sum(dim=1, keepdim=True) * b1
+    b2 = a2 / a2.norm(dim=1, keepdim=True).clamp_min(1e-8)
+    return torch.stack([b1, b2, torch.cross(b1, b2, dim=1)], dim=-1)
+# --------------------------------------------------------------------------- training
+def pick_device(name: str) -> str:
+    import torch
+
+    if name == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if name == "cuda" and not torch.cuda.is_available():
+        raise UserError("--device cuda: no CUDA device is available (use --device auto or cpu)")
+    return name
+
+
+class Trainer:
+    """Network, EMA copy, optimiser and crop/noise generator of one run; step() is one update."""
+
+    def __init__(self, cfg: TrainConfig, clip: Clip, device: str = "cpu"):
+        import copy
+
+        import torch
+
+        from .diffusion import Diffusion
+        from .model import Denoiser
+
+        cfg = cfg.resolved(clip.z.shape[1])
+        self.cfg, self.clip, self.device = cfg, clip, device
+        if cfg.threads and device == "cpu":
+            torch.set_num_threads(cfg.threads)
+        torch.manual_seed(cfg.seed)
+        C, F = clip.z.shape
+        self.diffusion = Diffusion(cfg.schedule, cfg.timesteps)
+        self.net = Denoiser(C, cfg, self.diffusion.alphas_cumprod).to(device)
+        self.ema = copy.deepcopy(self.net).requires_grad_(False)
+        self.opt = torch.optim.AdamW(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        w = np.minimum(1.0 / (1.0 - self.diffusion.alphas_cumprod), max(1.0, cfg.loss_weight_cap))
+        self.loss_weight = torch.tensor(w, dtype=torch.float32, device=device)  # (T,)
+        self.data = torch.tensor(clip.z, device=device)
+        self.L = crop_length(cfg, F)
+        self.losses = Losses(cfg, clip, device)
+        self.step_count, self.elapsed, self.last_loss = 0, 0.0, float("nan")
+
+    def lr_at(self, progress: float) -> float:
+        """Linear warm-up over cfg.warmup_steps, then cosine from lr to lr * lr_final as progress
+        (fraction of the budget used, 0..1) goes to 1."""
+        c = self.cfg
+        warm = min(1.0, (self.step_count + 1) / max(1, c.warmup_steps))
+        decay = c.lr_final + (1 - c.lr_final) * 0.5 * (1 + math.cos(math.pi * min(max(progress, 0.0), 1.0)))
+        return c.lr * warm * decay
+
+    def batch(self):
+        """Random crops x0 (B, C, L), steps t (B,) and noise (B, C, L), from the run's generator."""
+        import torch
+
+        B, (C, F) = self.cfg.batch, self.data.shape
+        starts = torch.randint(0, F - self.L + 1, (B,), generator=self.gen)
+        t = torch.randint(0, self.diffusion.T, (B,), generator=self.gen)
+        noise = torch.randn((B, C, self.L), generator=self.gen).to(self.device)
+        idx = (starts[:, None] + torch.arange(self.L)[None]).to(self.device)
+        x0 = self.data[:, idx].permute(1, 0, 2)
+        return x0, t.to(self.device), noise
+
+    def step(self, progress: float) -> float:
+        """One optimiser step; returns the loss."""
+        import torch
+
+        self.net.train()
+        for g in self.opt.param_groups:
+            g["lr"] = self.lr_at(progress)
+        x0, t, noise = self.batch()
+        x_t = self.diffusion.q_sample(x0, t, noise)
+        weight = self.loss_weight[t] if self.cfg.loss_weight_cap > 1 else None
+        loss, _ = self.losses(self.net(x_t, t.float()), x0, weight)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.cfg.grad_clip:
+            torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.cfg.grad_clip)
+        self.opt.step()
+        self.step_count += 1
+        d = min(self.cfg.ema_decay, (1 + self.step_count) / (10 + self.step_count))
+        with torch.no_grad():
+            for pe, p in zip(self.ema.parameters(), self.net.parameters()):
+                pe.mul_(d).add_(p.detach(), alpha=1 - d)
+        self.last_loss = float(loss.detach())
+        return self.last_loss
+
+    def state_dict(self) -> dict:
+        return {"config": self.cfg.to_json(), "model": self.net.state_dict(), "ema": self.ema.state_dict(),
+                "optimizer": self.opt.state_dict(), "step": self.step_count, "elapsed": self.elapsed,
+                "last_loss": self.last_loss, "generator": self.gen.get_state()}
+
+    def load_state_dict(self, s: dict) -> None:
+        self.net.load_state_dict(s["model"])
+        self.ema.load_state_dict(s["ema"])
+        self.opt.load_state_dict(s["optimizer"])
+        self.step_count, self.elapsed, self.last_loss = s["step"], s["elapsed"], s["last_loss"]
+        self.gen.set_state(s["generator"])
+
+    def save_checkpoint(self, path: Path) -> None:
+        import torch
+
+        from .io_utils import atomic_write_bytes
+
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        atomic_write_bytes(path, buf.getvalue())
+
+    def progress(self) -> float:
+        c = self.cfg
+        if c.max_steps:
+            return self.step_count / c.max_steps
+        return self.elapsed / max(1e-9, c.minutes * 60)
+
+    def done(self) -> bool:
+        c = self.cfg
+        return (c.max_steps and self.step_count >= c.max_steps) or self.elapsed >= c.minutes * 60
+
+    def fit(self, checkpoint: Path | None = None, progress: bool = True) -> None:
+        """Train until cfg.max_steps or the time budget; checkpoint every cfg.checkpoint_minutes."""
+        from tqdm import tqdm
+
+        c = self.cfg
+        by_steps = bool(c.max_steps)
+        total = c.max_steps if by_steps else int(round(c.minutes * 60))
+        bar = tqdm(total=total, initial=self.step_count if by_steps else int(self.elapsed), disable=not progress,
+                   unit="step" if by_steps else "s", dynamic_ncols=True,
+                   bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt}{unit} [{elapsed}<{remaining}{postfix}]")
+        t_last, last_ckpt, s0, e0 = time.monotonic(), self.elapsed, self.step_count, self.elapsed
+        try:
+            while not self.done():
+                loss = self.step(self.progress())
+                now = time.monotonic()
+                self.elapsed += now - t_last
+                t_last = now
+                if self.step_count % 10 == 0 or self.done():
+                    rate = (self.step_count - s0) / max(1e-9, self.elapsed - e0)
+                    bar.set_postfix_str(f"step {self.step_count}, loss {loss:.4f}, {rate:.1f} steps/s", refresh=False)
+                    bar.n = self.step_count if by_steps else min(total, int(self.elapsed))
+                    bar.refresh()
+                if checkpoint and self.elapsed - last_ckpt >= c.checkpoint_minutes * 60:
+                    self.save_checkpoint(checkpoint)
+                    last_ckpt = self.elapsed
+        finally:
+            bar.close()
+
+
+# --------------------------------------------------------------------------- model folder
+def write_model_dir(out: Path, trainer: Trainer) -> dict:
+    """Export the EMA network and write model.onnx, manifest.json, clip.bvh, clip.f32 into `out`
+    (each atomically), then register the folder in web/public/models/index.json when it is there."""
+    from .bvh import save_bvh
+    from .export import export_onnx
+    from .io_utils import atomic_write_bytes, atomic_write_json
+    from .manifest import build_manifest, register_model
+
+    clip, cfg = trainer.clip, trainer.cfg
+    C, F = clip.z.shape
+    onnx_bytes, model = export_onnx(trainer.ema, C, cfg)
+    manifest = build_manifest(
+        name=out.resolve().name, skeleton=clip.motion.skeleton, frame_time=clip.motion.frame_time,
+        source_frame_time=clip.source_frame_time, spec=clip.spec, mean=clip.mean, std=clip.std,
+        start=clip.start, diffusion=trainer.diffusion.describe(), model=model,
+        training={"source_file": os.path.basename(clip.source), "clip_frames": int(F), "config": cfg.to_json(),
+                  "steps": int(trainer.step_count), "seconds": round(float(trainer.elapsed), 3),
+                  "final_loss": float(trainer.last_loss) if math.isfinite(trainer.last_loss) else 0.0,
+                  "crop_frames": int(trainer.L)},
+        sampling={"steps": 50, "eta": 0.0}, clip={"bvh": "clip.bvh", "features": "clip.f32"})
+    atomic_write_bytes(out / "model.onnx", onnx_bytes)
+    atomic_write_bytes(out / "clip.f32", np.ascontiguousarray(clip.z, dtype="<f4").tobytes())
+    save_bvh(clip.motion, out / "clip.bvh")
+    atomic_write_json(out / "manifest.json", manifest)
+    register_model(out, manifest)
+    return manifest
+
+
+# --------------------------------------------------------------------------- command
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", help="the BVH clip to learn from")
+    p.add_argument("--out", required=True, help="model folder to write (model.onnx, manifest.json, clip.bvh, clip.f32)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_config_arguments(p)
+
+
+RESUME_OVERRIDES = ("minutes", "max_steps", "device", "threads", "checkpoint_minutes")
+
+
+def run(args: argparse.Namespace) -> int:
+    import torch
+
+    from .model import count_parameters, receptive_field
+
+    out = Path(args.out)
+    ckpt_path = out / CHECKPOINT
+    cfg = config_from_args(args)
+    state = None
+    if args.resume:
+        if not ckpt_path.is_file():
+            raise UserError(f"{ckpt_path}: --resume needs a checkpoint, there is none")
+        state = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        saved = TrainConfig.from_json(state["config"])
+        over = {k: getattr(args, k) for k in RESUME_OVERRIDES if getattr(args, k, None) is not None}
+        cfg = dataclasses.replace(saved, **over)
+    cfg.validate()
+    device = pick_device(cfg.device)
+    clip = load_clip(args.input, cfg)
+    trainer = Trainer(cfg, clip, device)
+    cfg = trainer.cfg
+    if state is not None:
+        trainer.load_state_dict(state)
+    C, F = clip.z.shape
+    print(f"clip {os.path.basename(args.input)}: {F} frames at {clip.motion.fps:.4g} fps, {C} feature channels; "
+          f"network {count_parameters(trainer.net):,} parameters, receptive field {receptive_field(cfg)} frames, "
+          f"crops of {trainer.L} frames, device {device}")
+    interrupted = False
+    try:
+        trainer.fit(ckpt_path, progress=not args.quiet)
+    except KeyboardInterrupt:
+        interrupted = True
+        print(f"\ninterrupted at step {trainer.step_count}: saving a checkpoint and exporting what it has")
+    trainer.save_checkpoint(ckpt_path)
+    write_model_dir(out, trainer)
+    print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
+          f"({trainer.elapsed / 60:.1f} min), final loss {trainer.last_loss:.4f}")
+    return 130 if interrupted else 0
