@@ -21,6 +21,7 @@ from .features import FeatureSpec, decode
 from .manifest import load_model_dir
 from .motion import Motion, Skeleton, from_local_transforms
 from .rng import batch_noise
+from .smoothing import smooth_time
 
 
 class OnnxNet:
@@ -68,11 +69,17 @@ def to_motion(manifest: dict, z: np.ndarray, start: dict | None = None) -> Motio
 
 
 def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed: int = 0, eta: float = 0.0,
-             mode: str = "ddim", progress: bool = True, start: dict | None = None) -> list[Motion]:
-    """n new motions from the model folder; frames defaults to the training clip's length."""
+             mode: str = "ddim", progress: bool = True, start: dict | None = None,
+             smoothing: float | None = None) -> list[Motion]:
+    """n new motions from the model folder; frames defaults to the training clip's length.
+    smoothing: Gaussian sigma over time in frames (trainer/smoothing.py); None = the manifest's
+    sampling.smoothing (0 when it has none)."""
     manifest, onnx_path = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
     z = sample_features(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress)
+    if smoothing is None:
+        smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
+    z = smooth_time(z, smoothing)
     return [to_motion(manifest, z[b], start) for b in range(n)]
 
 
@@ -85,6 +92,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eta", type=float, default=0.0, help="DDIM eta: 0 deterministic, 1 ancestral-like")
     p.add_argument("--mode", choices=["ddim", "ancestral"], default="ddim",
                    help="ddim: respaced over --steps; ancestral: all T posterior steps")
+    p.add_argument("--smoothing", type=float, default=None,
+                   help="Gaussian sigma over time in frames applied before decoding (default: the manifest's)")
     p.add_argument("--at-clip-start", action="store_true", help="start where the training clip starts (default: origin, yaw 0)")
     p.add_argument("--out", required=True, help="folder for sample_00.bvh ...")
 
@@ -99,7 +108,10 @@ def run(args: argparse.Namespace) -> int:
     if args.seconds is not None:
         frames = max(1, int(round(args.seconds / manifest["frame_time"])))
     start = manifest["start"] if args.at_clip_start else None
-    motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start)
+    if args.smoothing is not None and args.smoothing < 0:
+        raise UserError("--smoothing must be at least 0")
+    motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start,
+                       args.smoothing)
     out = Path(args.out)
     for b, m in enumerate(motions):
         save_bvh(m, out / f"sample_{b:02d}.bvh")

@@ -28,6 +28,7 @@ from .config import TrainConfig, add_config_arguments, config_from_args
 from .errors import UserError
 from .features import FORWARD0, FeatureSpec, encode, make_spec
 from .motion import Motion
+from .smoothing import DEFAULT_SMOOTHING
 
 CHECKPOINT = "checkpoint.pt"
 
@@ -366,7 +367,7 @@ def write_model_dir(out: Path, trainer: Trainer) -> dict:
                   "steps": int(trainer.step_count), "seconds": round(float(trainer.elapsed), 3),
                   "final_loss": float(trainer.last_loss) if math.isfinite(trainer.last_loss) else 0.0,
                   "crop_frames": int(trainer.L)},
-        sampling={"steps": 50, "eta": 0.0}, clip={"bvh": "clip.bvh", "features": "clip.f32"})
+        sampling={"steps": 50, "eta": 0.0, "smoothing": DEFAULT_SMOOTHING}, clip={"bvh": "clip.bvh", "features": "clip.f32"})
     atomic_write_bytes(out / "model.onnx", onnx_bytes)
     atomic_write_bytes(out / "clip.f32", np.ascontiguousarray(clip.z, dtype="<f4").tobytes())
     save_bvh(clip.motion, out / "clip.bvh")

@@ -130,13 +130,25 @@ def feature_vectors() -> dict:
     return out
 
 
+def smoothing_vectors() -> dict:
+    """trainer/smoothing.py on a short random signal, edge and circular, a few sigmas."""
+    from .smoothing import gaussian_weights, smooth_time
+
+    z = np.random.default_rng(1).normal(size=(2, 3, 9))
+    cases = []
+    for sigma in (0.5, 1.0, 2.5):
+        cases.append({"sigma": sigma, "weights": _r(gaussian_weights(sigma)),
+                      "edge": _r(smooth_time(z, sigma)), "circular": _r(smooth_time(z, sigma, circular=True))})
+    return {"z": _r(z), "shape": list(z.shape), "cases": cases}
+
+
 def write_all(out_dir: Path = VECTORS_DIR, sampler: bool = True) -> list[Path]:
     """Write every vector file into out_dir; returns their paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []
     for name, make in [("rotations.json", rotation_vectors), ("fk.json", fk_vectors),
-                       ("features.json", feature_vectors)]:
+                       ("features.json", feature_vectors), ("smoothing.json", smoothing_vectors)]:
         atomic_write_json(out_dir / name, make(), indent=None)
         files.append(out_dir / name)
     if sampler:

@@ -14,7 +14,7 @@
 import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
 import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
 import type * as OrtTypes from 'onnxruntime-web';
-import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample } from '../core/index';
+import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
 import { loopNet, loopPad } from '../crowd/loop';
 import type { Manifest } from '../core/index';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
@@ -146,7 +146,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const sampleMs = performance.now() - t0;
   const t1 = performance.now();
   const L = p.frames;
-  const x = denormalize(m, z, p.batch, L);
+  const x = denormalize(m, smoothTime(z, L, m.sampling?.smoothing ?? 0, p.loop ?? false), p.batch, L);
   const poses: PoseData[] = [];
   for (let b = 0; b < p.batch; b++) {
     const pose = decode(m, x.subarray(b * C * L, (b + 1) * C * L), L);

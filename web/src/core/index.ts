@@ -13,3 +13,4 @@ export * from './fk';
 export * from './bvh';
 export * from './bvhWriter';
 export * from './motion';
+export * from './smoothing';

@@ -97,7 +97,7 @@ export interface Manifest {
     final_loss?: number;
     [key: string]: unknown;
   };
-  sampling?: { steps?: number; eta?: number };
+  sampling?: { steps?: number; eta?: number; smoothing?: number };
   /** The training clip as the model saw it: its BVH and its normalized (C, clip_frames) float32 features. */
   clip?: { bvh: string; features: string };
 }

@@ -13,7 +13,7 @@
 import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
 import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
 import type * as OrtTypes from 'onnxruntime-web';
-import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample } from '../core/index';
+import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
 import type { Diffusion, Manifest, Net } from '../core/index';
 import { decodeLoop, loopNet, loopPad } from './loop';
 import type { CrowdJob, CrowdPose, FromCrowdWorker, ToCrowdWorker } from './protocol';
@@ -125,7 +125,7 @@ async function generate(id: number, job: CrowdJob): Promise<void> {
   }
   const sampleMs = performance.now() - t0;
   const t1 = performance.now();
-  const x = denormalize(m, z, B, L);
+  const x = denormalize(m, smoothTime(z, L, m.sampling?.smoothing ?? 0, job.loop), B, L);
   const poses: CrowdPose[] = [];
   for (let b = 0; b < B; b++) {
     const xb = x.subarray(b * C * L, (b + 1) * C * L);
