@@ -21,7 +21,7 @@ describe('smoothTime', () => {
     expect(maxAbsDiff(smoothTime(constant, L, 1.5), Array.from(constant))).toBeLessThan(1e-6);
     const wave = new Float64Array(L).map((_, i) => Math.sin((2 * Math.PI * i) / L) + 1);
     const s = smoothTime(wave, L, 1, true);
-    const mean = (a: ArrayLike<number>) => Array.prototype.reduce.call(a, (p: number, v: number) => p + v, 0) as number / a.length;
+    const mean = (a: ArrayLike<number>) => Array.from(a).reduce((p, v) => p + v, 0) / a.length;
     expect(Math.abs(mean(s) - mean(wave))).toBeLessThan(1e-12);
     expect(Math.max(...s)).toBeLessThan(Math.max(...wave));
     expect(Array.from(smoothTime(wave, L, 0))).toEqual(Array.from(wave));
