@@ -2,21 +2,17 @@
  * The sampling worker: owns the ONNX Runtime session and runs the whole diffusion loop off the
  * main thread, so the page never freezes.
  *
- * onnxruntime-web is imported dynamically from here, never from the page's entry chunk, and in
- * its "extern wasm" build (vite.config.ts aliases it) with explicit file URLs: ORT's own
- * thread workers then load the standalone ort-wasm-simd-threaded.mjs, not a Vite chunk (a Vite
- * chunk with preload code throws inside a worker and InferenceSession.create hangs forever).
+ * onnxruntime-web is loaded through ./ortRuntime.ts, which keeps it out of every entry chunk.
  *
  * Cancel: the loop yields to the event loop once per step (a MessageChannel round trip, not a
  * clamped setTimeout), so a 'cancel' message is seen within one step.
  */
 /// <reference lib="webworker" />
-import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
-import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
 import type * as OrtTypes from 'onnxruntime-web';
-import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
+import { decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
 import { loopNet, loopPad } from '../crowd/loop';
 import type { Manifest } from '../core/index';
+import { loadOrt, openSession, yieldToEvents } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -34,47 +30,11 @@ function post(msg: FromWorker, transfer: Transferable[] = []): void {
   self.postMessage(msg, transfer);
 }
 
-/** One macrotask turn: lets queued 'cancel' messages run between diffusion steps. */
-const channel = new MessageChannel();
-const waiting: (() => void)[] = [];
-channel.port1.onmessage = () => waiting.shift()?.();
-function yieldToEvents(): Promise<void> {
-  return new Promise((resolve) => {
-    waiting.push(resolve);
-    channel.port2.postMessage(0);
-  });
-}
-
-async function loadOrt(threads: number): Promise<typeof OrtTypes> {
-  if (!ort) {
-    ort = await import('onnxruntime-web/wasm');
-    ort.env.wasm.wasmPaths = {
-      mjs: new URL(ortWasmMjsUrl, self.location.href).href,
-      wasm: new URL(ortWasmUrl, self.location.href).href,
-    };
-    ort.env.wasm.numThreads = self.crossOriginIsolated ? threads : 1;
-  }
-  return ort;
-}
-
-/** Every input's dims (numbers or symbolic names), or undefined when ORT does not tell them all. */
-function tensorShapes(meta: readonly OrtTypes.InferenceSession.ValueMetadata[] | undefined): (number | string)[][] | undefined {
-  if (!meta || !meta.every((m) => m.isTensor)) return undefined;
-  return meta.map((m) => [...(m as OrtTypes.InferenceSession.TensorValueMetadata).shape]);
-}
-
 async function load(msg: Extract<ToWorker, { type: 'load' }>): Promise<void> {
   const m = parseManifest(msg.manifest, msg.source);
   const rt = await loadOrt(msg.threads);
-  const t0 = performance.now();
-  let s: OrtTypes.InferenceSession;
-  try {
-    s = await rt.InferenceSession.create(new Uint8Array(msg.model), { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
-  } catch (e) {
-    throw new Error(`${msg.modelName}: ONNX Runtime could not open this model (${e instanceof Error ? e.message : String(e)})`);
-  }
-  const loadMs = performance.now() - t0;
-  const problems = checkModelIO(m, [...s.inputNames], [...s.outputNames], tensorShapes(s.inputMetadata));
+  ort = rt;
+  const { session: s, loadMs, problems } = await openSession(rt, msg.model, msg.modelName, m);
   if (problems.length) {
     await s.release();
     post({ type: 'error', id: msg.id, message: `${msg.modelName} does not match ${msg.source}`, problems });

@@ -2,20 +2,17 @@
  * The crowd's sampling worker: owns one ONNX Runtime session and runs each batch of agents
  * through core sample(), optionally from a noised clip (SDEdit) and through loopNet.
  *
- * onnxruntime-web is loaded exactly as web/src/app/worker.ts does: a dynamic import of its
- * "extern wasm" build with explicit URLs of the runtime's .mjs/.wasm files, so ORT's thread
- * workers never load a Vite chunk and ORT stays out of the page's entry chunk.
+ * onnxruntime-web is loaded through ../app/ortRuntime.ts, as the single view's worker does.
  *
  * Cancel: before every network call the loop yields one macrotask (a MessageChannel round trip),
  * so a 'cancel' message is handled within one step.
  */
 /// <reference lib="webworker" />
-import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
-import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
 import type * as OrtTypes from 'onnxruntime-web';
-import { checkModelIO, decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
+import { decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
 import type { Diffusion, Manifest, Net } from '../core/index';
 import { decodeLoop, loopNet, loopPad } from './loop';
+import { loadOrt, openSession, yieldToEvents } from '../app/ortRuntime';
 import type { CrowdJob, CrowdPose, FromCrowdWorker, ToCrowdWorker } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -30,45 +27,11 @@ function post(msg: FromCrowdWorker, transfer: Transferable[] = []): void {
   self.postMessage(msg, transfer);
 }
 
-const channel = new MessageChannel();
-const waiting: (() => void)[] = [];
-channel.port1.onmessage = () => waiting.shift()?.();
-function yieldToEvents(): Promise<void> {
-  return new Promise((resolve) => {
-    waiting.push(resolve);
-    channel.port2.postMessage(0);
-  });
-}
-
-async function loadOrt(threads: number): Promise<typeof OrtTypes> {
-  if (!ort) {
-    ort = await import('onnxruntime-web/wasm');
-    ort.env.wasm.wasmPaths = {
-      mjs: new URL(ortWasmMjsUrl, self.location.href).href,
-      wasm: new URL(ortWasmUrl, self.location.href).href,
-    };
-    ort.env.wasm.numThreads = self.crossOriginIsolated ? threads : 1;
-  }
-  return ort;
-}
-
-function tensorShapes(meta: readonly OrtTypes.InferenceSession.ValueMetadata[] | undefined): (number | string)[][] | undefined {
-  if (!meta || !meta.every((m) => m.isTensor)) return undefined;
-  return meta.map((m) => [...(m as OrtTypes.InferenceSession.TensorValueMetadata).shape]);
-}
-
 async function load(msg: Extract<ToCrowdWorker, { type: 'load' }>): Promise<void> {
   const m = parseManifest(msg.manifest, msg.source);
   const rt = await loadOrt(msg.threads);
-  const t0 = performance.now();
-  let s: OrtTypes.InferenceSession;
-  try {
-    s = await rt.InferenceSession.create(new Uint8Array(msg.model), { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
-  } catch (e) {
-    throw new Error(`${m.model.file}: ONNX Runtime could not open this model (${e instanceof Error ? e.message : String(e)})`);
-  }
-  const loadMs = performance.now() - t0;
-  const problems = checkModelIO(m, [...s.inputNames], [...s.outputNames], tensorShapes(s.inputMetadata));
+  ort = rt;
+  const { session: s, loadMs, problems } = await openSession(rt, msg.model, m.model.file, m);
   if (problems.length) {
     await s.release();
     post({ type: 'error', id: msg.id, message: `${m.model.file} does not match ${msg.source}`, problems });

@@ -1,0 +1,70 @@
+/**
+ * ONNX Runtime plumbing shared by the sampling workers (web/src/app/worker.ts and
+ * web/src/crowd/worker.ts). Import it only from a worker.
+ *
+ * onnxruntime-web is imported dynamically, never from a page's entry chunk, and in its "extern
+ * wasm" build (vite.config.ts aliases it) with explicit file URLs: ORT's own thread workers then
+ * load the standalone ort-wasm-simd-threaded.mjs, not a Vite chunk (a Vite chunk with preload
+ * code throws inside a worker and InferenceSession.create hangs forever).
+ */
+/// <reference lib="webworker" />
+import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
+import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
+import type * as OrtTypes from 'onnxruntime-web';
+import { checkModelIO } from '../core/index';
+import type { Manifest } from '../core/index';
+
+declare const self: DedicatedWorkerGlobalScope;
+
+let ort: typeof OrtTypes | null = null;
+
+/** The ORT module, loaded once; `threads` WASM threads when the page is cross-origin isolated. */
+export async function loadOrt(threads: number): Promise<typeof OrtTypes> {
+  if (!ort) {
+    ort = await import('onnxruntime-web/wasm');
+    ort.env.wasm.wasmPaths = {
+      mjs: new URL(ortWasmMjsUrl, self.location.href).href,
+      wasm: new URL(ortWasmUrl, self.location.href).href,
+    };
+    ort.env.wasm.numThreads = self.crossOriginIsolated ? threads : 1;
+  }
+  return ort;
+}
+
+const channel = new MessageChannel();
+const waiting: (() => void)[] = [];
+channel.port1.onmessage = () => waiting.shift()?.();
+
+/** One macrotask turn (a MessageChannel round trip, not a clamped setTimeout): lets queued
+ *  'cancel' messages run between diffusion steps. */
+export function yieldToEvents(): Promise<void> {
+  return new Promise((resolve) => {
+    waiting.push(resolve);
+    channel.port2.postMessage(0);
+  });
+}
+
+/** Every input's dims (numbers or symbolic names), or undefined when ORT does not tell them all. */
+function tensorShapes(meta: readonly OrtTypes.InferenceSession.ValueMetadata[] | undefined): (number | string)[][] | undefined {
+  if (!meta || !meta.every((m) => m.isTensor)) return undefined;
+  return meta.map((m) => [...(m as OrtTypes.InferenceSession.TensorValueMetadata).shape]);
+}
+
+/**
+ * An InferenceSession for `model` (the bytes of an .onnx file) and the ways its inputs and
+ * outputs disagree with the manifest (checkModelIO; empty when they match). A model ORT cannot
+ * open throws an Error naming `modelName`.
+ */
+export async function openSession(rt: typeof OrtTypes, model: ArrayBuffer, modelName: string, m: Manifest):
+    Promise<{ session: OrtTypes.InferenceSession; loadMs: number; problems: string[] }> {
+  const t0 = performance.now();
+  let session: OrtTypes.InferenceSession;
+  try {
+    session = await rt.InferenceSession.create(new Uint8Array(model), { executionProviders: ['wasm'], graphOptimizationLevel: 'all' });
+  } catch (e) {
+    throw new Error(`${modelName}: ONNX Runtime could not open this model (${e instanceof Error ? e.message : String(e)})`);
+  }
+  const loadMs = performance.now() - t0;
+  const problems = checkModelIO(m, [...session.inputNames], [...session.outputNames], tensorShapes(session.inputMetadata));
+  return { session, loadMs, problems };
+}
