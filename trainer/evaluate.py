@@ -123,8 +123,8 @@ def model_key(clip: str, cfg: TrainConfig) -> str:
 
 def score_key(s: Settings, steps: int | None, factors: tuple[int, ...]) -> str:
     """Hash of what a score depends on besides the model: samples, lengths, seed, steps, metric code."""
-    src = "".join(Path(__file__).with_name(f).read_text() for f in ("metrics.py", "baselines.py"))
-    return _hash({"n": s.n, "factors": list(factors), "seed": s.seed, "steps": steps,
+    src = "".join(Path(__file__).with_name(f).read_text() for f in ("metrics.py", "baselines.py", "smoothing.py"))
+    return _hash({"n": s.n, "factors": list(factors), "seed": s.seed, "steps": steps, "smoothing": "manifest",
                   "code": hashlib.sha256(src.encode()).hexdigest()})
 
 
@@ -219,12 +219,14 @@ def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool):
     """generate(n, frames) -> n Motions from the model folder (trainer.sample, onnxruntime)."""
     from .manifest import load_model_dir
     from .sample import OnnxNet, sample_features, to_motion
+    from .smoothing import smooth_time
 
     manifest, onnx_path = load_model_dir(model)
     net = OnnxNet(onnx_path, threads)
+    sigma = float(manifest.get("sampling", {}).get("smoothing", 0.0))  # as the app and `sample` apply it
 
     def generate(n: int, frames: int):
-        z = sample_features(manifest, net, n, frames, steps, seed, progress=progress)
+        z = smooth_time(sample_features(manifest, net, n, frames, steps, seed, progress=progress), sigma)
         return [to_motion(manifest, z[b]) for b in range(n)]
 
     return generate
