@@ -13,6 +13,7 @@ import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
 import type * as OrtTypes from 'onnxruntime-web';
 import { checkModelIO } from '../core/index';
 import type { Manifest } from '../core/index';
+import type { RuntimeInfo } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
 
@@ -67,4 +68,12 @@ export async function openSession(rt: typeof OrtTypes, model: ArrayBuffer, model
   const loadMs = performance.now() - t0;
   const problems = checkModelIO(m, [...session.inputNames], [...session.outputNames], tensorShapes(session.inputMetadata));
   return { session, loadMs, problems };
+}
+
+/** What a worker reports about a session it opened (the 'loaded' message). */
+export function runtimeInfo(rt: typeof OrtTypes, session: OrtTypes.InferenceSession, loadMs: number): RuntimeInfo {
+  return {
+    backend: 'wasm', threads: rt.env.wasm.numThreads ?? 1, crossOriginIsolated: self.crossOriginIsolated,
+    inputNames: [...session.inputNames], outputNames: [...session.outputNames], loadMs,
+  };
 }

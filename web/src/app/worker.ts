@@ -12,7 +12,7 @@ import type * as OrtTypes from 'onnxruntime-web';
 import { decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
 import { loopNet, loopPad } from '../crowd/loop';
 import type { Manifest } from '../core/index';
-import { loadOrt, openSession, yieldToEvents } from './ortRuntime';
+import { loadOrt, openSession, runtimeInfo, yieldToEvents } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -43,13 +43,7 @@ async function load(msg: Extract<ToWorker, { type: 'load' }>): Promise<void> {
   if (session) await session.release();
   session = s;
   manifest = m;
-  post({
-    type: 'loaded', id: msg.id,
-    info: {
-      backend: 'wasm', threads: rt.env.wasm.numThreads ?? 1, crossOriginIsolated: self.crossOriginIsolated,
-      inputNames: [...s.inputNames], outputNames: [...s.outputNames], loadMs,
-    },
-  });
+  post({ type: 'loaded', id: msg.id, info: runtimeInfo(rt, s, loadMs) });
 }
 
 async function generate(id: number, p: GenerateParams): Promise<void> {

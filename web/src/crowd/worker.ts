@@ -12,7 +12,7 @@ import type * as OrtTypes from 'onnxruntime-web';
 import { decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
 import type { Diffusion, Manifest, Net } from '../core/index';
 import { decodeLoop, loopNet, loopPad } from './loop';
-import { loadOrt, openSession, yieldToEvents } from '../app/ortRuntime';
+import { loadOrt, openSession, runtimeInfo, yieldToEvents } from '../app/ortRuntime';
 import type { CrowdJob, CrowdPose, FromCrowdWorker, ToCrowdWorker } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -41,13 +41,7 @@ async function load(msg: Extract<ToCrowdWorker, { type: 'load' }>): Promise<void
   session = s;
   manifest = m;
   diffusion = makeDiffusion(m.diffusion);
-  post({
-    type: 'loaded', id: msg.id,
-    info: {
-      backend: 'wasm', threads: rt.env.wasm.numThreads ?? 1, crossOriginIsolated: self.crossOriginIsolated,
-      inputNames: [...s.inputNames], outputNames: [...s.outputNames], loadMs,
-    },
-  });
+  post({ type: 'loaded', id: msg.id, info: runtimeInfo(rt, s, loadMs) });
 }
 
 async function generate(id: number, job: CrowdJob): Promise<void> {
