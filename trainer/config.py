@@ -21,6 +21,8 @@ class TrainConfig:
     fps: float = 30.0                 # clips above this rate are resampled down to it; slower clips keep theirs
     # --- data ---
     crop_frames: int = 0              # training crop length, frames; 0 = auto: 1.5 receptive fields (>= 64), at most the clip
+    crop_sampling: str = "even"       # "even": crop starts weighted so every frame is seen about as often (trainer.crops);
+                                      # "uniform": uniform starts, which show the clip's ends ~1/80 as often as its middle
     std_floor: float = 0.01           # per-channel std floor, as a fraction of the largest std of the same slice kind
     # --- optimisation ---
     batch: int = 12                   # crops per step (64 costs 3x the CPU time per step for no gain per second)
@@ -34,10 +36,13 @@ class TrainConfig:
     depth: int = 6                    # ConvNeXt blocks
     width: int = 96                   # channels inside the network
     kernel: int = 0                   # depthwise kernel over time, frames (odd); 0 = auto from rf_fraction
-    rf_fraction: float = 0.22         # auto kernel: receptive field depth * (kernel - 1) + 1 nearest this share of
-                                      # the clip (measured on the crab: 37 frames cov 0.18, 65: 0.36, 85: 0.57)
+    rf_fraction: float = 0.0          # auto kernel: receptive field depth * (kernel - 1) + 1 nearest this share of
+                                      # the clip; 0 = from how much the clip repeats itself (trainer.repetition:
+                                      # a crab dance gets 0.22, a kick standing between kicks 0.04)
+    rf_scale: float = 1.0             # multiplies that share (the evaluation's half / double receptive field)
     expansion: int = 2                # pointwise MLP hidden size = expansion * width
     time_dim: int = 64                # sinusoidal timestep embedding size
+    activation: str = "silu"          # "silu" | "gelu" (exact, erf) | "gelu_tanh"; silu is the fastest in the browser
     skip: bool = False                # True: x0 = sqrt(ab) x_t + sqrt(1 - ab) F(x_t, t) (see trainer.model); False: x0 = F
     # --- diffusion (trainer.diffusion.Diffusion) ---
     schedule: str = "cosine"          # "cosine" | "linear"
@@ -63,16 +68,26 @@ class TrainConfig:
     @staticmethod
     def from_json(d: dict) -> "TrainConfig":
         names = {f.name for f in dataclasses.fields(TrainConfig)}
+        d = {"activation": "gelu", "crop_sampling": "uniform", **d}  # what configs saved before these fields used
         return TrainConfig(**{k: v for k, v in d.items() if k in names})
 
-    def resolved(self, clip_frames: int) -> "TrainConfig":
-        """A copy with the automatic choices made for a clip of `clip_frames` frames: kernel 0 ->
-        the odd kernel (>= 3) whose receptive field is nearest rf_fraction * clip_frames."""
+    def resolved(self, clip_frames: int, repetition: float | None = None) -> "TrainConfig":
+        """A copy with the automatic choices made for a clip of `clip_frames` frames that repeats
+        itself `repetition` (trainer.repetition.repetition, [0, 1]): rf_fraction 0 ->
+        rf_fraction_for(repetition); kernel 0 -> the odd kernel (>= 3) whose receptive field is
+        nearest rf_scale * rf_fraction * clip_frames. A config with a kernel is returned as is."""
         if self.kernel:
             return dataclasses.replace(self)
-        target = self.rf_fraction * clip_frames
+        frac = self.rf_fraction
+        if frac == 0:
+            if repetition is None:
+                raise ValueError("rf_fraction 0 (auto) needs the clip's repetition")
+            from .repetition import rf_fraction_for
+
+            frac = rf_fraction_for(repetition)
+        target = self.rf_scale * frac * clip_frames
         k = 1 + 2 * max(1, round((target - 1) / self.depth / 2))
-        return dataclasses.replace(self, kernel=int(k))
+        return dataclasses.replace(self, rf_fraction=frac, kernel=int(k))
 
     def validate(self) -> None:
         """UserError naming the field when a value is out of range."""
@@ -83,8 +98,11 @@ class TrainConfig:
             (self.root_encoding in ("heading", "world"), "root_encoding", "heading or world"),
             (self.up_axis in (None, 1, 2), "up_axis", "1 (Y-up) or 2 (Z-up)"),
             (self.schedule in ("cosine", "linear"), "schedule", "cosine or linear"),
+            (self.activation in ("silu", "gelu", "gelu_tanh"), "activation", "silu, gelu or gelu_tanh"),
+            (self.crop_sampling in ("even", "uniform"), "crop_sampling", "even or uniform"),
             (self.kernel == 0 or self.kernel % 2 == 1, "kernel", "0 (auto) or an odd number of frames >= 1"),
-            (0 < self.rf_fraction <= 1, "rf_fraction", "in (0, 1]"),
+            (0 <= self.rf_fraction <= 1, "rf_fraction", "0 (auto) or in (0, 1]"),
+            (self.rf_scale > 0, "rf_scale", "> 0"),
             (self.depth >= 1 and self.width >= 4 and self.width % 4 == 0, "depth/width", "depth >= 1, width a multiple of 4"),
             (self.batch >= 1 and self.lr > 0, "batch/lr", "batch >= 1 and lr > 0"),
             (0 <= self.ema_decay < 1, "ema_decay", "in [0, 1)"),

@@ -9,7 +9,7 @@ For every clip: train TrainConfig() for M minutes (in-process, trainer.train.Tra
 trainer.metrics.score against the clip at the training frame rate; score the copy and re-cut
 baselines (trainer.baselines) the same way. --ablation adds, at m minutes per model: cosine vs
 linear schedule, 6D vs quaternion vs Euler, half / double depth, half / double receptive field
-(rf_fraction: the kernel follows it), and 50 / 100 / 1000 sampling steps on the main models,
+(rf_scale: the kernel follows it), and 50 / 100 / 1000 sampling steps on the main models,
 all scored at 1x.
 
 Everything is cached under runs/evaluate/ (--cache): one folder per trained model, named by a
@@ -59,8 +59,8 @@ ABLATION: list[tuple[str, str, Callable[[TrainConfig], dict]]] = [
     ("euler", "rotation features", lambda c: {"representation": "euler"}),
     ("half depth", "depth", lambda c: {"depth": max(1, c.depth // 2)}),
     ("double depth", "depth", lambda c: {"depth": 2 * c.depth}),
-    ("half receptive field", "receptive field", lambda c: {"rf_fraction": c.rf_fraction / 2}),
-    ("double receptive field", "receptive field", lambda c: {"rf_fraction": min(1.0, 2 * c.rf_fraction)}),
+    ("half receptive field", "receptive field", lambda c: {"rf_scale": c.rf_scale / 2}),
+    ("double receptive field", "receptive field", lambda c: {"rf_scale": 2 * c.rf_scale}),
 ]
 ABLATION_STEPS = (100, 1000)  # sampling steps scored on the main models besides the default 50
 
@@ -671,7 +671,7 @@ def _ablation_section(res: list[dict], st: dict) -> list[str]:
     L += ["### Receptive field against diversity", "",
           "The default and half / double receptive field rows of the ablation, per clip, at 1x (receptive field "
           "= depth x (kernel - 1) + 1 frames at 30 fps; the kernel is chosen per clip so that it comes nearest "
-          "rf_fraction x the clip's length); figure `receptive_field.png`.", ""]
+          "rf_scale x rf_fraction x the clip's length, rf_fraction from the clip's repetition, trainer/repetition.py); figure `receptive_field.png`.", ""]
     body = []
     for r, row in sorted(_rf_pairs(res), key=lambda p: (_clip(p[0]), p[0]["train"]["receptive_field"])):
         body.append([_clip(r), r["job"]["config"], str(r["train"]["receptive_field"]),

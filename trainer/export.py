@@ -3,7 +3,7 @@
 Graph: inputs x float32 (B, C, T) and t float32 (B,), output x0 float32 (B, C, T); B and T are
 dynamic. Opset 18, the TorchScript exporter (deterministic bytes for the same weights), weights
 inline (no external .data file). The ops are plain ones every onnxruntime backend has: Conv,
-Pad (edge), Gemm/MatMul, Add, Mul, Sub, Div, ReduceMean, Sqrt, Erf (GELU), Sin, Cos, Exp, Concat,
+Pad (edge), Gemm/MatMul, Add, Mul, Sub, Div, ReduceMean, Sqrt, Sigmoid (SiLU; Erf for GELU), Sin, Cos, Exp, Concat,
 Cast + Clip + Gather (the schedule lookup of the skip parametrisation).
 """
 from __future__ import annotations

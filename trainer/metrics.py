@@ -62,11 +62,17 @@ def at_metric_fps(motion: Motion, fps: float = METRIC_FPS) -> Motion:
 
 def normalized_track(motion: Motion, heading_axis: np.ndarray, up_axis: int) -> Track:
     """Joint then End Site positions in rest sizes (F, K, 3), and the root heading (F,) radians."""
+    pos, glob = rest_size_positions(motion)
+    return pos, heading_angle(glob[:, 0], heading_axis, up_axis)
+
+
+def rest_size_positions(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+    """Joint then End Site positions divided by the rest size (F, K, 3), and the joints' global
+    rotations (F, J, 3, 3) from trainer.fk."""
     trans, rots = local_transforms(motion)
     pos, glob = fk(motion.skeleton.parents, trans, rots)
     pos = np.concatenate([pos, end_site_positions(motion.skeleton, pos, glob)], axis=1)
-    theta = heading_angle(glob[:, 0], heading_axis, up_axis)
-    return pos / motion.skeleton.rest_size(), theta
+    return pos / motion.skeleton.rest_size(), glob
 
 
 def aligned_windows(pos: np.ndarray, theta: np.ndarray, up_axis: int, w: int, stride: int = 1) -> np.ndarray:
@@ -253,6 +259,24 @@ def mean_jitter(pos: np.ndarray) -> tuple[float, int]:
     return float(acc.sum()), int(acc.size)
 
 
+def _jitter_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray]) -> float:
+    """Mean joint acceleration of the generated tracks over the input's, each the mean over all
+    its frames and joints; positions (F, K, 3) in rest sizes at one frame rate."""
+    s_in, n_in = mean_jitter(pos_in)
+    sums = [mean_jitter(p) for p in pos_gen]
+    jit_in = s_in / max(n_in, 1)
+    jit_gen = sum(s for s, _ in sums) / max(sum(n for _, n in sums), 1)
+    return float(jit_gen / jit_in) if jit_in > 0 else (1.0 if jit_gen == 0 else float("inf"))
+
+
+def jitter_ratio(input_motion: Motion, samples: list[Motion], fps: float = METRIC_FPS) -> float:
+    """score()'s jitter ratio alone (no heading or window work): samples over input, at `fps`."""
+    def pos(m: Motion) -> np.ndarray:
+        return rest_size_positions(at_metric_fps(m, fps))[0]
+
+    return _jitter_ratio(pos(input_motion), [pos(s) for s in samples])
+
+
 def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = None, *,
           coverage_frames: int = 30, coverage_threshold: float = 0.05, local_frames: int = 15,
           patch_frames: int = 30, sinmdm_frames: int = 24, fps: float = METRIC_FPS) -> dict:
@@ -298,18 +322,11 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     poses_in = heading_free_poses(*t_in, up)
     global_div = [patched_nn(rms_distances(heading_free_poses(*t, up), poses_in, K), patch_frames) for t in t_gen]
 
-    # jitter: generated over input, each the mean over all its frames and joints
-    s_in, n_in = mean_jitter(t_in[0])
-    sums = [mean_jitter(t[0]) for t in t_gen]
-    jit_in = s_in / max(n_in, 1)
-    jit_gen = sum(s for s, _ in sums) / max(sum(n for _, n in sums), 1)
-    jitter_ratio = jit_gen / jit_in if jit_in > 0 else (1.0 if jit_gen == 0 else float("inf"))
-
     out = {
         "coverage": coverage,
         "global_diversity": float(np.mean(global_div)),
         "local_diversity": local_diversity,
-        "jitter_ratio": float(jitter_ratio),
+        "jitter_ratio": _jitter_ratio(t_in[0], [t[0] for t in t_gen]),
     }
     out.update(sinmdm_scores(t_in, t_gen, up, sinmdm_frames))
     return out

@@ -4,7 +4,13 @@ In the style of SinFusion's NextNet, but 1-D: the motion's feature channels are 
 channels and the convolutions run along the frames. Every block is
 
     h -> replicate-pad -> depthwise conv over time (kernel k) -> + timestep embedding
-      -> LayerNorm over channels (per frame) -> pointwise W -> e*W -> GELU -> e*W -> W -> * gamma -> + h
+      -> LayerNorm over channels (per frame) -> pointwise W -> e*W -> activation -> e*W -> W -> * gamma -> + h
+
+The pointwise layers are stored as Conv1d(k=1) but applied as W @ h + b (ONNX MatMul + Add):
+onnxruntime-web's WASM backend runs that 1.5x faster than a 1x1 Conv (0.87 vs 1.33 ms for
+96 -> 192 -> 96 channels on 300 frames, Node 20, 1 thread). The activation (cfg.activation) is
+SiLU by default, as in OpenAI's improved-diffusion: the erf of the exact GELU is not vectorised
+in WASM and cost a fifth of the browser's time (docs/benchmarks.md).
 
 The normalisation is per frame (over channels only), never over time, so one output frame
 depends on exactly `receptive_field(cfg) = depth * (kernel - 1) + 1` input frames: a single
@@ -40,7 +46,7 @@ from .config import TrainConfig
 def receptive_field(cfg: TrainConfig) -> int:
     """Input frames one output frame depends on (stem and head are pointwise); cfg resolved."""
     if cfg.kernel < 1:
-        raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames) first")
+        raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames, repetition) first")
     return cfg.depth * (cfg.kernel - 1) + 1
 
 
@@ -77,11 +83,20 @@ class ChannelNorm(nn.Module):
         return d / torch.sqrt(var + self.eps) * self.weight + self.bias
 
 
+ACTIVATIONS = {"silu": F.silu, "gelu": F.gelu, "gelu_tanh": lambda x: F.gelu(x, approximate="tanh")}
+
+
+def pointwise(conv: nn.Conv1d, h: torch.Tensor) -> torch.Tensor:
+    """A kernel-1 Conv1d as a matrix product: (out, in) @ (B, in, T) + bias -> (B, out, T)."""
+    return torch.matmul(conv.weight.squeeze(-1), h) + conv.bias[:, None]
+
+
 class Block(nn.Module):
     """One ConvNeXt block over time, (B, W, T) + embedding (B, E) -> (B, W, T)."""
 
-    def __init__(self, width: int, kernel: int, expansion: int, emb_dim: int):
+    def __init__(self, width: int, kernel: int, expansion: int, emb_dim: int, activation: str = "silu"):
         super().__init__()
+        self.act = ACTIVATIONS[activation]
         self.pad = (kernel - 1) // 2
         self.dwconv = nn.Conv1d(width, width, kernel, groups=width)
         self.temb = nn.Linear(emb_dim, width)
@@ -93,7 +108,7 @@ class Block(nn.Module):
     def forward(self, h: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
         y = F.pad(h, (self.pad, self.pad), mode="replicate") if self.pad else h
         y = self.dwconv(y) + self.temb(emb)[:, :, None]
-        y = self.pw2(F.gelu(self.pw1(self.norm(y))))
+        y = pointwise(self.pw2, self.act(pointwise(self.pw1, self.norm(y))))
         return h + self.gamma * y
 
 
@@ -105,7 +120,7 @@ class Denoiser(nn.Module):
     def __init__(self, channels: int, cfg: TrainConfig, alphas_cumprod=None):
         super().__init__()
         if cfg.kernel < 1:
-            raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames) first")
+            raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames, repetition) first")
         self.channels = channels
         self.skip = cfg.skip
         if cfg.skip:
@@ -118,18 +133,19 @@ class Denoiser(nn.Module):
             self.register_buffer("sqrt_1mab", (1 - ab).sqrt().float(), persistent=False)
         self.time_dim = cfg.time_dim
         emb = 4 * cfg.time_dim
-        self.time_mlp = nn.Sequential(nn.Linear(cfg.time_dim, emb), nn.GELU(), nn.Linear(emb, emb))
+        act = nn.SiLU() if cfg.activation == "silu" else nn.GELU(approximate="tanh" if cfg.activation == "gelu_tanh" else "none")
+        self.time_mlp = nn.Sequential(nn.Linear(cfg.time_dim, emb), act, nn.Linear(emb, emb))
         self.stem = nn.Conv1d(channels, cfg.width, 1)
-        self.blocks = nn.ModuleList(Block(cfg.width, cfg.kernel, cfg.expansion, emb) for _ in range(cfg.depth))
+        self.blocks = nn.ModuleList(Block(cfg.width, cfg.kernel, cfg.expansion, emb, cfg.activation) for _ in range(cfg.depth))
         self.head_norm = ChannelNorm(cfg.width)
         self.head = nn.Conv1d(cfg.width, channels, 1)
 
     def forward(self, x: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         emb = self.time_mlp(timestep_embedding(t, self.time_dim))
-        h = self.stem(x)
+        h = pointwise(self.stem, x)
         for block in self.blocks:
             h = block(h, emb)
-        out = self.head(self.head_norm(h))
+        out = pointwise(self.head, self.head_norm(h))
         if not self.skip:
             return out
         i = t.long().clamp(0, self.sqrt_ab.shape[0] - 1)

@@ -26,15 +26,17 @@ from .smoothing import smooth_time
 
 class OnnxNet:
     """net(x (B, C, L) float32, t (B,) float32) -> x0 (B, C, L) float32 on onnxruntime CPU.
-    threads: intra-op threads (0 = onnxruntime's default, one per core)."""
+    onnx_path: a model.onnx path or its bytes; threads: intra-op threads (0 = onnxruntime's
+    default, one per core)."""
 
-    def __init__(self, onnx_path: str | Path, threads: int = 1):
+    def __init__(self, onnx_path: str | Path | bytes, threads: int = 1):
         import onnxruntime as ort
 
         opts = ort.SessionOptions()
         if threads:
             opts.intra_op_num_threads = threads
-        self.session = ort.InferenceSession(str(onnx_path), sess_options=opts, providers=["CPUExecutionProvider"])
+        model = onnx_path if isinstance(onnx_path, bytes) else str(onnx_path)
+        self.session = ort.InferenceSession(model, sess_options=opts, providers=["CPUExecutionProvider"])
 
     def __call__(self, x: np.ndarray, t: np.ndarray) -> np.ndarray:
         return self.session.run(["x0"], {"x": np.ascontiguousarray(x, dtype=np.float32),

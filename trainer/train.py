@@ -48,6 +48,7 @@ class Clip:
     mean: np.ndarray
     std: np.ndarray
     start: dict
+    repetition: float  # trainer.repetition.repetition of the motion: picks the automatic receptive field
 
 
 def normalization(x: np.ndarray, spec: FeatureSpec, floor: float) -> tuple[np.ndarray, np.ndarray]:
@@ -68,6 +69,7 @@ def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Cli
     min_frames: default, that of the network cfg gives for this clip (trainer.model.min_frames)."""
     from .bvh import read_bvh
     from .model import min_frames as net_min_frames
+    from .repetition import repetition
 
     if not os.path.isfile(path):
         raise UserError(f"{path}: no such file")
@@ -78,8 +80,9 @@ def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Cli
 
         motion = resample(motion, cfg.fps)
     F = motion.num_frames
+    rep = repetition(motion, cfg.up_axis) if F >= 2 else 0.0
     if min_frames is None:
-        min_frames = net_min_frames(cfg.resolved(F))
+        min_frames = net_min_frames(cfg.resolved(F, rep))
     if F < min_frames:
         raise UserError(f"{path}: the clip has {F} frames at {motion.fps:.4g} fps; this network needs at least "
                         f"{min_frames} (use a smaller --depth or --kernel)")
@@ -89,14 +92,14 @@ def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Cli
     x, start = encode(motion, spec)
     mean, std = normalization(x, spec, cfg.std_floor)
     z = ((x - mean[:, None]) / std[:, None]).astype(np.float32)
-    return Clip(path, motion, source_ft, spec, x, z, mean, std, start)
+    return Clip(path, motion, source_ft, spec, x, z, mean, std, start, rep)
 
 
 def crop_length(cfg: TrainConfig, clip_frames: int) -> int:
-    """cfg.crop_frames, or 1.5 receptive fields (at least 64); never more than the clip."""
+    """cfg.crop_frames, or 1.5 receptive fields (at least 64); never more than the clip. cfg resolved."""
     from .model import receptive_field
 
-    n = cfg.crop_frames or max(64, int(1.5 * receptive_field(cfg.resolved(clip_frames))))
+    n = cfg.crop_frames or max(64, int(1.5 * receptive_field(cfg)))
     return max(2, min(n, clip_frames))
 
 
@@ -225,7 +228,7 @@ class Trainer:
         from .diffusion import Diffusion
         from .model import Denoiser
 
-        cfg = cfg.resolved(clip.z.shape[1])
+        cfg = cfg.resolved(clip.z.shape[1], clip.repetition)
         self.cfg, self.clip, self.device = cfg, clip, device
         if cfg.threads and device == "cpu":
             torch.set_num_threads(cfg.threads)
@@ -240,6 +243,11 @@ class Trainer:
         self.loss_weight = torch.tensor(w, dtype=torch.float32, device=device)  # (T,)
         self.data = torch.tensor(clip.z, device=device)
         self.L = crop_length(cfg, F)
+        self.start_weights = None  # None: uniform crop starts
+        if cfg.crop_sampling == "even":
+            from .crops import even_start_weights
+
+            self.start_weights = torch.tensor(even_start_weights(F, self.L))
         self.losses = Losses(cfg, clip, device)
         self.step_count, self.elapsed, self.last_loss = 0, 0.0, float("nan")
 
@@ -256,7 +264,10 @@ class Trainer:
         import torch
 
         B, (C, F) = self.cfg.batch, self.data.shape
-        starts = torch.randint(0, F - self.L + 1, (B,), generator=self.gen)
+        if self.start_weights is None:
+            starts = torch.randint(0, F - self.L + 1, (B,), generator=self.gen)
+        else:
+            starts = torch.multinomial(self.start_weights, B, replacement=True, generator=self.gen)
         t = torch.randint(0, self.diffusion.T, (B,), generator=self.gen)
         noise = torch.randn((B, C, self.L), generator=self.gen).to(self.device)
         idx = (starts[:, None] + torch.arange(self.L)[None]).to(self.device)
@@ -348,9 +359,11 @@ class Trainer:
 
 
 # --------------------------------------------------------------------------- model folder
-def write_model_dir(out: Path, trainer: Trainer) -> dict:
+def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict:
     """Export the EMA network and write model.onnx, manifest.json, clip.bvh, clip.f32 into `out`
-    (each atomically), then register the folder in web/public/models/index.json when it is there."""
+    (each atomically), then register the folder in web/public/models/index.json when it is there.
+    calibrate: choose sampling.smoothing for this model and clip (trainer.calibrate; a few
+    seconds of sampling); False writes DEFAULT_SMOOTHING."""
     from .bvh import save_bvh
     from .export import export_onnx
     from .io_utils import atomic_write_bytes, atomic_write_json
@@ -366,8 +379,15 @@ def write_model_dir(out: Path, trainer: Trainer) -> dict:
         training={"source_file": os.path.basename(clip.source), "clip_frames": int(F), "config": cfg.to_json(),
                   "steps": int(trainer.step_count), "seconds": round(float(trainer.elapsed), 3),
                   "final_loss": float(trainer.last_loss) if math.isfinite(trainer.last_loss) else 0.0,
-                  "crop_frames": int(trainer.L)},
+                  "crop_frames": int(trainer.L), "repetition": round(float(clip.repetition), 4)},
         sampling={"steps": 50, "eta": 0.0, "smoothing": DEFAULT_SMOOTHING}, clip={"bvh": "clip.bvh", "features": "clip.f32"})
+    if calibrate:
+        from .calibrate import TARGET_JITTER, calibrate_smoothing
+        from .sample import OnnxNet
+
+        sigma, table = calibrate_smoothing(manifest, OnnxNet(onnx_bytes), clip.motion)
+        manifest["sampling"]["smoothing"] = sigma
+        manifest["training"]["smoothing_calibration"] = {"target_jitter_ratio": TARGET_JITTER, "sigma_jitter_ratio": table}
     atomic_write_bytes(out / "model.onnx", onnx_bytes)
     atomic_write_bytes(out / "clip.f32", np.ascontiguousarray(clip.z, dtype="<f4").tobytes())
     save_bvh(clip.motion, out / "clip.bvh")
@@ -413,8 +433,8 @@ def run(args: argparse.Namespace) -> int:
         trainer.load_state_dict(state)
     C, F = clip.z.shape
     print(f"clip {os.path.basename(args.input)}: {F} frames at {clip.motion.fps:.4g} fps, {C} feature channels; "
-          f"network {count_parameters(trainer.net):,} parameters, receptive field {receptive_field(cfg)} frames, "
-          f"crops of {trainer.L} frames, device {device}")
+          f"network {count_parameters(trainer.net):,} parameters, receptive field {receptive_field(cfg)} frames "
+          f"({cfg.rf_fraction * cfg.rf_scale:.2f} of the clip; it repeats itself {clip.repetition:.2f}), crops of {trainer.L} frames, device {device}")
     interrupted = False
     try:
         trainer.fit(ckpt_path, progress=not args.quiet)

@@ -50,7 +50,7 @@ def test_evaluate_runs_end_to_end_and_a_rerun_reuses_the_cache(clip, tmp_path, c
     assert {c.schedule for c in counted} == {"cosine", "linear"}
     assert {c.representation for c in counted} == {"6d", "quaternion", "euler"}
     assert sorted({c.depth for c in counted}) == [1, 2, 4]
-    assert sorted({c.rf_fraction for c in counted}) == [TrainConfig().rf_fraction * f for f in (0.5, 1, 2)]
+    assert sorted({c.rf_scale for c in counted}) == [0.5, 1, 2]
 
     doc = (tmp_path / "out" / "evaluation.md").read_text()
     report = json.loads((tmp_path / "out" / "evaluation" / "results.json").read_text())

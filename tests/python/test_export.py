@@ -14,7 +14,7 @@ from trainer.model import Denoiser, receptive_field
 from trainer.vectors_sampler import write
 
 CFG = TrainConfig(depth=3, width=24, kernel=5, time_dim=16)
-ALLOWED = {"Conv", "Pad", "Gemm", "MatMul", "Add", "Sub", "Mul", "Div", "ReduceMean", "Sqrt", "Erf", "Sin", "Cos",
+ALLOWED = {"Conv", "Pad", "Gemm", "MatMul", "Add", "Sub", "Mul", "Div", "ReduceMean", "Sqrt", "Erf", "Sigmoid", "Sin", "Cos",
            "Exp", "Concat", "Constant", "Reshape", "Unsqueeze", "Cast", "Identity", "Slice", "Transpose",
            "ConstantOfShape", "Shape", "Gather", "Squeeze", "Expand", "Range", "Clip"}
 
@@ -51,6 +51,8 @@ def test_graph_is_one_file_with_plain_ops_and_dynamic_axes(exported):
     onnx.checker.check_model(m)
     assert m.opset_import[0].version == OPSET == 18
     assert {n.op_type for n in m.graph.node} <= ALLOWED
+    # only the depthwise convolutions are Conv nodes; the pointwise layers are MatMul (faster in WASM)
+    assert sum(n.op_type == "Conv" for n in m.graph.node) == CFG.depth
     assert not any(i.data_location == onnx.TensorProto.EXTERNAL for i in m.graph.initializer)
     dims = lambda v: [d.dim_param or d.dim_value for d in v.type.tensor_type.shape.dim]  # noqa: E731
     assert [i.name for i in m.graph.input] == ["x", "t"] and [o.name for o in m.graph.output] == ["x0"]

@@ -6,6 +6,7 @@ import torch
 
 from trainer.config import TrainConfig
 from trainer.model import Denoiser, count_parameters, min_frames, receptive_field, timestep_embedding
+from trainer.repetition import RF_MIN, RF_SCALE, rf_fraction_for
 
 SMALL = TrainConfig(depth=3, width=16, kernel=5, time_dim=16)
 
@@ -45,15 +46,27 @@ def test_output_depends_on_the_timestep_and_the_parameters_count():
 
 
 def test_auto_kernel_follows_the_clip_length():
-    cfg = TrainConfig()  # kernel 0: auto
+    cfg = TrainConfig(rf_fraction=0.22)
     assert cfg.resolved(384).kernel == 15 and receptive_field(cfg.resolved(384)) == 85  # 0.22 * 384 = 84.5
     assert cfg.resolved(90).kernel == 5 and cfg.resolved(3).kernel == 3
     assert dataclasses.replace(cfg, kernel=7).resolved(384).kernel == 7
     for F in (10, 50, 200, 1000):
         rf = receptive_field(cfg.resolved(F))
         assert abs(rf - 0.22 * F) <= cfg.depth or cfg.resolved(F).kernel == 3
+    half = dataclasses.replace(cfg, rf_scale=0.5).resolved(384)
+    assert abs(receptive_field(half) - 0.11 * 384) <= cfg.depth
     with pytest.raises(ValueError, match="auto"):
         Denoiser(5, cfg)
+
+
+def test_default_receptive_field_follows_the_clips_repetition():
+    cfg = TrainConfig()  # rf_fraction 0: from the clip's repetition
+    with pytest.raises(ValueError, match="repetition"):
+        cfg.resolved(384)
+    rf = [receptive_field(cfg.resolved(384, r)) for r in (0.0, 0.4, 0.8, 1.0)]
+    assert rf == sorted(rf, reverse=True) and rf[0] > 3 * rf[-1]  # the more it repeats, the shorter the view
+    assert cfg.resolved(384, 0.4).rf_fraction == pytest.approx(rf_fraction_for(0.4)) == pytest.approx(0.21)
+    assert rf_fraction_for(0.0) == RF_SCALE and rf_fraction_for(1.0) == RF_MIN
 
 
 def test_min_frames_and_timestep_embedding():

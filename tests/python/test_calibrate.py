@@ -1,0 +1,52 @@
+"""trainer.calibrate: the output smoothing is the smallest sigma that makes samples as smooth as the clip."""
+import numpy as np
+import pytest
+
+from test_sample import CFG, model_dir  # noqa: F401  (the tiny trained model fixture)
+from trainer.calibrate import SIGMAS, calibrate_smoothing
+from trainer.manifest import load_model_dir
+from trainer.train import load_clip
+
+
+def clip_net(manifest, model_dir, noise: float):
+    """A fake denoiser that always answers the clip itself plus `noise` of frame-to-frame noise."""
+    z = np.fromfile(model_dir / "clip.f32", dtype="<f4").reshape(manifest["features"]["num_channels"], -1)
+    rng = np.random.default_rng(0)
+
+    def net(x, t):
+        return np.broadcast_to(z, x.shape) + noise * rng.standard_normal(x.shape)
+    return net
+
+
+@pytest.fixture(scope="module")
+def setup(model_dir):  # noqa: F811
+    manifest, _ = load_model_dir(model_dir)
+    clip = load_clip(str(model_dir / "clip.bvh"), CFG, 3)
+    return manifest, model_dir, clip.motion
+
+
+def test_a_model_that_copies_the_clip_needs_no_smoothing(setup):
+    manifest, d, motion = setup
+    sigma, table = calibrate_smoothing(manifest, clip_net(manifest, d, 0.0), motion)
+    assert sigma == 0.0 and table[0][1] == pytest.approx(1.0, abs=1e-3)
+
+
+def test_jerky_samples_get_the_smallest_sigma_that_reaches_the_target(setup):
+    manifest, d, motion = setup
+    sigma, table = calibrate_smoothing(manifest, clip_net(manifest, d, 0.3), motion)
+    assert sigma > 0 and table[-1][0] == sigma and table[-1][1] <= 1.0
+    assert all(r > 1.0 for _, r in table[:-1])  # every smaller candidate was too jerky
+    ratios = [r for _, r in table]
+    assert ratios == sorted(ratios, reverse=True)
+
+
+def test_the_largest_candidate_when_nothing_is_smooth_enough(setup):
+    manifest, d, motion = setup
+    sigma, table = calibrate_smoothing(manifest, clip_net(manifest, d, 0.3), motion, sigmas=(0.0, 0.5))
+    assert sigma == 0.5 and len(table) == 2 and table[-1][1] > 1.0
+
+
+def test_train_writes_the_calibrated_sigma_into_the_manifest(setup):
+    manifest, _, _ = setup
+    cal = manifest["training"]["smoothing_calibration"]
+    assert manifest["sampling"]["smoothing"] == cal["sigma_jitter_ratio"][-1][0] in SIGMAS
