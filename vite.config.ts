@@ -1,4 +1,4 @@
-import { existsSync } from 'node:fs';
+import { existsSync, readdirSync, rmSync } from 'node:fs';
 import { fileURLToPath } from 'node:url';
 import { defineConfig } from 'vite';
 
@@ -15,7 +15,21 @@ const pages = Object.fromEntries(['index', 'crowd']
   .map((name) => [name, fileURLToPath(new URL(`./web/${name}.html`, import.meta.url))])
   .filter(([, path]) => existsSync(path)));
 
+// The trainer keeps its resumable checkpoint.pt beside model.onnx; a model trained straight into
+// web/public/models/<name>/ must not ship it (8 MB the page never reads).
+const dropCheckpoints = {
+  name: 'herd-drop-checkpoints',
+  closeBundle() {
+    const models = fileURLToPath(new URL('./dist/models/', import.meta.url));
+    if (!existsSync(models)) return;
+    for (const d of readdirSync(models, { withFileTypes: true })) {
+      if (d.isDirectory()) rmSync(`${models}${d.name}/checkpoint.pt`, { force: true });
+    }
+  },
+};
+
 export default defineConfig({
+  plugins: [dropCheckpoints],
   root: 'web',
   publicDir: 'public',
   base: './',

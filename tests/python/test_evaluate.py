@@ -14,6 +14,7 @@ from trainer import plots
 from trainer.__main__ import main
 from trainer.bvh import save_bvh
 from trainer.config import TrainConfig
+from trainer.evaluate_doc import write_document
 from trainer.vectors import small_motion
 
 TINY = {"width": 16, "depth": 2, "time_dim": 16, "batch": 8, "max_steps": 10, "warmup_steps": 5}  # kernel: auto
@@ -171,7 +172,7 @@ def test_a_failing_job_is_reported_and_the_others_still_run(clip, tmp_path):
     machine = dict(ev.machine(), load_average_end=[0.0, 0.0, 0.0])
     report = {"command": "python -m trainer evaluate ...", "machine": machine, "started": "now", "wall_minutes": 0.1,
               "settings": settings, "results": results, "failures": failures}
-    ev.write_document(report, tmp_path / "doc", s)
+    write_document(report, tmp_path / "doc", s)
     doc = (tmp_path / "doc" / "evaluation.md").read_text()
     assert "## Not run or failed" in doc and "main / walker.bvh / default: TimeoutError: --time-limit" in doc
     assert "| walker | recut | 2x | 180 |" in doc
