@@ -84,11 +84,11 @@ def bench_sampling(onnx_bytes: bytes, channels: int, batch: int, threads: int, s
     return (time.perf_counter() - t0) / steps * 1000
 
 
-def write_section(path: Path, body: str) -> None:
-    """Replace (or append) the SECTION of the markdown file at `path`, atomically."""
+def write_section(path: Path, body: str, section: str = SECTION) -> None:
+    """Replace (or append) the `section` of the markdown file at `path`, atomically."""
     text = path.read_text() if path.is_file() else "# Benchmarks\n"
-    block = f"{SECTION}\n\n{body.strip()}\n"
-    pattern = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
+    block = f"{section}\n\n{body.strip()}\n"
+    pattern = re.compile(rf"^{re.escape(section)}\n.*?(?=^## |\Z)", re.S | re.M)
     if pattern.search(text):
         text = pattern.sub(lambda _: block + "\n", text).rstrip() + "\n"
     else:

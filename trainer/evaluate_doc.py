@@ -120,13 +120,17 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     # main table
     main = _rows(res, "main")
     L += [f"## Default config, {st['minutes']:g} minutes per clip", ""]
+    L += ["RF: the receptive field in frames (chosen from the clip's repetition, trainer/repetition.py); "
+          "sigma: the output smoothing in frames that training calibrated (trainer/calibrate.py) and sampling "
+          "applied.", ""]
     body = []
     for r, row in main:
         t = r["train"]
-        body.append([_clip(r), row["length"], str(row["frames"]), f"{t['steps']}", f"{t['final_loss']:.4f}"] + _cells(row))
+        body.append([_clip(r), row["length"], str(row["frames"]), f"{t['steps']}", f"{t['final_loss']:.4f}",
+                     str(t.get("receptive_field", "")), _smoothing(r)] + _cells(row))
     for length, mean in _per_length_means(main).items():
-        body.append(["**average**", length, "", "", ""] + _cells(mean))
-    L += _table(["clip", "len", "frames", "train steps", "final loss"] + _head(), body) + [""]
+        body.append(["**average**", length, "", "", "", "", ""] + _cells(mean))
+    L += _table(["clip", "len", "frames", "train steps", "final loss", "RF", "sigma"] + _head(), body) + [""]
 
     # baselines
     base = _rows(res, "baselines")
@@ -170,6 +174,16 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     from .io_utils import atomic_write_text
 
     atomic_write_text(out / "evaluation.md", "\n".join(L))
+
+
+def _smoothing(r: dict) -> str:
+    """The sampling smoothing sigma of the result's model folder ("" when it is gone)."""
+    import json
+
+    p = Path(r.get("folder", "")) / "model" / "manifest.json"
+    if not p.is_file():
+        return ""
+    return f"{json.loads(p.read_text()).get('sampling', {}).get('smoothing', 0):g}"
 
 
 def _config_words(st: dict) -> str:
@@ -240,7 +254,9 @@ def _ablation_section(res: list[dict], st: dict) -> list[str]:
     L += ["### Receptive field against diversity", "",
           "The default and half / double receptive field rows of the ablation, per clip, at 1x (receptive field "
           "= depth x (kernel - 1) + 1 frames at 30 fps; the kernel is chosen per clip so that it comes nearest "
-          "rf_scale x rf_fraction x the clip's length, rf_fraction from the clip's repetition, trainer/repetition.py); figure `receptive_field.png`.", ""]
+          "rf_scale x rf_fraction x the clip's length, rf_fraction from the clip's repetition, trainer/repetition.py; 13 frames, kernel 3, is the shortest a "
+          "depth-6 network has, so on a clip already at 13 the half row trains the default network again); figure "
+          "`receptive_field.png`.", ""]
     body = []
     for r, row in sorted(_rf_pairs(res), key=lambda p: (_clip(p[0]), p[0]["train"]["receptive_field"])):
         body.append([_clip(r), r["job"]["config"], str(r["train"]["receptive_field"]),

@@ -6,11 +6,12 @@ channels and the convolutions run along the frames. Every block is
     h -> replicate-pad -> depthwise conv over time (kernel k) -> + timestep embedding
       -> LayerNorm over channels (per frame) -> pointwise W -> e*W -> activation -> e*W -> W -> * gamma -> + h
 
-The pointwise layers are stored as Conv1d(k=1) but applied as W @ h + b (ONNX MatMul + Add):
-onnxruntime-web's WASM backend runs that 1.5x faster than a 1x1 Conv (0.87 vs 1.33 ms for
-96 -> 192 -> 96 channels on 300 frames, Node 20, 1 thread). The activation (cfg.activation) is
-SiLU by default, as in OpenAI's improved-diffusion: the erf of the exact GELU is not vectorised
-in WASM and cost a fifth of the browser's time (docs/benchmarks.md).
+The pointwise layers are stored as Conv1d(k=1) but applied as W @ h + b (ONNX MatMul + Add): alone,
+onnxruntime-web's WASM backend ran the 96 -> 192 -> 96 pair on 300 frames in 0.87 ms as MatMul
+against 1.33 ms as 1x1 Conv (Node 20, 1 thread); in the whole network the difference is within
+the noise (scripts/bench_network.py, docs/benchmarks.md). The activation (cfg.activation) is SiLU
+by default, as in OpenAI's improved-diffusion: the erf of the exact GELU is not vectorised in WASM
+(the whole network 7.7-7.9 ms per call with SiLU against 8.4-11.0 ms with GELU, kernel 3).
 
 The normalisation is per frame (over channels only), never over time, so one output frame
 depends on exactly `receptive_field(cfg) = depth * (kernel - 1) + 1` input frames: a single
