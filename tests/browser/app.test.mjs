@@ -1,10 +1,10 @@
 /**
  * The app end to end in headless Chromium, on the production build and the bundled default
  * model: generation, animation, BVH download read back by three.js and by the trainer,
- * seeding, cancel, and broken model files reported in the page.
+ * seeding, cancel, broken model files reported in the page, and a Z-up clip shown upright.
  */
 import assert from 'node:assert/strict';
-import { readFileSync, writeFileSync } from 'node:fs';
+import { existsSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 
 /** Fill the generation form, press Generate, wait for the result; returns window.__herd.lastTimings. */
@@ -226,3 +226,41 @@ export const tests = [
     },
   },
 ];
+
+tests.push({
+  name: 'a Z-up clip (zombie.bvh) is displayed standing upright on the ground',
+  async run(ctx) {
+    const zombie = join(ctx.root, '..', 'shared', 'bvh', 'AnimatedDrawings', 'zombie.bvh');
+    if (!existsSync(zombie)) ctx.skip(`${zombie} is absent (the corpus lives in ../shared/bvh beside the repository)`);
+    const dir = join(ctx.tmp, 'zombie');
+    ctx.python(['-m', 'trainer', 'train', zombie, '--out', dir, '--max-steps', '20', '--width', '16', '--depth', '2',
+      '--kernel', '3', '--time-dim', '16', '--batch', '4', '--quiet']);
+    const manifest = JSON.parse(readFileSync(join(dir, 'manifest.json'), 'utf8'));
+    assert.equal(manifest.features.up_axis, 2, 'the trainer detects zombie.bvh as Z-up');
+    const page = await ctx.openApp();
+    await page.setInputFiles('#file-input', ['model.onnx', 'manifest.json', 'clip.bvh', 'clip.f32'].map((f) => join(dir, f)));
+    await page.waitForFunction((name) => window.__herd.status === 'ready' && window.__herd.model === name, manifest.name, { timeout: 60_000 });
+    assert.equal(await page.evaluate(() => document.getElementById('errors').hidden), true, await page.innerText('#errors'));
+    assert.equal(await page.evaluate(() => window.__herd.shown[0]?.kind), 'clip');
+    const range = (xyz, axis) => {
+      const v = xyz.filter((_, i) => i % 3 === axis);
+      return [Math.min(...v), Math.max(...v)];
+    };
+    const extent = (xyz, axis) => { const [lo, hi] = range(xyz, axis); return hi - lo; };
+    const file = await page.evaluate(() => window.__herd.positions(0));
+    const P = await page.evaluate(() => window.__herd.points);
+    const first = file.slice(0, P * 3);
+    const shown = await page.evaluate(() => window.__herd.displayed(0, 0));
+    // The file's up axis (Z) is three.js's Y on screen, its Y goes to -Z; sizes are kept.
+    const [fx, fy, fz] = [0, 1, 2].map((a) => extent(first, a));
+    const [sx, sy, sz] = [0, 1, 2].map((a) => extent(shown, a));
+    assert.ok(Math.abs(fz - fy) > 0.2 * fz, `frame 0 must tell the axes apart: extents ${fx}, ${fy}, ${fz}`);
+    for (const [a, b, what] of [[sx, fx, 'X'], [sy, fz, 'Y (the file\'s Z)'], [sz, fy, 'Z (the file\'s Y)']]) {
+      assert.ok(Math.abs(a - b) < 1e-6 * fz, `on screen the body's extent along ${what} is ${a}, in the file ${b}`);
+    }
+    const height = sy;
+    const feet = range(shown, 1)[0];
+    const ground = manifest.features.ground_height;
+    assert.ok(Math.abs(feet - ground) < 0.1 * height, `the lowest point (${feet.toFixed(2)}) is not on the ground (${ground.toFixed(2)})`);
+  },
+});

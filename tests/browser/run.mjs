@@ -63,6 +63,10 @@ const ctx = {
     if (status !== 'ready') throw new Error(`the app did not open its default model: ${await page.innerText('#errors')}`);
     return page;
   },
+  /** Stop the calling test as skipped (for example: a corpus file beside the repository is absent). */
+  skip(reason) {
+    throw Object.assign(new Error(reason), { skipped: true });
+  },
   /** Run .venv/bin/python with these arguments; returns stdout, throws with stderr on failure. */
   python(args) {
     const r = spawnSync(join(ROOT, '.venv', 'bin', 'python'), args, { cwd: ROOT, encoding: 'utf8', maxBuffer: 64 << 20 });
@@ -71,7 +75,7 @@ const ctx = {
   },
 };
 
-let passed = 0, failed = 0;
+let passed = 0, failed = 0, skipped = 0;
 for (const t of tests) {
   const t0 = Date.now();
   let timer;
@@ -83,6 +87,11 @@ for (const t of tests) {
     passed++;
     console.log(`ok    ${t.file} > ${t.name} (${((Date.now() - t0) / 1000).toFixed(1)} s)`);
   } catch (e) {
+    if (e?.skipped) {
+      skipped++;
+      console.log(`skip  ${t.file} > ${t.name}: ${e.message}`);
+      continue;
+    }
     failed++;
     console.log(`FAIL  ${t.file} > ${t.name} (${((Date.now() - t0) / 1000).toFixed(1)} s)\n      ${String(e?.stack ?? e).split('\n').join('\n      ')}`);
   } finally {
@@ -93,5 +102,5 @@ for (const t of tests) {
 await browser.close();
 await server.close();
 rmSync(tmp, { recursive: true, force: true });
-console.log(`${passed} passed, ${failed} failed`);
+console.log(`${passed} passed, ${failed} failed${skipped ? `, ${skipped} skipped` : ''}`);
 process.exit(failed ? 1 : 0);

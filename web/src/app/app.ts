@@ -65,6 +65,8 @@ export interface AppState {
   frameTime: number;
   /** (F * P * 3) positions of shown motion i, file units, as drawn (before layout shift). */
   positions(i: number): number[];
+  /** (P * 3) positions of shown motion i at frame f as displayed: three.js world, Y up. */
+  displayed(i: number, frame: number): number[];
   /** BVH text of variation i (0-based among variations) and its download file name. */
   bvh(i: number): { name: string; text: string };
 }
@@ -84,6 +86,7 @@ export class App {
     this.state = {
       status: 'starting', model: null, info: null, lastTimings: null, progress: { done: 0, total: 0 }, lastCancel: null, shown: [], points: 0, frameTime: 0,
       positions: (i) => Array.from(self.shownActors()[i].positions),
+      displayed: (i, frame) => self.viewer.displayPoints(i, frame),
       bvh: (i) => self.variationBvh(i),
     };
     this.bindControls();

@@ -162,6 +162,20 @@ export class Viewer {
     this.frameCamera();
   }
 
+  /** Every point (joints then End Sites) of shown motion i at frame f, in three.js world
+   * coordinates as drawn: Y up whatever the file's up axis, layout shift applied. (P * 3) numbers. */
+  displayPoints(i: number, f: number): number[] {
+    const sh = this.shown[i];
+    if (!sh || !this.rig) throw new Error(`no shown motion ${i}`);
+    this.world.updateMatrixWorld();
+    const out: number[] = [];
+    for (let k = 0; k < this.rig.points; k++) {
+      const p = this.pointAt(sh, f, k, this.tmp.a).applyMatrix4(this.world.matrixWorld);
+      out.push(p.x, p.y, p.z);
+    }
+    return out;
+  }
+
   /** Point the camera at the whole row of motions. */
   frameCamera(): void {
     const n = Math.max(1, this.shown.length);
