@@ -434,7 +434,7 @@ def run(args: argparse.Namespace) -> int:
     C, F = clip.z.shape
     print(f"clip {os.path.basename(args.input)}: {F} frames at {clip.motion.fps:.4g} fps, {C} feature channels; "
           f"network {count_parameters(trainer.net):,} parameters, receptive field {receptive_field(cfg)} frames "
-          f"({cfg.rf_fraction * cfg.rf_scale:.2f} of the clip; it repeats itself {clip.repetition:.2f}), crops of {trainer.L} frames, device {device}")
+          f"({receptive_field(cfg) / F:.2f} of the clip, which repeats itself {clip.repetition:.2f}), crops of {trainer.L} frames, device {device}")
     interrupted = False
     try:
         trainer.fit(ckpt_path, progress=not args.quiet)

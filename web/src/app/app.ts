@@ -7,7 +7,7 @@ import { BVHError, ManifestError, decode, denormalize, localPoseFromBvh, parseBv
 import type { Manifest } from '../core/index';
 import { bvhFileName, bvhText, saveText } from './download';
 import { Cancelled, Engine, EngineError } from './engine';
-import { ModelFileError, fetchIndex, fetchModel, readDroppedFiles, type ModelFiles } from './models';
+import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from './models';
 import { Playback } from './playback';
 import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from './protocol';
 import { makeRig, rigPositions, type Rig } from './rig';
@@ -106,21 +106,13 @@ export class App {
   async start(): Promise<void> {
     this.setStatus('loading');
     try {
-      const index = await fetchIndex();
-      const sel = $<HTMLSelectElement>('model-select');
-      sel.replaceChildren(...index.models.map((e) => {
-        const o = document.createElement('option');
-        o.value = e.path;
-        o.textContent = `${e.name} (${e.joints} joints, ${e.frames} frames @ ${e.fps} fps)`;
-        return o;
-      }));
-      const first = index.default ?? index.models[0]?.path;
+      const first = fillModelSelect($<HTMLSelectElement>('model-select'), await fetchIndex(),
+        (e) => `${e.name} (${e.joints} joints, ${e.frames} frames @ ${e.fps} fps)`);
       if (!first) {
         this.setStatus('error');
         showError('No bundled model yet', ['models/index.json lists no models: drop a model.onnx and its manifest.json to start']);
         return;
       }
-      sel.value = first;
       await this.open(() => fetchModel(first));
     } catch (e) {
       this.fail('Could not open the bundled model', e);

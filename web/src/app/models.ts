@@ -69,6 +69,22 @@ export async function fetchIndex(): Promise<ModelIndex> {
   return { default: idx.default ?? null, models: idx.models };
 }
 
+/** Fill a model <select> with the index's models (option value: the folder path, text: label(entry))
+ *  and return the path to open first: `preferred` when given, else the index's default, else its
+ *  first model; null when the index lists none. */
+export function fillModelSelect(sel: HTMLSelectElement, index: ModelIndex, label: (e: ModelIndexEntry) => string,
+  preferred: string | null = null): string | null {
+  sel.replaceChildren(...index.models.map((e) => {
+    const o = document.createElement('option');
+    o.value = e.path;
+    o.textContent = label(e);
+    return o;
+  }));
+  const first = preferred ?? index.default ?? index.models[0]?.path ?? null;
+  if (first) sel.value = first;
+  return first;
+}
+
 /** The files of a bundled model folder (path relative to models/). */
 export async function fetchModel(path: string): Promise<ModelFiles> {
   const folder = new URL(path.replace(/\/?$/, '/'), base);

@@ -8,7 +8,7 @@
 import { ManifestError, makeDiffusion, parseManifest, sampleSeed } from '../core/index';
 import type { Manifest } from '../core/index';
 import { saveText } from '../app/download';
-import { ModelFileError, fetchIndex, fetchModel } from '../app/models';
+import { ModelFileError, fetchIndex, fetchModel, fillModelSelect } from '../app/models';
 import { makeRig, rigPositions, type Rig } from '../app/rig';
 import { $, clearError, formatSeconds, readNumber, showError } from '../app/ui';
 import { Viewer } from '../app/viewer';
@@ -118,17 +118,9 @@ export class CrowdPage {
   async start(): Promise<void> {
     this.setStatus('loading');
     try {
-      const index = await fetchIndex();
-      const sel = $<HTMLSelectElement>('model-select');
-      sel.replaceChildren(...index.models.map((e) => {
-        const o = document.createElement('option');
-        o.value = e.path;
-        o.textContent = `${e.name} (${e.joints} joints)`;
-        return o;
-      }));
-      const first = new URLSearchParams(location.search).get('model') ?? index.default ?? index.models[0]?.path;
+      const first = fillModelSelect($<HTMLSelectElement>('model-select'), await fetchIndex(),
+        (e) => `${e.name} (${e.joints} joints)`, new URLSearchParams(location.search).get('model'));
       if (!first) throw new ModelFileError('No bundled model yet', ['models/index.json lists no models']);
-      sel.value = first;
       await this.open(first);
     } catch (e) {
       this.setStatus('error');
