@@ -40,6 +40,8 @@ class TrainConfig:
                                       # the clip; 0 = from how much the clip repeats itself (trainer.repetition:
                                       # a crab dance gets 0.22, a kick standing between kicks 0.04)
     rf_scale: float = 1.0             # multiplies that share (the evaluation's half / double receptive field)
+    temporal_blocks: int = 0          # blocks (the first ones) that convolve over time; the rest use kernel 1, so a
+                                      # receptive field under 2 * depth + 1 frames keeps the depth (0 = all blocks)
     expansion: int = 2                # pointwise MLP hidden size = expansion * width
     time_dim: int = 64                # sinusoidal timestep embedding size
     activation: str = "silu"          # "silu" | "gelu" (exact, erf) | "gelu_tanh"; silu is the fastest in the browser
@@ -86,7 +88,8 @@ class TrainConfig:
 
             frac = rf_fraction_for(repetition)
         target = self.rf_scale * frac * clip_frames
-        k = 1 + 2 * max(1, round((target - 1) / self.depth / 2))
+        nt = self.temporal_blocks if 0 < self.temporal_blocks < self.depth else self.depth
+        k = 1 + 2 * max(1, round((target - 1) / nt / 2))
         return dataclasses.replace(self, rf_fraction=frac, kernel=int(k))
 
     def validate(self) -> None:
@@ -103,6 +106,7 @@ class TrainConfig:
             (self.kernel == 0 or self.kernel % 2 == 1, "kernel", "0 (auto) or an odd number of frames >= 1"),
             (0 <= self.rf_fraction <= 1, "rf_fraction", "0 (auto) or in (0, 1]"),
             (self.rf_scale > 0, "rf_scale", "> 0"),
+            (self.temporal_blocks >= 0, "temporal_blocks", ">= 0 (0 = all blocks)"),
             (self.depth >= 1 and self.width >= 4 and self.width % 4 == 0, "depth/width", "depth >= 1, width a multiple of 4"),
             (self.batch >= 1 and self.lr > 0, "batch/lr", "batch >= 1 and lr > 0"),
             (0 <= self.ema_decay < 1, "ema_decay", "in [0, 1)"),

@@ -50,6 +50,9 @@ DEFAULT_CLIPS = [
 ]
 QUICK = {"width": 32, "depth": 2, "time_dim": 32, "batch": 16}  # --quick's small network
 RUN_FIELDS = ("device", "threads", "checkpoint_minutes")  # change how, not what, is trained: not in the key
+# Fields added after a cache was made, at the value that trains what the cache holds: left out of the key
+# while they have it, so the cached models stay valid.
+NEUTRAL_FIELDS = {"temporal_blocks": 0}
 
 # The ablation: (name, what it tests, TrainConfig overrides as a function of the base config).
 ABLATION: list[tuple[str, str, Callable[[TrainConfig], dict]]] = [
@@ -117,7 +120,7 @@ def _hash(obj) -> str:
 
 def model_key(clip: str, cfg: TrainConfig) -> str:
     """Hash of the clip's path and bytes and the config dict (minutes included, run-only fields not)."""
-    c = {k: v for k, v in cfg.to_json().items() if k not in RUN_FIELDS}
+    c = {k: v for k, v in cfg.to_json().items() if k not in RUN_FIELDS and NEUTRAL_FIELDS.get(k, object()) != v}
     return _hash({"clip": os.path.normpath(clip), "sha256": file_sha256(clip), "config": c})
 
 

@@ -210,3 +210,11 @@ def test_filmstrip_poses_are_root_centred_in_the_heading_frame(tmp_path):
     out = tmp_path / "strip.png"
     plots.filmstrip([("input", m), ("copy", m)], out, frames=4)
     assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_field_at_its_neutral_value_leaves_the_cache_key_alone(clip):
+    cfg = TrainConfig()
+    legacy = {k: v for k, v in cfg.to_json().items() if k not in ev.RUN_FIELDS and k not in ev.NEUTRAL_FIELDS}
+    want = ev._hash({"clip": os.path.normpath(clip), "sha256": ev.file_sha256(clip), "config": legacy})
+    assert ev.model_key(clip, cfg) == want  # what a cache made before the field existed holds
+    assert ev.model_key(clip, dataclasses.replace(cfg, temporal_blocks=2)) != want

@@ -20,9 +20,9 @@ def test_output_has_the_input_shape_for_any_length(T):
     assert y.shape == x.shape and torch.isfinite(y).all()
 
 
-@pytest.mark.parametrize("depth,kernel", [(3, 5), (6, 7), (2, 3), (4, 1)])
-def test_receptive_field_is_the_span_of_the_gradient_of_one_output_frame(depth, kernel):
-    cfg = dataclasses.replace(SMALL, depth=depth, kernel=kernel)
+@pytest.mark.parametrize("depth,kernel,nt", [(3, 5, 0), (6, 7, 0), (2, 3, 0), (4, 1, 0), (6, 3, 2), (4, 5, 1)])
+def test_receptive_field_is_the_span_of_the_gradient_of_one_output_frame(depth, kernel, nt):
+    cfg = dataclasses.replace(SMALL, depth=depth, kernel=kernel, temporal_blocks=nt)
     torch.manual_seed(1)
     net = Denoiser(5, cfg).double().eval()
     L, mid = 101, 50
@@ -30,7 +30,7 @@ def test_receptive_field_is_the_span_of_the_gradient_of_one_output_frame(depth, 
     net(x, torch.tensor([300.0], dtype=torch.float64))[0, :, mid].sum().backward()
     nz = torch.nonzero(x.grad.abs().sum(dim=1)[0] > 0).flatten()
     span = int(nz.max() - nz.min() + 1)
-    assert span == receptive_field(cfg) == depth * (kernel - 1) + 1
+    assert span == receptive_field(cfg) == (nt or depth) * (kernel - 1) + 1
     assert int(nz.min()) == mid - (span - 1) // 2  # centred
 
 
@@ -53,6 +53,8 @@ def test_auto_kernel_follows_the_clip_length():
     for F in (10, 50, 200, 1000):
         rf = receptive_field(cfg.resolved(F))
         assert abs(rf - 0.22 * F) <= cfg.depth or cfg.resolved(F).kernel == 3
+    few = dataclasses.replace(cfg, temporal_blocks=3).resolved(384)  # the same field from 3 temporal blocks
+    assert few.kernel == 29 and receptive_field(few) == 85
     half = dataclasses.replace(cfg, rf_scale=0.5).resolved(384)
     assert abs(receptive_field(half) - 0.11 * 384) <= cfg.depth
     with pytest.raises(ValueError, match="auto"):
