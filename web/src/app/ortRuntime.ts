@@ -12,7 +12,7 @@ import ortWasmMjsUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.mjs?url';
 import ortWasmUrl from 'onnxruntime-web-dist/ort-wasm-simd-threaded.wasm?url';
 import type * as OrtTypes from 'onnxruntime-web';
 import { checkModelIO } from '../core/index';
-import type { Manifest } from '../core/index';
+import type { Manifest, Net } from '../core/index';
 import type { RuntimeInfo } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -68,6 +68,31 @@ export async function openSession(rt: typeof OrtTypes, model: ArrayBuffer, model
   const loadMs = performance.now() - t0;
   const problems = checkModelIO(m, [...session.inputNames], [...session.outputNames], tensorShapes(session.inputMetadata));
   return { session, loadMs, problems };
+}
+
+/**
+ * The denoiser as the samplers' Net: each call first yields to the worker's message queue (so a
+ * Cancel arrives) and throws an AbortError once `signal` is aborted, then runs the session on the
+ * manifest's input and output names. stats counts the calls and their milliseconds in run().
+ */
+export function sessionNet(rt: typeof OrtTypes, session: OrtTypes.InferenceSession, m: Manifest, signal: AbortSignal):
+    { net: Net; stats: { calls: number; ms: number } } {
+  const [xName, tName] = [m.model.inputs[0].name, m.model.inputs[1].name];
+  const outName = m.model.outputs[0].name;
+  const stats = { calls: 0, ms: 0 };
+  const net: Net = async (x, t, B, C, L) => {
+    await yieldToEvents();
+    if (signal.aborted) throw new DOMException('cancelled', 'AbortError');
+    const feeds = { [xName]: new rt.Tensor('float32', x, [B, C, L]), [tName]: new rt.Tensor('float32', t, [B]) };
+    const t0 = performance.now();
+    const out = await session.run(feeds);
+    stats.ms += performance.now() - t0;
+    stats.calls++;
+    const data = out[outName].data as Float32Array;
+    for (const k in out) out[k].dispose();
+    return data;
+  };
+  return { net, stats };
 }
 
 /** What a worker reports about a session it opened (the 'loaded' message). */

@@ -12,7 +12,7 @@ import type * as OrtTypes from 'onnxruntime-web';
 import { decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
 import { loopNet, loopPad } from '../crowd/loop';
 import type { Manifest } from '../core/index';
-import { loadOrt, openSession, runtimeInfo, yieldToEvents } from './ortRuntime';
+import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -54,25 +54,11 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   }
   const m = manifest, s = session, rt = ort;
   const C = m.features.num_channels;
-  const [xName, tName] = [m.model.inputs[0].name, m.model.inputs[1].name];
-  const outName = m.model.outputs[0].name;
   const abort = new AbortController();
   const run = { id, abort, done: 0, total: 0, requestedAt: -1 };
   running = run;
   let lastPost = -Infinity;
-  let netCalls = 0, netMs = 0;
-  const net = async (x: Float32Array, t: Float32Array, B: number, Cn: number, L: number): Promise<Float32Array> => {
-    await yieldToEvents();
-    if (abort.signal.aborted) throw new DOMException('cancelled', 'AbortError');
-    const feeds = { [xName]: new rt.Tensor('float32', x, [B, Cn, L]), [tName]: new rt.Tensor('float32', t, [B]) };
-    const n0 = performance.now();
-    const out = await s.run(feeds);
-    netMs += performance.now() - n0;
-    netCalls++;
-    const data = out[outName].data as Float32Array;
-    for (const k in out) out[k].dispose();
-    return data;
-  };
+  const { net, stats } = sessionNet(rt, s, m, abort.signal);
   const t0 = performance.now();
   let z: Float32Array;
   try {
@@ -107,7 +93,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
     poses.push({ frames: pose.frames, joints: pose.joints, trans: pose.trans, rots: pose.rots });
   }
   const decodeMs = performance.now() - t1;
-  post({ type: 'result', id, poses, timings: { sampleMs, netMs, decodeMs, netCalls } },
+  post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, netCalls: stats.calls } },
     [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer]))] as ArrayBuffer[]);
 }
 
@@ -119,14 +105,10 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
 async function warmUp(budgetMs: number): Promise<void> {
   if (!session || !manifest || !ort) return;
   const m = manifest, C = m.features.num_channels, L = Math.max(m.model.min_frames, Math.round(10 / m.frame_time));
-  const x = new ort.Tensor('float32', new Float32Array(C * L), [1, C, L]);
-  const t = new ort.Tensor('float32', new Float32Array([m.diffusion.timesteps - 1]), [1]);
+  const { net } = sessionNet(ort, session, m, new AbortController().signal);
+  const x = new Float32Array(C * L), t = new Float32Array([m.diffusion.timesteps - 1]);
   const t0 = performance.now();
-  for (let i = 0; i < 50 && performance.now() - t0 < budgetMs; i++) {
-    const out = await session.run({ [m.model.inputs[0].name]: x, [m.model.inputs[1].name]: t });
-    for (const k in out) out[k].dispose();
-    await yieldToEvents();
-  }
+  for (let i = 0; i < 50 && performance.now() - t0 < budgetMs; i++) await net(x, t, 1, C, L);
 }
 
 function describe(e: unknown): { message: string; problems: string[] } {

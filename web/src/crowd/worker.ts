@@ -10,9 +10,9 @@
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
 import { decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
-import type { Diffusion, Manifest, Net } from '../core/index';
+import type { Diffusion, Manifest } from '../core/index';
 import { decodeLoop, loopNet, loopPad } from './loop';
-import { loadOrt, openSession, runtimeInfo, yieldToEvents } from '../app/ortRuntime';
+import { loadOrt, openSession, runtimeInfo, sessionNet } from '../app/ortRuntime';
 import type { CrowdJob, CrowdPose, FromCrowdWorker, ToCrowdWorker } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
@@ -48,20 +48,9 @@ async function generate(id: number, job: CrowdJob): Promise<void> {
   if (!session || !manifest || !ort || !diffusion) throw new Error('no model is loaded yet');
   const m = manifest, s = session, rt = ort;
   const C = m.features.num_channels, B = job.batch, L = job.frames;
-  const [xName, tName] = [m.model.inputs[0].name, m.model.inputs[1].name];
-  const outName = m.model.outputs[0].name;
   const abort = new AbortController();
   running = { id, abort };
-  let netCalls = 0;
-  const ortNet: Net = async (x, t, Bn, Cn, Ln) => {
-    await yieldToEvents();
-    if (abort.signal.aborted) throw new DOMException('cancelled', 'AbortError');
-    const out = await s.run({ [xName]: new rt.Tensor('float32', x, [Bn, Cn, Ln]), [tName]: new rt.Tensor('float32', t, [Bn]) });
-    netCalls++;
-    const data = out[outName].data as Float32Array;
-    for (const k in out) out[k].dispose();
-    return data;
-  };
+  const { net: ortNet, stats } = sessionNet(rt, s, m, abort.signal);
   const net = job.loop ? loopNet(ortNet, loopPad(m)) : ortNet;
   const t0 = performance.now();
   let z: Float32Array;
@@ -94,7 +83,7 @@ async function generate(id: number, job: CrowdJob): Promise<void> {
     }
   }
   const decodeMs = performance.now() - t1;
-  post({ type: 'result', id, poses, timings: { sampleMs, decodeMs, netCalls } },
+  post({ type: 'result', id, poses, timings: { sampleMs, decodeMs, netCalls: stats.calls } },
     poses.flatMap((q) => [q.trans.buffer, q.rots.buffer]) as ArrayBuffer[]);
 }
 
