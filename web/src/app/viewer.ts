@@ -9,7 +9,8 @@
  * by one rotation of the whole world group; the ground sits at features.ground_height.
  */
 import * as THREE from 'three';
-import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { BACKGROUND, orbitInContainer, shadowGround } from './stage';
 import type { Rig } from './rig';
 
 export interface Actor {
@@ -59,7 +60,7 @@ export class Viewer {
   private lastFollow = new THREE.Vector3();
   private tmp = { a: new THREE.Vector3(), b: new THREE.Vector3(), m: new THREE.Matrix4(), q: new THREE.Quaternion(), s: new THREE.Vector3() };
 
-  constructor(private container: HTMLElement) {
+  constructor(container: HTMLElement) {
     this.software = isSoftwareGL();
     // A software rasterizer (SwiftShader, llvmpipe) shares the CPU with the sampler: no MSAA,
     // 1x pixels, a smaller shadow map, and Playback caps the frame rate.
@@ -68,28 +69,16 @@ export class Viewer {
     this.renderer.shadowMap.enabled = true;
     this.renderer.shadowMap.type = THREE.PCFShadowMap;
     container.appendChild(this.renderer.domElement);
-    this.scene.background = new THREE.Color(0x20242c);
-    this.scene.fog = new THREE.Fog(0x20242c, 10, 100);
+    this.scene.background = new THREE.Color(BACKGROUND);
+    this.scene.fog = new THREE.Fog(BACKGROUND, 10, 100);
     this.scene.add(new THREE.HemisphereLight(0xdfe8ff, 0x30343c, 1.2));
     this.light.castShadow = true;
     const shadow = this.software ? 1024 : 2048;
     this.light.shadow.mapSize.set(shadow, shadow);
     this.scene.add(this.light, this.light.target);
-    this.ground = new THREE.Mesh(new THREE.PlaneGeometry(1, 1), new THREE.ShadowMaterial({ opacity: 0.35 }));
-    this.ground.rotation.x = -Math.PI / 2;
-    this.ground.receiveShadow = true;
+    this.ground = shadowGround();
     this.scene.add(this.ground, this.world);
-    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
-    this.controls.enableDamping = true;
-    new ResizeObserver(() => this.resize()).observe(container);
-    this.resize();
-  }
-
-  private resize(): void {
-    const w = Math.max(1, this.container.clientWidth), h = Math.max(1, this.container.clientHeight);
-    this.renderer.setSize(w, h, false);
-    this.camera.aspect = w / h;
-    this.camera.updateProjectionMatrix();
+    this.controls = orbitInContainer(this.renderer, this.camera, container);
   }
 
   /** A new skeleton: scale the grid, lights and camera to its size; drop every shown motion. */

@@ -20,7 +20,8 @@
  * one, and solid instanced bones otherwise.
  */
 import * as THREE from 'three';
-import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { BACKGROUND, orbitInContainer, shadowGround } from '../app/stage';
 import type { Rig } from '../app/rig';
 import { Poser, type PosedAgent } from './poser';
 
@@ -64,7 +65,7 @@ export class CrowdRenderer {
   private inv = new THREE.Matrix4();
   private v = new THREE.Vector3();
 
-  constructor(private container: HTMLElement, private rig: Rig, readonly capacity: number) {
+  constructor(container: HTMLElement, private rig: Rig, readonly capacity: number) {
     this.poser = new Poser(rig.parents, rig.endSites, rig.upAxis, rig.frameTime);
     this.agents = new Array(capacity).fill(null);
     this.points = new Float32Array(capacity * rig.points * 3);
@@ -72,12 +73,10 @@ export class CrowdRenderer {
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     this.renderer.shadowMap.type = THREE.PCFShadowMap;
     container.appendChild(this.renderer.domElement);
-    this.scene.background = new THREE.Color(0x20242c);
+    this.scene.background = new THREE.Color(BACKGROUND);
     this.scene.add(new THREE.HemisphereLight(0xdfe8ff, 0x30343c, 1.3));
     this.scene.add(this.light, this.light.target);
-    this.ground = new THREE.Mesh(new THREE.PlaneGeometry(1, 1), new THREE.ShadowMaterial({ opacity: 0.35 }));
-    this.ground.rotation.x = -Math.PI / 2;
-    this.ground.receiveShadow = true;
+    this.ground = shadowGround();
     this.scene.add(this.ground, this.group);
     this.group.rotation.set(rig.upAxis === 2 ? -Math.PI / 2 : 0, 0, 0);
 
@@ -108,18 +107,8 @@ export class CrowdRenderer {
     this.lines.frustumCulled = false;
     this.lines.visible = false;
     this.group.add(this.bones, this.lines, this.joints);
-    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
-    this.controls.enableDamping = true;
-    new ResizeObserver(() => this.resize()).observe(container);
-    this.resize();
+    this.controls = orbitInContainer(this.renderer, this.camera, container);
     this.frame(rig.size * 3);
-  }
-
-  private resize(): void {
-    const w = Math.max(1, this.container.clientWidth), h = Math.max(1, this.container.clientHeight);
-    this.renderer.setSize(w, h, false);
-    this.camera.aspect = w / h;
-    this.camera.updateProjectionMatrix();
   }
 
   /** Fit grid, ground, shadow camera and view to a crowd disc of `radius` file units around the origin. */
