@@ -88,9 +88,12 @@ class TrainConfig:
 
             frac = rf_fraction_for(repetition)
         target = self.rf_scale * frac * clip_frames
-        nt = self.temporal_blocks if 0 < self.temporal_blocks < self.depth else self.depth
-        k = 1 + 2 * max(1, round((target - 1) / nt / 2))
+        k = 1 + 2 * max(1, round((target - 1) / self.temporal_block_count() / 2))
         return dataclasses.replace(self, rf_fraction=frac, kernel=int(k))
+
+    def temporal_block_count(self) -> int:
+        """How many blocks (the first ones) convolve over time with the kernel; the rest use kernel 1."""
+        return self.temporal_blocks if 0 < self.temporal_blocks < self.depth else self.depth
 
     def validate(self) -> None:
         """UserError naming the field when a value is out of range."""

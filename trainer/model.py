@@ -48,12 +48,7 @@ def receptive_field(cfg: TrainConfig) -> int:
     """Input frames one output frame depends on (stem and head are pointwise); cfg resolved."""
     if cfg.kernel < 1:
         raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames, repetition) first")
-    return temporal_blocks(cfg) * (cfg.kernel - 1) + 1
-
-
-def temporal_blocks(cfg: TrainConfig) -> int:
-    """How many blocks (the first ones) convolve over time with cfg.kernel; the rest use kernel 1."""
-    return cfg.temporal_blocks if 0 < cfg.temporal_blocks < cfg.depth else cfg.depth
+    return cfg.temporal_block_count() * (cfg.kernel - 1) + 1
 
 
 def min_frames(cfg: TrainConfig) -> int:
@@ -142,7 +137,7 @@ class Denoiser(nn.Module):
         act = nn.SiLU() if cfg.activation == "silu" else nn.GELU(approximate="tanh" if cfg.activation == "gelu_tanh" else "none")
         self.time_mlp = nn.Sequential(nn.Linear(cfg.time_dim, emb), act, nn.Linear(emb, emb))
         self.stem = nn.Conv1d(channels, cfg.width, 1)
-        nt = temporal_blocks(cfg)
+        nt = cfg.temporal_block_count()
         self.blocks = nn.ModuleList(Block(cfg.width, cfg.kernel if i < nt else 1, cfg.expansion, emb, cfg.activation)
                                     for i in range(cfg.depth))
         self.head_norm = ChannelNorm(cfg.width)
