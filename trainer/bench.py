@@ -27,17 +27,21 @@ ROOT = Path(__file__).resolve().parent.parent
 SECTION = "## Python (trainer)"
 
 
-def _machine() -> str:
-    import torch
-
-    cpu = platform.processor() or platform.machine()
+def cpu_model(default: str) -> str:
+    """The CPU's model name from /proc/cpuinfo, or `default` where there is none."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+                return line.split(":", 1)[1].strip()
     except OSError:
         pass
+    return default
+
+
+def _machine() -> str:
+    import torch
+
+    cpu = cpu_model(platform.processor() or platform.machine())
     gpu = "CUDA available" if torch.cuda.is_available() else "no GPU"
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return f"{os.cpu_count()} CPU cores ({cpu}), {gpu}, torch {torch.__version__}, 1-minute load average {load:.1f} at the start"
@@ -105,7 +109,6 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from .bvh import save_bvh
-    from .config import TrainConfig
     from .demo_motion import make_spider
     from .export import export_onnx
     from .model import Denoiser

@@ -11,8 +11,6 @@ cheap smoothing and FK are repeated per candidate.
 """
 from __future__ import annotations
 
-import numpy as np
-
 from .motion import Motion
 
 SIGMAS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)  # candidates, frames

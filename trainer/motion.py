@@ -154,7 +154,7 @@ def from_local_transforms(skel: Skeleton, trans: np.ndarray, rots: np.ndarray, f
     trans: (F, J, 3); rots: (F, J, 3, 3). Axes without a position channel are not written (their
     value is the offset by construction).
     """
-    F, J = rots.shape[0], skel.num_joints
+    F = rots.shape[0]
     data = np.zeros((F, skel.num_channels))
     for j, start in enumerate(skel.channel_offsets()):
         chans = skel.channels[j]
