@@ -23,16 +23,17 @@ def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPL
     """(sigma, [[sigma, jitter ratio], ...]) for the model of `manifest` run by `net`
     (trainer.sample.OnnxNet or any net(x, t) -> x0) against the training clip (at training fps).
     The largest candidate when none reaches the target."""
-    from .metrics import jitter_ratio
+    from .metrics import jitter_ratio, metric_positions
     from .sample import sample_features, to_motion
     from .smoothing import smooth_time
 
     frames = int(manifest["training"]["clip_frames"])
     z = sample_features(manifest, net, n, frames, steps, seed)
+    pos_in = metric_positions(clip_motion)
     table = []
     for s in sigmas:
         zs = smooth_time(z, s)
-        ratio = jitter_ratio(clip_motion, [to_motion(manifest, zs[b]) for b in range(n)])
+        ratio = jitter_ratio(pos_in, [metric_positions(to_motion(manifest, zs[b])) for b in range(n)])
         table.append([float(s), round(float(ratio), 4)])
         if ratio <= target:
             return float(s), table

@@ -259,9 +259,9 @@ def mean_jitter(pos: np.ndarray) -> tuple[float, int]:
     return float(acc.sum()), int(acc.size)
 
 
-def _jitter_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray]) -> float:
+def jitter_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray]) -> float:
     """Mean joint acceleration of the generated tracks over the input's, each the mean over all
-    its frames and joints; positions (F, K, 3) in rest sizes at one frame rate."""
+    its frames and joints; positions (F, K, 3) in rest sizes at one frame rate (metric_positions)."""
     s_in, n_in = mean_jitter(pos_in)
     sums = [mean_jitter(p) for p in pos_gen]
     jit_in = s_in / max(n_in, 1)
@@ -269,12 +269,9 @@ def _jitter_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray]) -> float:
     return float(jit_gen / jit_in) if jit_in > 0 else (1.0 if jit_gen == 0 else float("inf"))
 
 
-def jitter_ratio(input_motion: Motion, samples: list[Motion], fps: float = METRIC_FPS) -> float:
-    """score()'s jitter ratio alone (no heading or window work): samples over input, at `fps`."""
-    def pos(m: Motion) -> np.ndarray:
-        return rest_size_positions(at_metric_fps(m, fps))[0]
-
-    return _jitter_ratio(pos(input_motion), [pos(s) for s in samples])
+def metric_positions(motion: Motion, fps: float = METRIC_FPS) -> np.ndarray:
+    """Joint then End Site positions in rest sizes (F, K, 3) at `fps`: what score() measures jitter on."""
+    return rest_size_positions(at_metric_fps(motion, fps))[0]
 
 
 def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = None, *,
@@ -326,7 +323,7 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
         "coverage": coverage,
         "global_diversity": float(np.mean(global_div)),
         "local_diversity": local_diversity,
-        "jitter_ratio": _jitter_ratio(t_in[0], [t[0] for t in t_gen]),
+        "jitter_ratio": jitter_ratio(t_in[0], [t[0] for t in t_gen]),
     }
     out.update(sinmdm_scores(t_in, t_gen, up, sinmdm_frames))
     return out
