@@ -23,6 +23,8 @@ class TrainConfig:
     crop_frames: int = 0              # training crop length, frames; 0 = auto: 1.5 receptive fields (>= 64), at most the clip
     crop_sampling: str = "even"       # "even": crop starts weighted so every frame is seen about as often (trainer.crops);
                                       # "uniform": uniform starts, which show the clip's ends ~1/80 as often as its middle
+    tempo: float = 0.0                # tempo augmentation: crops also come from the clip played at 5 speeds in
+                                      # [1 / (1 + tempo), 1 + tempo] (trainer.tempo); 0 = the clip's speed only
     std_floor: float = 0.01           # per-channel std floor, as a fraction of the largest std of the same slice kind
     # --- optimisation ---
     batch: int = 12                   # crops per step (64 costs 3x the CPU time per step for no gain per second)
@@ -109,6 +111,7 @@ class TrainConfig:
             (self.kernel == 0 or self.kernel % 2 == 1, "kernel", "0 (auto) or an odd number of frames >= 1"),
             (0 <= self.rf_fraction <= 1, "rf_fraction", "0 (auto) or in (0, 1]"),
             (self.rf_scale > 0, "rf_scale", "> 0"),
+            (0 <= self.tempo <= 1, "tempo", "in [0, 1] (0 = off)"),
             (self.temporal_blocks >= 0, "temporal_blocks", ">= 0 (0 = all blocks)"),
             (self.depth >= 1 and self.width >= 4 and self.width % 4 == 0, "depth/width", "depth >= 1, width a multiple of 4"),
             (self.batch >= 1 and self.lr > 0, "batch/lr", "batch >= 1 and lr > 0"),

@@ -29,3 +29,21 @@ def even_start_weights(F: int, L: int, iterations: int = 500) -> np.ndarray:
         p *= (inv[L:] - inv[:-L]) / L  # mean of 1 / coverage over each crop's frames
         p /= p.sum()
     return p
+
+
+def segment_start_weights(lengths: list[int], L: int, even: bool = True) -> np.ndarray:
+    """Start probabilities (sum 1) over the frames of several clips laid end to end (lengths,
+    frames each), for crops of L frames that never cross from one clip into the next: 0 for a
+    start whose crop would, and for every start of a clip shorter than L. Each clip gets a share
+    proportional to its frames; inside it the starts are even_start_weights (even) or uniform.
+    The one-clip case is even_start_weights(F, L) (or uniform) followed by L - 1 zeros."""
+    parts, total = [], sum(n for n in lengths if n >= L)
+    if total == 0:
+        raise ValueError(f"crops of {L} frames do not fit any of clips of {lengths} frames")
+    for n in lengths:
+        w = np.zeros(n)
+        if n >= L:
+            p = even_start_weights(n, L) if even else np.full(n - L + 1, 1.0 / (n - L + 1))
+            w[: n - L + 1] = p * n / total
+        parts.append(w)
+    return np.concatenate(parts)

@@ -103,6 +103,19 @@ def crop_length(cfg: TrainConfig, clip_frames: int) -> int:
     return max(2, min(n, clip_frames))
 
 
+def tempo_versions(cfg: TrainConfig, clip: Clip) -> list[np.ndarray]:
+    """The normalised features (C, F_s) float32 that crops are cut from: [clip.z] without tempo
+    augmentation, else the clip at each speed of trainer.tempo.tempo_speeds(cfg.tempo), with the
+    clip's own normalisation."""
+    from .tempo import tempo_features, tempo_speeds
+
+    speeds = tempo_speeds(cfg.tempo)
+    if len(speeds) == 1:
+        return [clip.z]
+    xs = tempo_features(clip.motion, clip.spec, speeds)
+    return [((x - clip.mean[:, None]) / clip.std[:, None]).astype(np.float32) for x in xs]
+
+
 # --------------------------------------------------------------------------- losses
 class Losses:
     """x0 MSE plus the optional velocity, FK and foot-contact terms (TrainConfig weights).
@@ -241,10 +254,16 @@ class Trainer:
         self.gen = torch.Generator().manual_seed(cfg.seed)
         w = np.minimum(1.0 / (1.0 - self.diffusion.alphas_cumprod), max(1.0, cfg.loss_weight_cap))
         self.loss_weight = torch.tensor(w, dtype=torch.float32, device=device)  # (T,)
-        self.data = torch.tensor(clip.z, device=device)
         self.L = crop_length(cfg, F)
+        zs = tempo_versions(cfg, clip)
+        self.data = torch.tensor(np.concatenate(zs, axis=1), device=device)
         self.start_weights = None  # None: uniform crop starts
-        if cfg.crop_sampling == "even":
+        if len(zs) > 1:
+            from .crops import segment_start_weights
+
+            lengths = [z.shape[1] for z in zs]
+            self.start_weights = torch.tensor(segment_start_weights(lengths, self.L, cfg.crop_sampling == "even"))
+        elif cfg.crop_sampling == "even":
             from .crops import even_start_weights
 
             self.start_weights = torch.tensor(even_start_weights(F, self.L))

@@ -40,3 +40,24 @@ def test_the_trainer_draws_its_crops_with_these_weights(tmp_path):
         firsts[mode] = hits
     # 1280 crops: even weights put about 0.7 * 40 / 120 of them at the start, uniform about 1 / 81
     assert firsts["even"] > 100 > 50 > firsts["uniform"]
+
+
+def test_segment_weights_never_cross_a_boundary_and_share_by_length():
+    from trainer.crops import segment_start_weights
+
+    lengths, L = [120, 100, 30, 144], 40
+    w = segment_start_weights(lengths, L)
+    assert w.shape == (sum(lengths),) and w.min() >= 0 and w.sum() == pytest.approx(1.0)
+    offs = np.cumsum([0] + lengths)
+    for n, a in zip(lengths, offs[:-1]):
+        seg = w[a:a + n]
+        if n < L:
+            assert seg.sum() == 0  # too short for one crop
+        else:
+            assert seg[n - L + 1:].sum() == 0  # a crop starting there would run into the next clip
+            assert seg.sum() == pytest.approx(n / (120 + 100 + 144))
+            np.testing.assert_allclose(seg[:n - L + 1] / seg.sum(), even_start_weights(n, L))
+    u = segment_start_weights([50], 10, even=False)
+    np.testing.assert_allclose(u[:41], 1 / 41) and np.testing.assert_array_equal(u[41:], 0)
+    with pytest.raises(ValueError, match="do not fit"):
+        segment_start_weights([10, 20], 21)
