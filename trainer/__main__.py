@@ -16,6 +16,7 @@ COMMANDS = {
     "demo-motion": ("trainer.demo_motion", "write the project's own procedural spider animation"),
     "train": ("trainer.train", "train a denoiser on one BVH clip and export model.onnx + manifest.json"),
     "sample": ("trainer.sample", "generate BVH variations from an exported model with onnxruntime"),
+    "calibrate": ("trainer.calibrate", "choose a model folder's output smoothing again (manifest.sampling.smoothing)"),
     "eval": ("trainer.cmd_eval", "sample a model and score the samples against the training clip"),
     "evaluate": ("trainer.evaluate", "train and score the default config, baselines and the ablation on several clips"),
     "bench": ("trainer.bench", "measure training and sampling speed, write docs/benchmarks.md"),

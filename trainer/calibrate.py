@@ -2,23 +2,31 @@
 
 The final x0 of the sampler carries frame-to-frame noise the clip does not have, and how much
 depends on the clip and on the receptive field: a short view (a clip that repeats itself, see
-trainer.repetition) gives the jerkiest samples. After training, calibrate_smoothing samples a few
-motions the way the app does by default (50 DDIM steps, seed 0, the clip's length), smooths
-them with each candidate sigma (trainer.smoothing) and keeps the smallest sigma whose jitter
-ratio (trainer.metrics.jitter_ratio: mean joint acceleration, samples over clip) is at most
+trainer.repetition) gives the jerkiest samples. After training, calibrate_smoothing samples
+SAMPLES motions the way the app does by default (50 DDIM steps, the clip's length) with a seed
+of its own (SEED: the app's default seed and the evaluation's are 0, so calibrating on seed 0
+would fit the smoothing to the very samples that are then scored), smooths them with each
+candidate sigma (trainer.smoothing) and keeps the smallest sigma whose jitter ratio
+(trainer.metrics.jitter_ratio: mean joint acceleration, samples over clip) is at most
 TARGET_JITTER, i.e. samples as smooth as the clip itself. The network is run once; only the
 cheap smoothing and FK are repeated per candidate.
+
+    python -m trainer calibrate DIR [--target 1.0]   # redo it for a model folder, in place
 """
 from __future__ import annotations
+
+import argparse
+from pathlib import Path
 
 from .motion import Motion
 
 SIGMAS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)  # candidates, frames
 TARGET_JITTER = 1.0
-SAMPLES = 3
+SAMPLES = 8   # 3 (with seed 0) let other seeds come out jerkier: the walk's seed 1 had ratio 1.33 for 1.10
+SEED = 101
 
 
-def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPLES, steps: int = 50, seed: int = 0,
+def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPLES, steps: int = 50, seed: int = SEED,
                         target: float = TARGET_JITTER, sigmas=SIGMAS) -> tuple[float, list[list[float]]]:
     """(sigma, [[sigma, jitter ratio], ...]) for the model of `manifest` run by `net`
     (trainer.sample.OnnxNet or any net(x, t) -> x0) against the training clip (at training fps).
@@ -38,3 +46,47 @@ def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPL
         if ratio <= target:
             return float(s), table
     return float(sigmas[-1]), table
+
+
+def calibration(manifest: dict, net, clip_motion: Motion, target: float = TARGET_JITTER) -> tuple[float, dict]:
+    """(sigma, record): calibrate_smoothing with this module's settings, and what
+    manifest.training.smoothing_calibration keeps of it (the settings and the table)."""
+    sigma, table = calibrate_smoothing(manifest, net, clip_motion, target=target)
+    return sigma, {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "sigma_jitter_ratio": table}
+
+
+def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:
+    """Whether the manifest's smoothing was calibrated with this module's settings."""
+    rec = manifest.get("training", {}).get("smoothing_calibration") or {}
+    return (rec.get("target_jitter_ratio"), rec.get("samples"), rec.get("seed")) == (target, SAMPLES, SEED)
+
+
+def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
+    """Calibrate the model folder's smoothing again (against its clip.bvh) and rewrite its
+    manifest.json atomically; returns the new manifest."""
+    from .bvh import read_bvh
+    from .io_utils import atomic_write_json
+    from .manifest import load_model_dir
+    from .sample import OnnxNet
+
+    manifest, onnx_path = load_model_dir(model_dir)
+    clip = Path(model_dir) / manifest["clip"]["bvh"]
+    sigma, record = calibration(manifest, OnnxNet(onnx_path), read_bvh(str(clip)), target)
+    manifest["sampling"]["smoothing"] = sigma
+    manifest["training"]["smoothing_calibration"] = record
+    atomic_write_json(Path(model_dir) / "manifest.json", manifest)
+    return manifest
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model_dir", help="a model folder (model.onnx, manifest.json, clip.bvh)")
+    p.add_argument("--target", type=float, default=TARGET_JITTER,
+                   help=f"largest jitter ratio, samples over clip (default {TARGET_JITTER})")
+
+
+def run(args: argparse.Namespace) -> int:
+    m = recalibrate(args.model_dir, args.target)
+    table = m["training"]["smoothing_calibration"]["sigma_jitter_ratio"]
+    print("  ".join(f"sigma {s:g}: {r:.2f}" for s, r in table))
+    print(f"{Path(args.model_dir) / 'manifest.json'}: sampling.smoothing = {m['sampling']['smoothing']:g}")
+    return 0

@@ -126,7 +126,8 @@ def model_key(clip: str, cfg: TrainConfig) -> str:
 
 def score_key(s: Settings, steps: int | None, factors: tuple[int, ...]) -> str:
     """Hash of what a score depends on besides the model: samples, lengths, seed, steps, metric code."""
-    src = "".join(Path(__file__).with_name(f).read_text() for f in ("metrics.py", "baselines.py", "smoothing.py"))
+    files = ("metrics.py", "baselines.py", "smoothing.py") + (("calibrate.py",) if steps is not None else ())
+    src = "".join(Path(__file__).with_name(f).read_text() for f in files)  # a model's scores follow its calibration
     return _hash({"n": s.n, "factors": list(factors), "seed": s.seed, "steps": steps, "smoothing": "manifest",
                   "code": hashlib.sha256(src.encode()).hexdigest()})
 
@@ -211,6 +212,15 @@ def train_model(clip: str, cfg: TrainConfig, folder: Path, progress: bool = True
     return info
 
 
+def ensure_calibrated(model: Path) -> None:
+    """Calibrate a cached model's smoothing again when trainer.calibrate's settings changed since
+    it was trained (the calibration needs no training, so the model stays valid)."""
+    from .calibrate import is_current, recalibrate
+
+    if not is_current(json.loads((model / "manifest.json").read_text())):
+        recalibrate(model)
+
+
 def input_motion(clip: str, fps: float):
     """The clip as the trainer sees it: read and resampled down to `fps` when it is faster."""
     from .train import load_clip
@@ -265,6 +275,7 @@ def run_job(s: Settings, job: Job) -> dict:
                                                             "config": cfg.to_json()})
                     cfg.threads = s.threads
                     train_model(job.clip, cfg, folder, s.progress)
+        ensure_calibrated(folder / "model")
         gen = sampler(folder / "model", job.steps, s.seed, s.threads, s.progress)
         result["rows"] = [dict(r, steps=job.steps) for r in
                           evaluate(motion, gen, s.n, seed=s.seed, factors=factors, progress=s.progress)]

@@ -121,8 +121,8 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     main = _rows(res, "main")
     L += [f"## Default config, {st['minutes']:g} minutes per clip", ""]
     L += ["RF: the receptive field in frames (chosen from the clip's repetition, trainer/repetition.py); "
-          "sigma: the output smoothing in frames that training calibrated (trainer/calibrate.py) and sampling "
-          "applied.", ""]
+          "sigma: the output smoothing in frames that sampling applied, calibrated by trainer/calibrate.py after "
+          "training (and again here for a cached model whose calibration had other settings).", ""]
     body = []
     for r, row in main:
         t = r["train"]

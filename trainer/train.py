@@ -401,12 +401,12 @@ def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict
                   "crop_frames": int(trainer.L), "repetition": round(float(clip.repetition), 4)},
         sampling={"steps": 50, "eta": 0.0, "smoothing": DEFAULT_SMOOTHING}, clip={"bvh": "clip.bvh", "features": "clip.f32"})
     if calibrate:
-        from .calibrate import TARGET_JITTER, calibrate_smoothing
+        from .calibrate import calibration
         from .sample import OnnxNet
 
-        sigma, table = calibrate_smoothing(manifest, OnnxNet(onnx_bytes), clip.motion)
+        sigma, record = calibration(manifest, OnnxNet(onnx_bytes), clip.motion)
         manifest["sampling"]["smoothing"] = sigma
-        manifest["training"]["smoothing_calibration"] = {"target_jitter_ratio": TARGET_JITTER, "sigma_jitter_ratio": table}
+        manifest["training"]["smoothing_calibration"] = record
     atomic_write_bytes(out / "model.onnx", onnx_bytes)
     atomic_write_bytes(out / "clip.f32", np.ascontiguousarray(clip.z, dtype="<f4").tobytes())
     save_bvh(clip.motion, out / "clip.bvh")

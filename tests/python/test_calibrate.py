@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from test_sample import CFG, model_dir  # noqa: F401  (the tiny trained model fixture)
-from trainer.calibrate import SIGMAS, calibrate_smoothing
+from trainer.calibrate import SAMPLES, SEED, SIGMAS, calibrate_smoothing, is_current
 from trainer.manifest import load_model_dir
 from trainer.train import load_clip
 
@@ -50,3 +50,28 @@ def test_train_writes_the_calibrated_sigma_into_the_manifest(setup):
     manifest, _, _ = setup
     cal = manifest["training"]["smoothing_calibration"]
     assert manifest["sampling"]["smoothing"] == cal["sigma_jitter_ratio"][-1][0] in SIGMAS
+    assert cal["samples"] == SAMPLES and cal["seed"] == SEED and is_current(manifest)
+
+
+def test_calibrate_command_redoes_an_old_calibration_in_place(model_dir, tmp_path, capsys):  # noqa: F811
+    import json
+    import shutil
+
+    from trainer.__main__ import main
+    from trainer.evaluate import ensure_calibrated
+
+    d = tmp_path / "m"
+    shutil.copytree(model_dir, d)
+    m = json.loads((d / "manifest.json").read_text())
+    m["sampling"]["smoothing"] = 4.0
+    m["training"]["smoothing_calibration"] = {"target_jitter_ratio": 1.0, "sigma_jitter_ratio": [[0.0, 9.0]]}  # pre-seed format
+    (d / "manifest.json").write_text(json.dumps(m))
+    assert not is_current(m)
+    ensure_calibrated(d)  # what the evaluation does with a cached model calibrated the old way
+    new, _ = load_model_dir(d)
+    assert is_current(new) and new["sampling"]["smoothing"] == new["training"]["smoothing_calibration"]["sigma_jitter_ratio"][-1][0]
+    assert main(["calibrate", str(d), "--target", "0.5"]) == 0
+    again, _ = load_model_dir(d)
+    assert again["training"]["smoothing_calibration"]["target_jitter_ratio"] == 0.5 and not is_current(again)
+    assert again["sampling"]["smoothing"] >= new["sampling"]["smoothing"]  # a lower target needs at least as much
+    assert "sampling.smoothing = " in capsys.readouterr().out
