@@ -69,8 +69,16 @@ def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
     from .manifest import load_model_dir
     from .sample import OnnxNet
 
+    from .errors import UserError
+
+    if not target > 0:
+        raise UserError(f"--target: expected a jitter ratio > 0, got {target:g}")
     manifest, onnx_path = load_model_dir(model_dir)
-    clip = Path(model_dir) / manifest["clip"]["bvh"]
+    name = (manifest.get("clip") or {}).get("bvh")
+    clip = Path(model_dir) / (name or "clip.bvh")
+    if not clip.is_file():
+        raise UserError(f"{clip}: the training clip is missing from the model folder, and the calibration "
+                        f"compares samples with it" + ("" if name else " (the manifest has no clip.bvh field)"))
     sigma, record = calibration(manifest, OnnxNet(onnx_path), read_bvh(str(clip)), target)
     manifest["sampling"]["smoothing"] = sigma
     manifest["training"]["smoothing_calibration"] = record

@@ -75,3 +75,19 @@ def test_calibrate_command_redoes_an_old_calibration_in_place(model_dir, tmp_pat
     assert again["training"]["smoothing_calibration"]["target_jitter_ratio"] == 0.5 and not is_current(again)
     assert again["sampling"]["smoothing"] >= new["sampling"]["smoothing"]  # a lower target needs at least as much
     assert "sampling.smoothing = " in capsys.readouterr().out
+
+
+def test_calibrate_names_the_missing_clip_and_writes_nothing(model_dir, tmp_path, capsys):  # noqa: F811
+    import shutil
+
+    from trainer.__main__ import main
+
+    d = tmp_path / "m"
+    shutil.copytree(model_dir, d)
+    (d / "clip.bvh").unlink()
+    before = (d / "manifest.json").read_bytes()
+    assert main(["calibrate", str(d)]) != 0
+    assert f"{d / 'clip.bvh'}: the training clip is missing" in capsys.readouterr().err
+    assert (d / "manifest.json").read_bytes() == before
+    assert main(["calibrate", str(model_dir), "--target", "0"]) != 0
+    assert "--target: expected a jitter ratio > 0" in capsys.readouterr().err
