@@ -65,11 +65,10 @@ def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
     """Calibrate the model folder's smoothing again (against its clip.bvh) and rewrite its
     manifest.json atomically; returns the new manifest."""
     from .bvh import read_bvh
+    from .errors import UserError
     from .io_utils import atomic_write_json
     from .manifest import load_model_dir
     from .sample import OnnxNet
-
-    from .errors import UserError
 
     if not target > 0:
         raise UserError(f"--target: expected a jitter ratio > 0, got {target:g}")

@@ -84,7 +84,7 @@ class ChannelNorm(nn.Module):
         return d / torch.sqrt(var + self.eps) * self.weight + self.bias
 
 
-ACTIVATIONS = {"silu": F.silu, "gelu": F.gelu, "gelu_tanh": lambda x: F.gelu(x, approximate="tanh")}
+ACTIVATIONS = {"silu": nn.SiLU, "gelu": nn.GELU, "gelu_tanh": lambda: nn.GELU(approximate="tanh")}  # name -> module
 
 
 def pointwise(conv: nn.Conv1d, h: torch.Tensor) -> torch.Tensor:
@@ -97,7 +97,7 @@ class Block(nn.Module):
 
     def __init__(self, width: int, kernel: int, expansion: int, emb_dim: int, activation: str = "silu"):
         super().__init__()
-        self.act = ACTIVATIONS[activation]
+        self.act = ACTIVATIONS[activation]()
         self.pad = (kernel - 1) // 2
         self.dwconv = nn.Conv1d(width, width, kernel, groups=width)
         self.temb = nn.Linear(emb_dim, width)
@@ -134,8 +134,7 @@ class Denoiser(nn.Module):
             self.register_buffer("sqrt_1mab", (1 - ab).sqrt().float(), persistent=False)
         self.time_dim = cfg.time_dim
         emb = 4 * cfg.time_dim
-        act = nn.SiLU() if cfg.activation == "silu" else nn.GELU(approximate="tanh" if cfg.activation == "gelu_tanh" else "none")
-        self.time_mlp = nn.Sequential(nn.Linear(cfg.time_dim, emb), act, nn.Linear(emb, emb))
+        self.time_mlp = nn.Sequential(nn.Linear(cfg.time_dim, emb), ACTIVATIONS[cfg.activation](), nn.Linear(emb, emb))
         self.stem = nn.Conv1d(channels, cfg.width, 1)
         nt = cfg.temporal_block_count()
         self.blocks = nn.ModuleList(Block(cfg.width, cfg.kernel if i < nt else 1, cfg.expansion, emb, cfg.activation)

@@ -257,16 +257,12 @@ class Trainer:
         self.L = crop_length(cfg, F)
         zs = tempo_versions(cfg, clip)
         self.data = torch.tensor(np.concatenate(zs, axis=1), device=device)
-        self.start_weights = None  # None: uniform crop starts
-        if len(zs) > 1:
+        self.start_weights = None  # None: uniform crop starts over the one clip
+        if len(zs) > 1 or cfg.crop_sampling == "even":
             from .crops import segment_start_weights
 
             lengths = [z.shape[1] for z in zs]
             self.start_weights = torch.tensor(segment_start_weights(lengths, self.L, cfg.crop_sampling == "even"))
-        elif cfg.crop_sampling == "even":
-            from .crops import even_start_weights
-
-            self.start_weights = torch.tensor(even_start_weights(F, self.L))
         self.losses = Losses(cfg, clip, device)
         self.step_count, self.elapsed, self.last_loss = 0, 0.0, float("nan")
 
