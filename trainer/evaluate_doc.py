@@ -169,8 +169,9 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     L += ["## Reproduce", "", "```", report["command"], "```", "",
           "Results are cached under the cache folder (`runs/evaluate/` by default) per clip and config; running "
           "the same command again rescores nothing and retrains nothing that is there, and resumes an "
-          "interrupted training from its checkpoint. Changing `trainer/metrics.py` or `trainer/baselines.py` "
-          "rescores (cheap); changing the clip, the config or the budget retrains that model.", ""]
+          "interrupted training from its checkpoint. Changing `trainer/metrics.py`, `trainer/baselines.py` or "
+          "`trainer/smoothing.py` rescores (cheap), changing `trainer/calibrate.py` recalibrates the models' "
+          "smoothing and rescores them (cheap too); changing the clip, the config or the budget retrains that model.", ""]
     from .io_utils import atomic_write_text
 
     atomic_write_text(out / "evaluation.md", "\n".join(L))
