@@ -20,7 +20,7 @@ from pathlib import Path
 
 from .motion import Motion
 
-SIGMAS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0)  # candidates, frames
+SIGMAS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0)  # candidates, frames (a kick with --drop-path 0.5 needed 5)
 TARGET_JITTER = 1.0
 SAMPLES = 8   # 3 (with seed 0) let other seeds come out jerkier: the walk's seed 1 had ratio 1.33 for 1.10
 SEED = 101
@@ -52,13 +52,25 @@ def calibration(manifest: dict, net, clip_motion: Motion, target: float = TARGET
     """(sigma, record): calibrate_smoothing with this module's settings, and what
     manifest.training.smoothing_calibration keeps of it (the settings and the table)."""
     sigma, table = calibrate_smoothing(manifest, net, clip_motion, target=target)
-    return sigma, {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "sigma_jitter_ratio": table}
+    return sigma, {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "candidates": list(SIGMAS),
+                   "sigma_jitter_ratio": table}
+
+
+def describe(record: dict) -> str:
+    """One line for the user: the sigma chosen and its jitter ratio, or that none reached the target."""
+    sigma, ratio = record["sigma_jitter_ratio"][-1]
+    target = record["target_jitter_ratio"]
+    if ratio <= target:
+        return f"output smoothing: sigma {sigma:g} frames (jitter ratio {ratio:.2f} of the clip's, target {target:g})"
+    return (f"output smoothing: sigma {sigma:g} frames, the largest tried, leaves the samples jerkier than the target "
+            f"(jitter ratio {ratio:.2f} of the clip's, target {target:g})")
 
 
 def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:
     """Whether the manifest's smoothing was calibrated with this module's settings."""
     rec = manifest.get("training", {}).get("smoothing_calibration") or {}
-    return (rec.get("target_jitter_ratio"), rec.get("samples"), rec.get("seed")) == (target, SAMPLES, SEED)
+    return ((rec.get("target_jitter_ratio"), rec.get("samples"), rec.get("seed"), rec.get("candidates"))
+            == (target, SAMPLES, SEED, list(SIGMAS)))
 
 
 def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
@@ -95,5 +107,6 @@ def run(args: argparse.Namespace) -> int:
     m = recalibrate(args.model_dir, args.target)
     table = m["training"]["smoothing_calibration"]["sigma_jitter_ratio"]
     print("  ".join(f"sigma {s:g}: {r:.2f}" for s, r in table))
+    print(describe(m["training"]["smoothing_calibration"]))
     print(f"{Path(args.model_dir) / 'manifest.json'}: sampling.smoothing = {m['sampling']['smoothing']:g}")
     return 0

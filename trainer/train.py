@@ -457,7 +457,11 @@ def run(args: argparse.Namespace) -> int:
         interrupted = True
         print(f"\ninterrupted at step {trainer.step_count}: saving a checkpoint and exporting what it has")
     trainer.save_checkpoint(ckpt_path)
-    write_model_dir(out, trainer)
+    manifest = write_model_dir(out, trainer)
+    if "smoothing_calibration" in manifest["training"]:
+        from .calibrate import describe
+
+        print(describe(manifest["training"]["smoothing_calibration"]))
     print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
           f"({trainer.elapsed / 60:.1f} min), final loss {trainer.last_loss:.4f}")
     return 130 if interrupted else 0

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from test_sample import CFG, model_dir  # noqa: F401  (the tiny trained model fixture)
-from trainer.calibrate import SAMPLES, SEED, SIGMAS, calibrate_smoothing, is_current
+from trainer.calibrate import SAMPLES, SEED, SIGMAS, calibrate_smoothing, describe, is_current
 from trainer.manifest import load_model_dir
 from trainer.train import load_clip
 
@@ -46,6 +46,20 @@ def test_the_largest_candidate_when_nothing_is_smooth_enough(setup):
     assert sigma == 0.5 and len(table) == 2 and table[-1][1] > 1.0
 
 
+def test_describe_says_when_the_largest_sigma_is_not_smooth_enough():
+    rec = {"target_jitter_ratio": 1.0, "sigma_jitter_ratio": [[0.0, 3.1], [4.0, 0.97]]}
+    assert describe(rec) == "output smoothing: sigma 4 frames (jitter ratio 0.97 of the clip's, target 1)"
+    rec["sigma_jitter_ratio"][-1] = [8.0, 1.28]
+    assert "sigma 8 frames, the largest tried, leaves the samples jerkier than the target (jitter ratio 1.28" in describe(rec)
+
+
+def test_a_calibration_with_other_candidates_is_not_current(setup):
+    manifest, _, _ = setup
+    rec = dict(manifest["training"]["smoothing_calibration"], candidates=list(SIGMAS[:8]))  # before 5, 6 and 8 were tried
+    assert not is_current({"training": {"smoothing_calibration": rec}})
+    assert is_current({"training": {"smoothing_calibration": dict(rec, candidates=list(SIGMAS))}})
+
+
 def test_train_writes_the_calibrated_sigma_into_the_manifest(setup):
     manifest, _, _ = setup
     cal = manifest["training"]["smoothing_calibration"]
@@ -74,7 +88,8 @@ def test_calibrate_command_redoes_an_old_calibration_in_place(model_dir, tmp_pat
     again, _ = load_model_dir(d)
     assert again["training"]["smoothing_calibration"]["target_jitter_ratio"] == 0.5 and not is_current(again)
     assert again["sampling"]["smoothing"] >= new["sampling"]["smoothing"]  # a lower target needs at least as much
-    assert "sampling.smoothing = " in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "sampling.smoothing = " in out and "output smoothing: sigma" in out
 
 
 def test_calibrate_names_the_missing_clip_and_writes_nothing(model_dir, tmp_path, capsys):  # noqa: F811
