@@ -47,6 +47,8 @@ class TrainConfig:
     expansion: int = 2                # pointwise MLP hidden size = expansion * width
     time_dim: int = 64                # sinusoidal timestep embedding size
     activation: str = "silu"          # "silu" | "gelu" (exact, erf) | "gelu_tanh"; silu is the fastest in the browser
+    drop_path: float = 0.0            # stochastic depth: while training, each block's residual branch is dropped
+                                      # for a crop with this probability (0 = off; sampling always uses every block)
     skip: bool = False                # True: x0 = sqrt(ab) x_t + sqrt(1 - ab) F(x_t, t) (see trainer.model); False: x0 = F
     # --- diffusion (trainer.diffusion.Diffusion) ---
     schedule: str = "cosine"          # "cosine" | "linear"
@@ -112,6 +114,7 @@ class TrainConfig:
             (0 <= self.rf_fraction <= 1, "rf_fraction", "0 (auto) or in (0, 1]"),
             (self.rf_scale > 0, "rf_scale", "> 0"),
             (0 <= self.tempo <= 1, "tempo", "in [0, 1] (0 = off)"),
+            (0 <= self.drop_path < 1, "drop_path", "in [0, 1) (0 = off)"),
             (self.temporal_blocks >= 0, "temporal_blocks", ">= 0 (0 = all blocks)"),
             (self.depth >= 1 and self.width >= 4 and self.width % 4 == 0, "depth/width", "depth >= 1, width a multiple of 4"),
             (self.batch >= 1 and self.lr > 0, "batch/lr", "batch >= 1 and lr > 0"),

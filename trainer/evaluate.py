@@ -52,7 +52,7 @@ QUICK = {"width": 32, "depth": 2, "time_dim": 32, "batch": 16}  # --quick's smal
 RUN_FIELDS = ("device", "threads", "checkpoint_minutes")  # change how, not what, is trained: not in the key
 # Fields added after a cache was made, at the value that trains what the cache holds: left out of the key
 # while they have it, so the cached models stay valid.
-NEUTRAL_FIELDS = {"temporal_blocks": 0, "tempo": 0.0}
+NEUTRAL_FIELDS = {"temporal_blocks": 0, "tempo": 0.0, "drop_path": 0.0}
 
 # The ablation: (name, what it tests, TrainConfig overrides as a function of the base config).
 ABLATION: list[tuple[str, str, Callable[[TrainConfig], dict]]] = [

@@ -23,6 +23,10 @@ to blend into at the boundaries; reflect padding plays time backwards (feet slid
 and needs T > pad. Replicate holds the first/last pose, is defined for any T >= 1, and keeps the
 output length equal to the input length.
 
+Drop path (cfg.drop_path, off by default): while training, a block's residual branch is dropped for
+a crop with that probability and kept ones are scaled by 1 / (1 - p) (ConvNeXt's stochastic depth).
+In eval mode, i.e. in sampling and in the exported graph, every block runs: the ONNX is unchanged.
+
 Output parametrisation: by default the head predicts x0 directly. cfg.skip = True instead uses
 x0 = sqrt(ab_t) x_t + sqrt(1 - ab_t) F(x_t, t) (v-prediction written as x0; ab_t looked up from the
 schedule inside the graph). It is off by default because it trains worse here: F then has to
@@ -95,8 +99,10 @@ def pointwise(conv: nn.Conv1d, h: torch.Tensor) -> torch.Tensor:
 class Block(nn.Module):
     """One ConvNeXt block over time, (B, W, T) + embedding (B, E) -> (B, W, T)."""
 
-    def __init__(self, width: int, kernel: int, expansion: int, emb_dim: int, activation: str = "silu"):
+    def __init__(self, width: int, kernel: int, expansion: int, emb_dim: int, activation: str = "silu",
+                 drop_path: float = 0.0):
         super().__init__()
+        self.drop_path = drop_path
         self.act = ACTIVATIONS[activation]()
         self.pad = (kernel - 1) // 2
         self.dwconv = nn.Conv1d(width, width, kernel, groups=width)
@@ -110,6 +116,9 @@ class Block(nn.Module):
         y = F.pad(h, (self.pad, self.pad), mode="replicate") if self.pad else h
         y = self.dwconv(y) + self.temb(emb)[:, :, None]
         y = pointwise(self.pw2, self.act(pointwise(self.pw1, self.norm(y))))
+        if self.training and self.drop_path > 0:  # stochastic depth: skip the block for some crops
+            keep = (torch.rand(y.shape[0], 1, 1, device=y.device) >= self.drop_path).to(y.dtype)
+            y = y * keep / (1.0 - self.drop_path)
         return h + self.gamma * y
 
 
@@ -137,7 +146,8 @@ class Denoiser(nn.Module):
         self.time_mlp = nn.Sequential(nn.Linear(cfg.time_dim, emb), ACTIVATIONS[cfg.activation](), nn.Linear(emb, emb))
         self.stem = nn.Conv1d(channels, cfg.width, 1)
         nt = cfg.temporal_block_count()
-        self.blocks = nn.ModuleList(Block(cfg.width, cfg.kernel if i < nt else 1, cfg.expansion, emb, cfg.activation)
+        self.blocks = nn.ModuleList(Block(cfg.width, cfg.kernel if i < nt else 1, cfg.expansion, emb, cfg.activation,
+                                          cfg.drop_path)
                                     for i in range(cfg.depth))
         self.head_norm = ChannelNorm(cfg.width)
         self.head = nn.Conv1d(cfg.width, channels, 1)

@@ -79,3 +79,29 @@ def test_min_frames_and_timestep_embedding():
     assert e.shape == (2, 8)
     assert torch.allclose(e[0], torch.tensor([1.0] * 4 + [0.0] * 4))
     assert torch.allclose(e[1, 0], torch.cos(torch.tensor(1.0)))
+
+
+def test_drop_path_drops_whole_blocks_per_crop_in_training_only():
+    cfg = dataclasses.replace(SMALL, drop_path=0.5)
+    torch.manual_seed(0)
+    net = Denoiser(7, cfg).double()
+    x, t = torch.randn(64, 7, 20, dtype=torch.float64), torch.full((64,), 100.0, dtype=torch.float64)
+    plain = Denoiser(7, SMALL).double().eval()
+    plain.load_state_dict(net.state_dict())
+    assert torch.equal(net.eval()(x, t), plain(x, t))  # sampling uses every block
+    torch.manual_seed(1)
+    y = net.train()(x, t)
+    torch.manual_seed(1)  # the same draws: one keep/drop per crop and block, survivors scaled by 1 / (1 - p)
+    emb = plain.time_mlp(timestep_embedding(t, SMALL.time_dim))
+    h = plain.stem.weight.squeeze(-1) @ x + plain.stem.bias[:, None]
+    kept = []
+    for block in plain.blocks:
+        keep = (torch.rand(64, 1, 1) >= 0.5).double()
+        kept.append(keep.flatten())
+        h = h + (block(h, emb) - h) * keep / 0.5
+    ref = plain.head.weight.squeeze(-1) @ plain.head_norm(h) + plain.head.bias[:, None]
+    assert torch.allclose(y, ref, atol=1e-10)
+    kept = torch.stack(kept)
+    assert 0 < kept.mean() < 1 and (kept.sum(dim=0) == 0).any()  # some crops lost every block
+    with pytest.raises(Exception, match="drop_path"):
+        dataclasses.replace(SMALL, drop_path=1.0).validate()
