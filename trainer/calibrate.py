@@ -48,12 +48,16 @@ def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPL
     return float(sigmas[-1]), table
 
 
-def calibration(manifest: dict, net, clip_motion: Motion, target: float = TARGET_JITTER) -> tuple[float, dict]:
-    """(sigma, record): calibrate_smoothing with this module's settings, and what
-    manifest.training.smoothing_calibration keeps of it (the settings and the table)."""
+def calibrate_manifest(manifest: dict, net, clip_motion: Motion, target: float = TARGET_JITTER) -> dict:
+    """calibrate_smoothing with this module's settings, written into `manifest` in place:
+    sampling.smoothing gets the sigma, training.smoothing_calibration the record (the settings and
+    the table), which is returned."""
     sigma, table = calibrate_smoothing(manifest, net, clip_motion, target=target)
-    return sigma, {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "candidates": list(SIGMAS),
-                   "sigma_jitter_ratio": table}
+    record = {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "candidates": list(SIGMAS),
+              "sigma_jitter_ratio": table}
+    manifest["sampling"]["smoothing"] = sigma
+    manifest["training"]["smoothing_calibration"] = record
+    return record
 
 
 def describe(record: dict) -> str:
@@ -90,9 +94,7 @@ def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
     if not clip.is_file():
         raise UserError(f"{clip}: the training clip is missing from the model folder, and the calibration "
                         f"compares samples with it" + ("" if name else " (the manifest has no clip.bvh field)"))
-    sigma, record = calibration(manifest, OnnxNet(onnx_path), read_bvh(str(clip)), target)
-    manifest["sampling"]["smoothing"] = sigma
-    manifest["training"]["smoothing_calibration"] = record
+    calibrate_manifest(manifest, OnnxNet(onnx_path), read_bvh(str(clip)), target)
     atomic_write_json(Path(model_dir) / "manifest.json", manifest)
     return manifest
 

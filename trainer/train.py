@@ -397,12 +397,10 @@ def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict
                   "crop_frames": int(trainer.L), "repetition": round(float(clip.repetition), 4)},
         sampling={"steps": 50, "eta": 0.0, "smoothing": DEFAULT_SMOOTHING}, clip={"bvh": "clip.bvh", "features": "clip.f32"})
     if calibrate:
-        from .calibrate import calibration
+        from .calibrate import calibrate_manifest
         from .sample import OnnxNet
 
-        sigma, record = calibration(manifest, OnnxNet(onnx_bytes), clip.motion)
-        manifest["sampling"]["smoothing"] = sigma
-        manifest["training"]["smoothing_calibration"] = record
+        calibrate_manifest(manifest, OnnxNet(onnx_bytes), clip.motion)
     atomic_write_bytes(out / "model.onnx", onnx_bytes)
     atomic_write_bytes(out / "clip.f32", np.ascontiguousarray(clip.z, dtype="<f4").tobytes())
     save_bvh(clip.motion, out / "clip.bvh")
@@ -457,11 +455,10 @@ def run(args: argparse.Namespace) -> int:
         interrupted = True
         print(f"\ninterrupted at step {trainer.step_count}: saving a checkpoint and exporting what it has")
     trainer.save_checkpoint(ckpt_path)
-    manifest = write_model_dir(out, trainer)
-    if "smoothing_calibration" in manifest["training"]:
-        from .calibrate import describe
+    manifest = write_model_dir(out, trainer)  # calibrated: the record is there
+    from .calibrate import describe
 
-        print(describe(manifest["training"]["smoothing_calibration"]))
+    print(describe(manifest["training"]["smoothing_calibration"]))
     print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
           f"({trainer.elapsed / 60:.1f} min), final loss {trainer.last_loss:.4f}")
     return 130 if interrupted else 0
