@@ -136,7 +136,7 @@ Measured by `python -m trainer bench` on {time.strftime('%Y-%m-%d', time.gmtime(
 The 2 cores are shared with other work on this machine, so the numbers vary from run to run
 (two torch threads can be much slower than one when another process is busy).
 
-Training: the default TrainConfig (depth {cfg.depth}, width {cfg.width}, kernel {cfg.kernel} (auto for this clip), batch
+Training: the default TrainConfig (depth {cfg.depth}, width {cfg.width}, kernel {cfg.kernel} and drop path {cfg.drop_path:g} (both auto for this clip), batch
 {facts['batch']} crops of {facts['crop']} frames, {facts['parameters']:,} parameters) on the procedural
 spider (`trainer.demo_motion`, {facts['frames']} frames at 30 fps, {facts['channels']} feature channels),
 timed for {args.seconds:g} s after 3 warm-up steps.

@@ -47,8 +47,10 @@ class TrainConfig:
     expansion: int = 2                # pointwise MLP hidden size = expansion * width
     time_dim: int = 64                # sinusoidal timestep embedding size
     activation: str = "silu"          # "silu" | "gelu" (exact, erf) | "gelu_tanh"; silu is the fastest in the browser
-    drop_path: float = 0.0            # stochastic depth: while training, each block's residual branch is dropped
-                                      # for a crop with this probability (0 = off; sampling always uses every block)
+    drop_path: float = -1.0           # stochastic depth: while training, each block's residual branch is dropped
+                                      # for a crop with this probability (0 = off; sampling always uses every block);
+                                      # -1 = auto from the clip's length in receptive fields (trainer.model.drop_path_for:
+                                      # 0 up to 7 of them, so the crab and the walk get 0, the chicken 0.25, the kick 0.62)
     skip: bool = False                # True: x0 = sqrt(ab) x_t + sqrt(1 - ab) F(x_t, t) (see trainer.model); False: x0 = F
     # --- diffusion (trainer.diffusion.Diffusion) ---
     schedule: str = "cosine"          # "cosine" | "linear"
@@ -74,26 +76,32 @@ class TrainConfig:
     @staticmethod
     def from_json(d: dict) -> "TrainConfig":
         names = {f.name for f in dataclasses.fields(TrainConfig)}
-        d = {"activation": "gelu", "crop_sampling": "uniform", **d}  # what configs saved before these fields used
+        d = {"activation": "gelu", "crop_sampling": "uniform", "drop_path": 0.0, **d}  # what configs saved before these fields used
         return TrainConfig(**{k: v for k, v in d.items() if k in names})
 
     def resolved(self, clip_frames: int, repetition: float | None = None) -> "TrainConfig":
         """A copy with the automatic choices made for a clip of `clip_frames` frames that repeats
         itself `repetition` (trainer.repetition.repetition, [0, 1]): rf_fraction 0 ->
         rf_fraction_for(repetition); kernel 0 -> the odd kernel (>= 3) whose receptive field is
-        nearest rf_scale * rf_fraction * clip_frames. A config with a kernel is returned as is."""
-        if self.kernel:
-            return dataclasses.replace(self)
-        frac = self.rf_fraction
-        if frac == 0:
-            if repetition is None:
-                raise ValueError("rf_fraction 0 (auto) needs the clip's repetition")
-            from .repetition import rf_fraction_for
+        nearest rf_scale * rf_fraction * clip_frames (a config with a kernel keeps it); then
+        drop_path -1 -> trainer.model.drop_path_for(clip_frames, that receptive field)."""
+        cfg = dataclasses.replace(self)
+        if not cfg.kernel:
+            frac = cfg.rf_fraction
+            if frac == 0:
+                if repetition is None:
+                    raise ValueError("rf_fraction 0 (auto) needs the clip's repetition")
+                from .repetition import rf_fraction_for
 
-            frac = rf_fraction_for(repetition)
-        target = self.rf_scale * frac * clip_frames
-        k = 1 + 2 * max(1, round((target - 1) / self.temporal_block_count() / 2))
-        return dataclasses.replace(self, rf_fraction=frac, kernel=int(k))
+                frac = rf_fraction_for(repetition)
+            target = cfg.rf_scale * frac * clip_frames
+            k = 1 + 2 * max(1, round((target - 1) / cfg.temporal_block_count() / 2))
+            cfg = dataclasses.replace(cfg, rf_fraction=frac, kernel=int(k))
+        if cfg.drop_path < 0:
+            from .model import drop_path_for, receptive_field
+
+            cfg = dataclasses.replace(cfg, drop_path=drop_path_for(clip_frames, receptive_field(cfg)))
+        return cfg
 
     def temporal_block_count(self) -> int:
         """How many blocks (the first ones) convolve over time with the kernel; the rest use kernel 1."""
@@ -114,7 +122,7 @@ class TrainConfig:
             (0 <= self.rf_fraction <= 1, "rf_fraction", "0 (auto) or in (0, 1]"),
             (self.rf_scale > 0, "rf_scale", "> 0"),
             (0 <= self.tempo <= 1, "tempo", "in [0, 1] (0 = off)"),
-            (0 <= self.drop_path < 1, "drop_path", "in [0, 1) (0 = off)"),
+            (self.drop_path == -1 or 0 <= self.drop_path < 1, "drop_path", "-1 (auto) or in [0, 1) (0 = off)"),
             (self.temporal_blocks >= 0, "temporal_blocks", ">= 0 (0 = all blocks)"),
             (self.depth >= 1 and self.width >= 4 and self.width % 4 == 0, "depth/width", "depth >= 1, width a multiple of 4"),
             (self.batch >= 1 and self.lr > 0, "batch/lr", "batch >= 1 and lr > 0"),

@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -118,8 +119,21 @@ def _hash(obj) -> str:
     return hashlib.sha256(json.dumps(obj, sort_keys=True).encode()).hexdigest()[:16]
 
 
+@functools.lru_cache(maxsize=None)
+def clip_facts(clip: str, fps: float, up_axis: int | None) -> tuple[int, float]:
+    """(frames at the training rate, repetition) of a clip: what cfg.resolved needs from it."""
+    from .train import load_clip
+
+    c = load_clip(clip, dataclasses.replace(TrainConfig(), fps=fps, up_axis=up_axis))
+    return c.z.shape[1], c.repetition
+
+
 def model_key(clip: str, cfg: TrainConfig) -> str:
-    """Hash of the clip's path and bytes and the config dict (minutes included, run-only fields not)."""
+    """Hash of the clip's path and bytes and the config dict (minutes included, run-only fields not).
+    An automatic drop path (-1) is keyed as the value it resolves to for the clip, so a model
+    trained with that value set by hand, such as 0 before the automatic one existed, is found."""
+    if cfg.drop_path < 0:
+        cfg = dataclasses.replace(cfg, drop_path=cfg.resolved(*clip_facts(clip, cfg.fps, cfg.up_axis)).drop_path)
     c = {k: v for k, v in cfg.to_json().items() if k not in RUN_FIELDS and NEUTRAL_FIELDS.get(k, object()) != v}
     return _hash({"clip": os.path.normpath(clip), "sha256": file_sha256(clip), "config": c})
 

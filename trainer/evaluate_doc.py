@@ -121,16 +121,19 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     main = _rows(res, "main")
     L += [f"## Default config, {st['minutes']:g} minutes per clip", ""]
     L += ["RF: the receptive field in frames (chosen from the clip's repetition, trainer/repetition.py); "
+          "drop: the drop path it trained with (automatic, from the clip's length in receptive fields, "
+          "trainer/model.py drop_path_for); "
           "sigma: the output smoothing in frames that sampling applied, calibrated by trainer/calibrate.py after "
           "training (and again here for a cached model whose calibration had other settings).", ""]
     body = []
     for r, row in main:
         t = r["train"]
         body.append([_clip(r), row["length"], str(row["frames"]), f"{t['steps']}", f"{t['final_loss']:.4f}",
-                     str(t.get("receptive_field", "")), _smoothing(r)] + _cells(row))
+                     str(t.get("receptive_field", "")), f"{t.get('config', {}).get('drop_path', 0.0):g}", _smoothing(r)]
+                    + _cells(row))
     for length, mean in _per_length_means(main).items():
-        body.append(["**average**", length, "", "", "", "", ""] + _cells(mean))
-    L += _table(["clip", "len", "frames", "train steps", "final loss", "RF", "sigma"] + _head(), body) + [""]
+        body.append(["**average**", length, "", "", "", "", "", ""] + _cells(mean))
+    L += _table(["clip", "len", "frames", "train steps", "final loss", "RF", "drop", "sigma"] + _head(), body) + [""]
 
     # baselines
     base = _rows(res, "baselines")

@@ -23,9 +23,13 @@ to blend into at the boundaries; reflect padding plays time backwards (feet slid
 and needs T > pad. Replicate holds the first/last pose, is defined for any T >= 1, and keeps the
 output length equal to the input length.
 
-Drop path (cfg.drop_path, off by default): while training, a block's residual branch is dropped for
-a crop with that probability and kept ones are scaled by 1 / (1 - p) (ConvNeXt's stochastic depth).
-In eval mode, i.e. in sampling and in the exported graph, every block runs: the ONNX is unchanged.
+Drop path (cfg.drop_path): while training, a block's residual branch is dropped for a crop with
+that probability and kept ones are scaled by 1 / (1 - p) (ConvNeXt's stochastic depth). In eval
+mode, i.e. in sampling and in the exported graph, every block runs: the ONNX is unchanged. By
+default (-1) the probability follows the clip's length in receptive fields (drop_path_for): a clip
+many receptive fields long gives the network many windows to memorise one by one, and dropping
+blocks makes it generalise across them (more global diversity); a clip only a few receptive fields
+long has few windows, and dropping blocks then costs coverage.
 
 Output parametrisation: by default the head predicts x0 directly. cfg.skip = True instead uses
 x0 = sqrt(ab_t) x_t + sqrt(1 - ab_t) F(x_t, t) (v-prediction written as x0; ab_t looked up from the
@@ -53,6 +57,23 @@ def receptive_field(cfg: TrainConfig) -> int:
     if cfg.kernel < 1:
         raise ValueError("cfg.kernel is 0 (auto): use cfg.resolved(clip_frames, repetition) first")
     return cfg.temporal_block_count() * (cfg.kernel - 1) + 1
+
+
+# The automatic drop path, fitted on the four evaluation clips (docs/quality.md, section 8): the crab
+# (4.5 receptive fields long) and the walk (7.0) lost coverage at 0.3; the chicken (15.5) met the goal
+# on every seed at 0.26 (at 0 not on seed 2); the kick (27.5) reached GenMM's global diversity only
+# from 0.6.
+DROP_PATH_FREE_VIEWS = 7.0  # clip lengths, in receptive fields, that get no drop path
+DROP_PATH_PER_VIEW = 0.03   # drop probability added per receptive field beyond those
+DROP_PATH_MAX = 0.7         # at most this (0.7 still met the goal on the kick; 0.8+ untested)
+
+
+def drop_path_for(clip_frames: int, rf: int) -> float:
+    """cfg.drop_path -1 (auto) for a clip of `clip_frames` frames and a receptive field of `rf`
+    frames: 0.03 * (clip_frames / rf - 7), clipped to [0, 0.7] and rounded to 0.01."""
+    views = clip_frames / max(1, rf)
+    p = DROP_PATH_PER_VIEW * (views - DROP_PATH_FREE_VIEWS)
+    return round(min(DROP_PATH_MAX, max(0.0, p)), 2)
 
 
 def min_frames(cfg: TrainConfig) -> int:
@@ -103,6 +124,7 @@ class Block(nn.Module):
                  drop_path: float = 0.0):
         super().__init__()
         self.drop_path = drop_path
+        self.generator = None  # torch.Generator for the drop-path draws (None: torch's global one)
         self.act = ACTIVATIONS[activation]()
         self.pad = (kernel - 1) // 2
         self.dwconv = nn.Conv1d(width, width, kernel, groups=width)
@@ -116,8 +138,10 @@ class Block(nn.Module):
         y = F.pad(h, (self.pad, self.pad), mode="replicate") if self.pad else h
         y = self.dwconv(y) + self.temb(emb)[:, :, None]
         y = pointwise(self.pw2, self.act(pointwise(self.pw1, self.norm(y))))
-        if self.training and self.drop_path > 0:  # stochastic depth: skip the block for some crops
-            keep = (torch.rand(y.shape[0], 1, 1, device=y.device) >= self.drop_path).to(y.dtype)
+        if self.training and self.drop_path != 0:  # stochastic depth: skip the block for some crops
+            if self.drop_path < 0:
+                raise ValueError("drop_path -1 (auto) in training: use cfg.resolved(clip_frames, repetition) first")
+            keep = (torch.rand(y.shape[0], 1, 1, generator=self.generator) >= self.drop_path).to(y)
             y = y * keep / (1.0 - self.drop_path)
         return h + self.gamma * y
 

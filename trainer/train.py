@@ -252,6 +252,8 @@ class Trainer:
         self.ema = copy.deepcopy(self.net).requires_grad_(False)
         self.opt = torch.optim.AdamW(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
         self.gen = torch.Generator().manual_seed(cfg.seed)
+        for block in self.net.blocks:  # drop path draws from the checkpointed generator: resume is exact
+            block.generator = self.gen
         w = np.minimum(1.0 / (1.0 - self.diffusion.alphas_cumprod), max(1.0, cfg.loss_weight_cap))
         self.loss_weight = torch.tensor(w, dtype=torch.float32, device=device)  # (T,)
         self.L = crop_length(cfg, F)
@@ -438,6 +440,7 @@ def run(args: argparse.Namespace) -> int:
         over = {k: getattr(args, k) for k in RESUME_OVERRIDES if getattr(args, k, None) is not None}
         cfg = dataclasses.replace(saved, **over)
     cfg.validate()
+    auto_drop = cfg.drop_path < 0
     device = pick_device(cfg.device)
     clip = load_clip(args.input, cfg)
     trainer = Trainer(cfg, clip, device)
@@ -445,9 +448,13 @@ def run(args: argparse.Namespace) -> int:
     if state is not None:
         trainer.load_state_dict(state)
     C, F = clip.z.shape
+    drop = f"drop path {cfg.drop_path:g}"
+    if auto_drop:
+        drop += f" (automatic: the clip is {F / receptive_field(cfg):.1f} receptive fields long)"
     print(f"clip {os.path.basename(args.input)}: {F} frames at {clip.motion.fps:.4g} fps, {C} feature channels; "
           f"network {count_parameters(trainer.net):,} parameters, receptive field {receptive_field(cfg)} frames "
-          f"({receptive_field(cfg) / F:.2f} of the clip, which repeats itself {clip.repetition:.2f}), crops of {trainer.L} frames, device {device}")
+          f"({receptive_field(cfg) / F:.2f} of the clip, which repeats itself {clip.repetition:.2f}), crops of {trainer.L} frames, "
+          f"{drop}, device {device}")
     interrupted = False
     try:
         trainer.fit(ckpt_path, progress=not args.quiet)

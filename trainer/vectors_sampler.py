@@ -25,7 +25,7 @@ from .io_utils import atomic_write_bytes, atomic_write_json
 from .motion import Skeleton
 from . import rng
 
-TINY = TrainConfig(depth=2, width=8, kernel=3, expansion=2, time_dim=8, seed=0)
+TINY = TrainConfig(depth=2, width=8, kernel=3, expansion=2, time_dim=8, drop_path=0.0, seed=0)
 SEED, BATCH, FRAMES, STEPS = 7, 2, 16, 5
 CHECK_T = [0, 1, 2, 10, 100, 500, 998, 999]
 

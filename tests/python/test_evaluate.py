@@ -218,3 +218,11 @@ def test_a_field_at_its_neutral_value_leaves_the_cache_key_alone(clip):
     want = ev._hash({"clip": os.path.normpath(clip), "sha256": ev.file_sha256(clip), "config": legacy})
     assert ev.model_key(clip, cfg) == want  # what a cache made before the field existed holds
     assert ev.model_key(clip, dataclasses.replace(cfg, temporal_blocks=2)) != want
+
+
+def test_an_automatic_drop_path_is_keyed_as_the_value_it_resolves_to(clip):
+    cfg = TrainConfig(depth=1, kernel=3)  # receptive field 3: the 90-frame clip is 30 of them long
+    assert cfg.drop_path == -1
+    assert ev.model_key(clip, cfg) == ev.model_key(clip, dataclasses.replace(cfg, drop_path=0.69))
+    assert ev.model_key(clip, cfg) != ev.model_key(clip, dataclasses.replace(cfg, drop_path=0.0))
+    assert ev.model_key(clip, TrainConfig()) == ev.model_key(clip, TrainConfig(drop_path=0.0))  # 90 / 13 < 7

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from trainer.config import TrainConfig
-from trainer.model import Denoiser, count_parameters, min_frames, receptive_field, timestep_embedding
+from trainer.model import Denoiser, count_parameters, drop_path_for, min_frames, receptive_field, timestep_embedding
 from trainer.repetition import RF_MIN, RF_SCALE, rf_fraction_for
 
 SMALL = TrainConfig(depth=3, width=16, kernel=5, time_dim=16)
@@ -105,3 +105,24 @@ def test_drop_path_drops_whole_blocks_per_crop_in_training_only():
     assert 0 < kept.mean() < 1 and (kept.sum(dim=0) == 0).any()  # some crops lost every block
     with pytest.raises(Exception, match="drop_path"):
         dataclasses.replace(SMALL, drop_path=1.0).validate()
+
+
+def test_automatic_drop_path_follows_the_clip_length_in_receptive_fields():
+    # the four evaluation clips (frames at 30 fps, default receptive field): crab, walk, chicken, kick
+    assert [drop_path_for(f, rf) for f, rf in ((384, 85), (91, 13), (201, 13), (358, 13))] == [0.0, 0.0, 0.25, 0.62]
+    assert drop_path_for(37 * 13, 13) == 0.7 == drop_path_for(10_000, 13)  # capped
+    auto = TrainConfig(rf_fraction=0.04)  # drop_path -1 by default
+    assert auto.drop_path == -1
+    r = auto.resolved(358)
+    assert r.drop_path == drop_path_for(358, receptive_field(r)) == 0.62
+    assert dataclasses.replace(auto, drop_path=0.1).resolved(358).drop_path == 0.1  # set by hand: kept
+    fixed = dataclasses.replace(auto, kernel=3)  # a kernel given by hand still gets the automatic drop path
+    assert fixed.resolved(358).drop_path == 0.62 and fixed.resolved(358).kernel == 3
+    assert TrainConfig.from_json({"kernel": 5}).drop_path == 0.0  # configs saved before the field: none
+    TrainConfig(drop_path=-1).validate()
+    with pytest.raises(Exception, match="drop_path"):
+        TrainConfig(drop_path=-0.5).validate()
+    net = Denoiser(7, dataclasses.replace(SMALL, drop_path=-1))
+    net.eval()(torch.randn(1, 7, 9), torch.tensor([3.0]))  # sampling never needs it
+    with pytest.raises(ValueError, match="resolved"):
+        net.train()(torch.randn(1, 7, 9), torch.tensor([3.0]))

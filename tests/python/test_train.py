@@ -30,7 +30,7 @@ def clip_path(tmp_path_factory) -> Path:
     return p
 
 
-def test_train_command_writes_a_valid_model_folder(clip_path, tmp_path):
+def test_train_command_writes_a_valid_model_folder(clip_path, tmp_path, capsys):
     out = tmp_path / "walker"
     assert main(["train", str(clip_path), "--out", str(out), "--max-steps", "12", *TINY]) == 0
     m = json.loads((out / "manifest.json").read_text())
@@ -38,6 +38,9 @@ def test_train_command_writes_a_valid_model_folder(clip_path, tmp_path):
     C, F = m["features"]["num_channels"], m["training"]["clip_frames"]
     assert F == 60 and m["training"]["steps"] == 12 and m["training"]["config"]["width"] == 16
     assert m["model"]["receptive_field"] == 5 and m["model"]["min_frames"] == 3
+    # 60 frames = 12 receptive fields: the automatic drop path 0.03 * (12 - 7), recorded as a number
+    assert m["training"]["config"]["drop_path"] == 0.15
+    assert "drop path 0.15 (automatic: the clip is 12.0 receptive fields long)" in capsys.readouterr().out
     z = np.fromfile(out / "clip.f32", dtype="<f4").reshape(C, F)
     mean, std = np.array(m["normalization"]["mean"]), np.array(m["normalization"]["std"])
     clip = read_bvh(str(out / "clip.bvh"))
@@ -84,7 +87,7 @@ def test_training_lowers_the_loss_on_a_fixed_batch(clip_path):
 
 
 def test_checkpoint_resume_continues_exactly(clip_path, tmp_path):
-    cfg = dataclasses.replace(CFG, max_steps=10)
+    cfg = dataclasses.replace(CFG, max_steps=10, drop_path=0.5)  # drop path's draws are checkpointed too
     clip = load_clip(str(clip_path), cfg, 3)
     straight = Trainer(cfg, clip)
     for _ in range(10):
