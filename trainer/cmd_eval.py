@@ -30,6 +30,7 @@ COLUMNS = [
     ("global_diversity", "gdiv", "{:.4f}"),
     ("local_diversity", "ldiv", "{:.4f}"),
     ("jitter_ratio", "jitter", "{:.2f}"),
+    ("skate_ratio", "skate", "{:.2f}"),
     ("reproduction_score", "repro", "{:.3f}"),
     ("diversity_score", "div", "{:.3f}"),
     ("harmonic_mean", "HM", "{:.3f}"),

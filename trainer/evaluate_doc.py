@@ -32,6 +32,11 @@ rest sizes.
   its nearest input 15-frame window. 0 = every half second is copied from the input.
 - **jitter ratio** (jitter, 1 = as smooth as the input): mean norm of the second difference of
   the joint positions of the samples over that of the input.
+- **skate ratio** (skate, 1 = feet as planted as the input's): foot sliding, the mean horizontal
+  speed of the points that stand on the ground while they do, in the samples over the input.
+  The points are those whose lowest height in the input comes within 0.08 rest sizes of the
+  lowest point of all (as for the trainer's contact channels), and each counts as standing
+  within 0.02 rest sizes of its own lowest height in the input.
 - **reproduction score** (repro, SinMDM, higher = closer statistics): 1 - SiFID / SiFID_ref,
   clipped to [0, 1], where SiFID is the Fréchet distance between Gaussians fitted to the input's
   and a sample's 24-frame windows (the raw windows: there is no learned motion embedding for an

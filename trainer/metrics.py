@@ -24,6 +24,8 @@ score() returns (all floats):
   generated motion into segments of at least 30 frames, each aligned with a contiguous piece of
   the input, as cost per frame; mean over samples. 0 = a re-cut of the input in long pieces.
 - jitter_ratio: mean norm of the second difference of joint positions, generated over input.
+- skate_ratio: foot sliding, generated over input (skate_ratio(): the horizontal speed of the
+  input's ground points while they are down).
 - reproduction_score, diversity_score, harmonic_mean: SinMDM's combined score (24-frame
   windows), see sinmdm_scores().
 """
@@ -269,6 +271,42 @@ def jitter_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray]) -> float:
     return float(jit_gen / jit_in) if jit_in > 0 else (1.0 if jit_gen == 0 else float("inf"))
 
 
+SKATE_NEAR = 0.08    # ground points: those whose lowest point comes this close to the lowest of all (rest sizes)
+SKATE_HEIGHT = 0.02  # a ground point is planted within this of its own lowest height in the input (rest sizes)
+
+
+def foot_skate(pos: np.ndarray, points: np.ndarray, up: int, floor, fps: float = METRIC_FPS,
+               height: float = SKATE_HEIGHT) -> tuple[float, int]:
+    """Foot sliding: the sum of the horizontal speeds (rest sizes per second) of `points` from frame
+    t to t + 1 over the (t, point) pairs where the point is within `height` of its `floor` at
+    frame t, and how many pairs. pos (F, K, 3) in rest sizes at `fps`; floor: a height in rest
+    sizes, one per point or one for all."""
+    if pos.shape[0] < 2 or len(points) == 0:
+        return 0.0, 0
+    p = pos[:, points]
+    planar = [a for a in range(3) if a != up]
+    on = p[:-1, :, up] - np.asarray(floor, dtype=np.float64) <= height  # (F-1, P)
+    speed = np.linalg.norm(np.diff(p[..., planar], axis=0), axis=-1) * fps
+    return float(speed[on].sum()), int(on.sum())
+
+
+def skate_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray], up: int, fps: float = METRIC_FPS) -> float:
+    """Mean sliding speed of the generated motions' planted points over the input's (foot_skate),
+    with the rule of trainer.features' contact channels: the points are those whose lowest height
+    in the input comes within SKATE_NEAR of the input's lowest point, and each is planted within
+    SKATE_HEIGHT of its own lowest height in the input. Positions (F, K, 3) in rest sizes at `fps`
+    (metric_positions). 1 = as planted as the clip; nan when the input's planted points never move."""
+    floor = pos_in[..., up].min(axis=0)  # (K,)
+    points = np.flatnonzero(floor - floor.min() <= SKATE_NEAR)
+    s_in, n_in = foot_skate(pos_in, points, up, floor[points], fps)
+    sums = [foot_skate(p, points, up, floor[points], fps) for p in pos_gen]
+    n_gen = sum(n for _, n in sums)
+    if n_in == 0 or s_in == 0:
+        return float("nan")
+    gen = sum(s for s, _ in sums) / n_gen if n_gen else 0.0
+    return float(gen / (s_in / n_in))
+
+
 def metric_positions(motion: Motion, fps: float = METRIC_FPS) -> np.ndarray:
     """Joint then End Site positions in rest sizes (F, K, 3) at `fps`: what score() measures jitter on."""
     return rest_size_positions(at_metric_fps(motion, fps))[0]
@@ -281,7 +319,7 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
 
     Every motion is resampled to `fps` first. up_axis: 1 (Y-up) or 2 (Z-up); None detects it from
     the input (trainer.features.detect_up_axis). Returns floats: coverage, global_diversity,
-    local_diversity, jitter_ratio, reproduction_score, diversity_score, harmonic_mean, plus the
+    local_diversity, jitter_ratio, skate_ratio, reproduction_score, diversity_score, harmonic_mean, plus the
     raw SinMDM terms (sifid, sifid_reference, inter_diversity, intra_diversity,
     input_intra_diversity). Distances are RMS joint distances in rest sizes.
     """
@@ -324,6 +362,7 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
         "global_diversity": float(np.mean(global_div)),
         "local_diversity": local_diversity,
         "jitter_ratio": jitter_ratio(t_in[0], [t[0] for t in t_gen]),
+        "skate_ratio": skate_ratio(t_in[0], [t[0] for t in t_gen], up),
     }
     out.update(sinmdm_scores(t_in, t_gen, up, sinmdm_frames))
     return out

@@ -11,7 +11,7 @@ from trainer.errors import UserError
 from trainer.metrics import frechet_distance, patched_nn, score
 from trainer.motion import Motion, Skeleton, from_local_transforms, local_transforms
 
-KEYS = ["coverage", "global_diversity", "local_diversity", "jitter_ratio", "reproduction_score",
+KEYS = ["coverage", "global_diversity", "local_diversity", "jitter_ratio", "skate_ratio", "reproduction_score",
         "diversity_score", "harmonic_mean"]
 
 
@@ -80,6 +80,7 @@ def assert_copy_scores(s: dict) -> None:
     assert s["global_diversity"] < 1e-6
     assert s["local_diversity"] < 1e-6
     assert s["jitter_ratio"] == pytest.approx(1.0, abs=1e-9)
+    assert s["skate_ratio"] == pytest.approx(1.0, abs=1e-9)
     assert s["reproduction_score"] == pytest.approx(1.0, abs=1e-6)
     assert s["diversity_score"] == 0.0 and s["harmonic_mean"] == 0.0
 
@@ -203,3 +204,29 @@ def test_too_short_motions_are_refused_by_name():
     m = make_walker(frames=100)
     with pytest.raises(UserError, match="sample 0 has 20 frames"):
         score(m, [make_walker(frames=20)])
+
+
+def test_skate_ratio_counts_only_sliding_on_the_ground():
+    from trainer.metrics import foot_skate, skate_ratio
+
+    F, up, fps = 40, 1, 30.0
+    t = np.arange(F)
+    planted = np.zeros((F, 2, 3))  # point 0: a foot that steps (slides 0.01 / frame when down); 1: a hand in the air
+    down = (t // 10) % 2 == 0
+    planted[:, 0, 2] = np.concatenate([[0.0], np.cumsum(np.where(down[:-1], 0.01, 0.05))])  # step t -> t+1
+    planted[:, 0, 1] = np.where(down, 0.0, 0.1)
+    planted[:, 1] = [0.0, 0.8, 0.0]
+    planted[:, 1, 0] = 0.02 * t  # moves, but never comes near the ground: not counted
+    s, n = foot_skate(planted, np.array([0]), up, 0.0, fps)
+    on = down[:-1]
+    assert n == on.sum() and s == pytest.approx(0.01 * fps * on.sum())
+    assert skate_ratio(planted, [planted], up, fps) == pytest.approx(1.0)
+    sliding = planted.copy()
+    sliding[:, 0, 2] = 0.02 * t  # slides twice as fast while down (and slower in the air: not counted)
+    assert skate_ratio(planted, [sliding], up, fps) == pytest.approx(2.0)
+    lifted = planted.copy()
+    lifted[:, 0, 1] += 0.05  # never comes down to where the input's foot was planted: no sliding at all
+    assert skate_ratio(planted, [lifted], up, fps) == 0.0
+    still = planted.copy()
+    still[:, 0, 2] = 0.0  # an input whose grounded points never slide: no scale for the ratio
+    assert np.isnan(skate_ratio(still, [planted], up, fps))
