@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import UserError
-from .features import detect_up_axis, heading_angle, up_rotation
+from .features import CONTACT_FRACTION, detect_up_axis, heading_angle, up_rotation
 from .fk import end_site_positions, fk
 from .motion import Motion, local_transforms
 from .resample import resample
@@ -271,8 +271,9 @@ def jitter_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray]) -> float:
     return float(jit_gen / jit_in) if jit_in > 0 else (1.0 if jit_gen == 0 else float("inf"))
 
 
-SKATE_NEAR = 0.08    # ground points: those whose lowest point comes this close to the lowest of all (rest sizes)
-SKATE_HEIGHT = 0.02  # a ground point is planted within this of its own lowest height in the input (rest sizes)
+# The contact channels' rule (trainer.features, c = CONTACT_FRACTION rest sizes), in rest sizes:
+SKATE_NEAR = CONTACT_FRACTION        # ground points: their lowest point comes within c of the lowest of all
+SKATE_HEIGHT = CONTACT_FRACTION / 4  # a ground point is planted within c / 4 of its own lowest height in the input
 
 
 def foot_skate(pos: np.ndarray, points: np.ndarray, up: int, floor, fps: float = METRIC_FPS,
@@ -301,7 +302,7 @@ def skate_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray], up: int, fps: flo
     s_in, n_in = foot_skate(pos_in, points, up, floor[points], fps)
     sums = [foot_skate(p, points, up, floor[points], fps) for p in pos_gen]
     n_gen = sum(n for _, n in sums)
-    if n_in == 0 or s_in == 0:
+    if s_in == 0:  # no planted frame, or no sliding on any
         return float("nan")
     gen = sum(s for s, _ in sums) / n_gen if n_gen else 0.0
     return float(gen / (s_in / n_in))
