@@ -43,7 +43,7 @@ export default defineConfig({
   resolve: {
     alias: [
       // ORT's "extern wasm" build: it loads ort-wasm-simd-threaded.mjs/.wasm from env.wasm.wasmPaths
-      // (set by web/src/app/worker.ts), so ORT's thread workers never load a Vite chunk.
+      // (set by web/src/runtime/ortRuntime.ts), so ORT's thread workers never load a Vite chunk.
       { find: /^onnxruntime-web\/wasm$/, replacement: `${ortDist}ort.wasm.min.mjs` },
       // The two runtime files themselves, imported with ?url so the build copies them as assets.
       { find: /^onnxruntime-web-dist\//, replacement: ortDist },

@@ -1,9 +1,8 @@
 import { describe, expect, it } from 'vitest';
 import { axis_angle_matrix, fk, localPoseFromBvh, matmul3, parseBvh, type LocalPose, type Manifest } from '../../web/src/core';
-import { agentBvh, bakePlacement, crowdZip, placementsJson, type ExportAgent } from '../../web/src/crowd/export';
-import { Poser } from '../../web/src/crowd/poser';
-import type { AgentSpec } from '../../web/src/crowd/queue';
-import { readZip } from '../../web/src/crowd/zip';
+import { agentBvh, bakePlacement, crowdZip, placementsJson, type AgentSpec, type ExportAgent } from '../../web/src/export/crowd';
+import { Poser } from '../../web/src/view/poser';
+import { unzipSync } from 'fflate';
 
 /** A three-joint test skeleton (root + two), Y-up or Z-up, and a small moving pose on it. */
 function setup(up: 1 | 2): { m: Manifest; pose: LocalPose } {
@@ -69,7 +68,7 @@ describe('crowd export', () => {
   it('the crowd zip holds one BVH per agent in index order and placements.json', () => {
     const { m, pose } = setup(1);
     const agents: ExportAgent[] = [2, 0, 1].map((i) => ({ spec: spec(i), pose, cycle: i === 1 ? { yaw: 0.5, da: 1, db: 2 } : null, placement: { a: i * 10, b: 0, heading: i } }));
-    const entries = readZip(crowdZip(m, agents, 12));
+    const entries = Object.entries(unzipSync(crowdZip(m, agents, 12))).map(([name, data]) => ({ name, data }));
     expect(entries.map((e) => e.name)).toEqual([
       'test_model_agent00_seed3_v0_0.6s.bvh', 'test_model_agent01_seed3_v1_0.6s.bvh', 'test_model_agent02_seed3_v2_0.6s.bvh', 'placements.json']);
     const dec = new TextDecoder();

@@ -12,8 +12,8 @@ import { resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import { decode, denormalize, fk, makeDiffusion, ortNet, parseManifest, sample, type LocalPose, type Manifest, type Net } from '../../web/src/core';
-import { cyclePower, decodeLoop, loopNet, loopPad } from '../../web/src/crowd/loop';
-import { Poser } from '../../web/src/crowd/poser';
+import { cyclePower, decodeLoop, loopNet, loopPad } from '../../web/src/core';
+import { Poser } from '../../web/src/view/poser';
 import { ROOT } from './util';
 
 const relative_ = (p: string) => (p.startsWith(ROOT + '/') ? p.slice(ROOT.length + 1) : p);
@@ -141,6 +141,15 @@ describe.runIf(MODEL_DIR)(`seamless loops with a real model (${MODEL_DIR && rela
     for (let i = 0; i < pa.length; i++) plain = Math.max(plain, Math.abs(pa[i] - pb[i]));
     expect(worst).toBeLessThan(1e-4);
     expect(plain).toBeGreaterThan(1e-2); // the unwrapped net sees the ends: not circular
+  });
+
+  it('decodeLoop gives the very pose decode gives (the one worker serves both pages\' loops)', () => {
+    const m = parseManifest(JSON.parse(readFileSync(resolve(MODEL_DIR!, 'manifest.json'), 'utf8')), MODEL_DIR!);
+    const C = m.features.num_channels, L = 9;
+    const x = denormalize(m, Float32Array.from({ length: C * L }, (_, i) => Math.sin(i * 0.37)), 1, L);
+    const plain = decode(m, x, L), { pose } = decodeLoop(m, x, L);
+    expect(Array.from(pose.trans)).toEqual(Array.from(plain.trans));
+    expect(Array.from(pose.rots)).toEqual(Array.from(plain.rots));
   });
 
   it('root travel: cycle k of a looped motion is its first cycle moved by G^k, as the crowd plays it', async () => {

@@ -1,6 +1,7 @@
 import { describe, expect, it } from 'vitest';
 import { axis_angle_matrix } from '../../web/src/core';
-import { Placer, footprintOfTrack, groundIndices, placedCentre, rootTrack, type Footprint } from '../../web/src/crowd/placement';
+import { groundIndices } from '../../web/src/core';
+import { Placer, footprintOfTrack, placedCentre, rootTrack, type Footprint } from '../../web/src/pages/crowd/placement';
 
 /** Footprints like a mixed crowd: walkers (long strips ahead of them) and dancers (their spot). */
 function footprints(n: number): Footprint[] {

@@ -1,8 +1,8 @@
 import { describe, expect, it } from 'vitest';
 import { makeDiffusion, sampleSeed } from '../../web/src/core';
-import { clipOffset, clipWindow, closenessStep } from '../../web/src/crowd/closeness';
-import type { CrowdJob, CrowdPose } from '../../web/src/crowd/protocol';
-import { GenerationQueue, batchSpecs, jobWork, makeJob, planCrowd, type AgentSpec, type QueueModel } from '../../web/src/crowd/queue';
+import { clipOffset, clipWindow, closenessStep } from '../../web/src/core';
+import type { GenerateParams, PoseData } from '../../web/src/runtime/protocol';
+import { GenerationQueue, batchSpecs, jobWork, makeJob, planCrowd, type AgentSpec, type QueueModel } from '../../web/src/pages/crowd/queue';
 
 const diffusion = makeDiffusion({ schedule: 'cosine', timesteps: 1000, prediction: 'x0' });
 const C = 3, clipFrames = 10;
@@ -70,18 +70,18 @@ describe('crowd plan and batches', () => {
   });
 });
 
-function fakePose(frames: number): CrowdPose {
+function fakePose(frames: number): PoseData {
   return { frames, joints: 1, trans: new Float64Array(frames * 3), rots: new Float64Array(frames * 9), cycle: null };
 }
 
 describe('generation queue', () => {
   it('runs every batch in order, reports one rising progress, and puts a regeneration first', async () => {
-    const jobs: CrowdJob[] = [];
+    const jobs: GenerateParams[] = [];
     const arrived: number[] = [];
     const progress: number[] = [];
     let idle: (e: unknown) => void = () => {};
     const finished = new Promise((r) => { idle = r; });
-    const runner = async (job: CrowdJob, onStep: (d: number, t: number) => void) => {
+    const runner = async (job: GenerateParams, onStep: (d: number, t: number) => void) => {
       jobs.push(job);
       for (let s = 1; s <= 3; s++) { await Promise.resolve(); onStep(s, 3); }
       return Array.from({ length: job.batch }, () => fakePose(job.frames));

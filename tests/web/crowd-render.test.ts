@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { writeBone } from '../../web/src/crowd/renderer';
+import { writeBone } from '../../web/src/view/crowdRenderer';
 
 /** Column-major 4x4 times (x, y, z, 1). */
 function apply(m: Float32Array, o: number, p: number[]): number[] {

@@ -1,6 +1,7 @@
 /**
  * The web app's computational core: manifest checking, seeded noise, the diffusion schedule and
- * sampler, feature decoding, forward kinematics and BVH reading/writing. Pure TypeScript with no
+ * sampler (with seamless loops and the SDEdit start), feature decoding, forward kinematics, BVH
+ * reading/writing and the ground plane. Pure TypeScript with no
  * DOM or runtime dependencies, so it runs in the page, in a Web Worker and under vitest alike.
  */
 export * from './manifest';
@@ -14,3 +15,6 @@ export * from './bvh';
 export * from './bvhWriter';
 export * from './motion';
 export * from './smoothing';
+export * from './ground';
+export * from './loop';
+export * from './sdedit';

@@ -1,18 +1,29 @@
 /**
  * Crowd export: each agent as a BVH on the training skeleton with its placement baked into the
  * root (frame 0 at its spot on the ground, turned to its heading), and the whole crowd as one
- * zip of those files plus placements.json describing every agent.
+ * compressed zip of those files plus placements.json describing every agent.
  *
  * Baking: the placement is a rigid motion of the ground plane (turn about the up axis, then a
  * ground offset); applied to the root's translation and rotation of every frame, it moves the
  * whole skeleton, since every other joint is relative to the root. The height is unchanged.
  */
-import { axis_angle_matrix, matmul3, sampleSeed, writeBvh } from '../core/index';
-import type { LocalPose, Manifest } from '../core/index';
-import type { Cycle } from './loop';
-import { groundIndices, type Placement } from './placement';
-import type { AgentSpec } from './queue';
-import { writeZip, type ZipEntry } from './zip';
+import { axis_angle_matrix, groundIndices, matmul3, sampleSeed, writeBvh } from '../core/index';
+import type { Cycle, LocalPose, Manifest, Placement } from '../core/index';
+import { zipFiles, type ZipEntry } from './zip';
+
+/** How one agent of a crowd was generated: what its file name and placements.json record. */
+export interface AgentSpec {
+  /** Slot in the crowd, 0..N-1. */
+  index: number;
+  /** User seed S and variant b: the agent's sample seed is sampleSeed(S, b). */
+  seed: number;
+  variant: number;
+  frames: number;
+  steps: number;
+  loop: boolean;
+  /** 0 = fully new (pure noise) .. 1 = almost the original clip (SDEdit start). */
+  closeness: number;
+}
 
 export interface ExportAgent {
   spec: AgentSpec;
@@ -96,5 +107,5 @@ export function crowdZip(m: Manifest, agents: ExportAgent[], crowdSize: number, 
   const sorted = [...agents].sort((x, y) => x.spec.index - y.spec.index);
   const entries: ZipEntry[] = sorted.map((g) => ({ name: agentFileName(m.name, g.spec, m.frame_time, crowdSize), data: enc.encode(agentBvh(m, g)) }));
   entries.push({ name: 'placements.json', data: enc.encode(JSON.stringify(placementsJson(m, sorted, crowdSize), null, 1) + '\n') });
-  return writeZip(entries, date);
+  return zipFiles(entries, date);
 }

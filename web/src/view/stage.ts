@@ -1,6 +1,6 @@
 /**
- * What the two three.js stages share: the single view's Viewer (web/src/app/viewer.ts) and the
- * crowd's renderer (web/src/crowd/renderer.ts). Each builds its own scene, lights and bones.
+ * What the two three.js stages share: the single view's Viewer (./viewer.ts) and the
+ * crowd's renderer (./crowdRenderer.ts). Each builds its own scene, lights and bones.
  */
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
@@ -14,6 +14,16 @@ export function shadowGround(): THREE.Mesh {
   ground.rotation.x = -Math.PI / 2;
   ground.receiveShadow = true;
   return ground;
+}
+
+/** Fit a directional light's shadow camera to a square of half-width `half` around its target. */
+export function fitShadow(light: THREE.DirectionalLight, half: number, near: number, far: number): void {
+  const cam = light.shadow.camera;
+  cam.left = cam.bottom = -half;
+  cam.right = cam.top = half;
+  cam.near = near;
+  cam.far = far;
+  cam.updateProjectionMatrix();
 }
 
 /** Damped orbit controls for `camera`, and the canvas and camera aspect kept at the container's size. */

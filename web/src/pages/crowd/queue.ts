@@ -10,25 +10,14 @@
  * Work is counted in frame-steps (agents x frames seen by the net x steps), which is what a
  * network call costs, so the bar moves evenly over batches of different lengths.
  */
-import { sampleSeed, sampleTimesteps } from '../core/index';
-import type { Diffusion } from '../core/index';
-import { clipOffset, clipWindow, closenessStep } from './closeness';
-import type { CrowdJob, CrowdPose } from './protocol';
+import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps } from '../../core/index';
+import type { Diffusion } from '../../core/index';
+import type { AgentSpec } from '../../export/crowd';
+import type { GenerateParams, PoseData } from '../../runtime/protocol';
+
+export type { AgentSpec };
 
 const BATCH_SEED_STEP = 0x9e3779b9;
-
-export interface AgentSpec {
-  /** Slot in the crowd, 0..N-1. */
-  index: number;
-  /** User seed S and variant b: the agent's sample seed is sampleSeed(S, b). */
-  seed: number;
-  variant: number;
-  frames: number;
-  steps: number;
-  loop: boolean;
-  /** 0 = fully new (pure noise) .. 1 = almost the original clip (SDEdit start). */
-  closeness: number;
-}
 
 export interface CrowdSettings {
   count: number;
@@ -90,10 +79,10 @@ export function batchSpecs(specs: AgentSpec[], maxBatch: number): AgentSpec[][] 
 }
 
 /** The worker request for one batch: batch seed, SDEdit start and the clip windows. */
-export function makeJob(batch: AgentSpec[], model: QueueModel): CrowdJob {
+export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
   const first = batch[0], B = batch.length, L = first.frames, C = model.channels;
-  const job: CrowdJob = {
-    batch: B, frames: L, steps: first.steps, eta: model.eta, loop: first.loop,
+  const job: GenerateParams = {
+    batch: B, frames: L, steps: first.steps, mode: 'ddim', eta: model.eta, loop: first.loop,
     seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0,
   };
   const t0 = closenessStep(first.closeness, model.diffusion.T);
@@ -117,7 +106,7 @@ export function jobWork(batch: AgentSpec[], model: QueueModel): number {
   return batch.length * (s.frames + (s.loop ? 2 * model.loopPad : 0)) * steps;
 }
 
-export type Runner = (job: CrowdJob, onStep: (done: number, total: number) => void) => Promise<CrowdPose[]>;
+export type Runner = (job: GenerateParams, onStep: (done: number, total: number) => void) => Promise<PoseData[]>;
 
 interface Queued {
   specs: AgentSpec[];
@@ -126,7 +115,7 @@ interface Queued {
 
 export interface QueueEvents {
   /** An agent's motion is ready. */
-  agent(spec: AgentSpec, pose: CrowdPose): void;
+  agent(spec: AgentSpec, pose: PoseData): void;
   /** Overall progress: work done / all work queued since the queue was last idle. */
   progress(done: number, total: number): void;
   /** The queue ran dry (or was cancelled); error is set when a batch failed. */

@@ -1,28 +1,39 @@
 /**
- * Messages between the page (main thread) and the sampling worker (worker.ts).
+ * Messages between a page (main thread) and THE sampling worker (worker.ts), one protocol for
+ * every page: the single view asks for a batch of variations, the crowd for a batch of agents;
+ * both are a GenerateParams.
  *
  * Every request carries an id; the worker answers with the same id. Arrays travel as
  * transferables (no copy). A generated motion comes back decoded: local translations
- * (F, J, 3) and rotations (F, J, 3, 3) as flat Float64Arrays, in the manifest's joint order.
+ * (F, J, 3) and rotations (F, J, 3, 3) as flat Float64Arrays, in the manifest's joint order,
+ * the root starting at the origin with yaw 0.
+ *
+ * Seeds: sample b of a request with `seed` S is sampleSeed(S, b) (shared/DIFFUSION.md).
  */
+import type { Cycle, LocalPose } from '../core/index';
 
 export type SamplerMode = 'ddim' | 'ancestral';
 
 export interface GenerateParams {
-  /** Number of variations, sampled as one batch. */
+  /** Number of motions, sampled as one batch (B). */
   batch: number;
-  /** Length of every variation, frames at manifest.frame_time. */
+  /** Length of every motion, frames at manifest.frame_time (L). */
   frames: number;
-  /** Respaced steps K (mode 'ddim'); ignored by 'ancestral', which runs all T steps. */
+  /** Respaced steps K (mode 'ddim'; an SDEdit start runs only the entries below startStep);
+   *  ignored by 'ancestral', which runs all T steps. */
   steps: number;
   mode: SamplerMode;
   /** DDIM eta, 0 = deterministic given the starting noise. */
   eta: number;
-  /** User seed (uint32); variation b uses sampleSeed(seed, b) as in shared/DIFFUSION.md. */
+  /** User seed (uint32); motion b uses sampleSeed(seed, b). */
   seed: number;
-  /** Seamless loop: the network sees time as a circle (web/src/crowd/loop.ts), so the last frame
-   *  flows into the first. */
+  /** Seamless loop: the network sees time as a circle (core/loop.ts), so the last frame flows
+   *  into the first; the result carries each motion's cycle transform. */
   loop?: boolean;
+  /** SDEdit start step t0 (0..T-1); absent: start from pure noise. */
+  startStep?: number;
+  /** SDEdit start: normalized clip windows (B, C, L), required with startStep; transferred. */
+  startX0?: Float32Array;
 }
 
 export type ToWorker =
@@ -42,13 +53,11 @@ export interface RuntimeInfo {
   loadMs: number;
 }
 
-export interface PoseData {
-  frames: number;
-  joints: number;
-  /** (F, J, 3) local translations, file units. */
-  trans: Float64Array;
-  /** (F, J, 3, 3) local rotation matrices, row-major. */
-  rots: Float64Array;
+/** One generated motion: a LocalPose ((F, J, 3) translations in file units, (F, J, 3, 3)
+ *  row-major rotations) and, for a seamless loop, the root's transform from one repetition to
+ *  the next (null for a motion that does not loop). */
+export interface PoseData extends LocalPose {
+  cycle: Cycle | null;
 }
 
 export interface GenerateTimings {
@@ -56,7 +65,7 @@ export interface GenerateTimings {
   sampleMs: number;
   /** The part of sampleMs spent inside session.run, ms. */
   netMs: number;
-  /** Wall time of denormalize + decode of every variation, ms. */
+  /** Wall time of denormalize + decode of every motion, ms. */
   decodeMs: number;
   /** Network evaluations made (one per step, whole batch at once). */
   netCalls: number;
@@ -66,6 +75,7 @@ export type FromWorker =
   | { type: 'loaded'; id: number; info: RuntimeInfo }
   | { type: 'progress'; id: number; done: number; total: number; elapsedMs: number }
   | { type: 'result'; id: number; poses: PoseData[]; timings: GenerateTimings }
-  /** requestedAt: steps done when the worker read the cancel message; stoppedAt: steps done when it stopped. */
+  /** requestedAt: steps done when the worker read the cancel message; stoppedAt: steps done when
+   *  it stopped (0, 0 for a request cancelled while it still waited its turn). */
   | { type: 'cancelled'; id: number; requestedAt: number; stoppedAt: number; total: number }
   | { type: 'error'; id: number; message: string; problems: string[] };

@@ -31,6 +31,15 @@ export function showError(headline: string, problems: string[] = []): void {
   console.error(headline, problems);
 }
 
+/** Show every uncaught error and unhandled rejection of the page in its error panel. */
+export function showUnexpectedErrors(): void {
+  window.addEventListener('error', (ev) => showError('Unexpected error', [ev.message]));
+  window.addEventListener('unhandledrejection', (ev) => {
+    const r = ev.reason;
+    showError('Unexpected error', [r instanceof Error ? r.message : String(r)]);
+  });
+}
+
 export function clearError(): void {
   const el = panel();
   el.hidden = true;

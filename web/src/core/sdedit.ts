@@ -8,7 +8,7 @@
  * The clip (manifest.clip.features: normalized (C, clip_frames) float32, C-order) is cut to the
  * agent's length from a seeded offset, wrapping around to its start when the agent is longer.
  */
-import { mix32, uniform } from '../core/index';
+import { mix32, uniform } from './rng';
 
 /** The SDEdit start step for a closeness in [0, 1], or undefined for closeness 0 (pure noise). */
 export function closenessStep(closeness: number, T: number): number | undefined {

@@ -15,9 +15,10 @@
  * up axis and a ground displacement): the k-th repetition of the motion is G^k applied to it, so
  * a walker keeps walking forward across the loop point instead of jumping back.
  */
-import { decode } from '../core/index';
-import type { LocalPose, Manifest, Net } from '../core/index';
-import { groundIndices } from './placement';
+import { decode, type LocalPose } from './features';
+import { groundIndices } from './ground';
+import type { Manifest } from './manifest';
+import type { Net } from './sampler';
 
 /** Frames of circular padding for a manifest's network: ceil(receptive_field / 2). */
 export function loopPad(m: Pick<Manifest, 'model'>): number {

@@ -1,17 +1,20 @@
 /**
- * The sampling worker: owns the ONNX Runtime session and runs the whole diffusion loop off the
- * main thread, so the page never freezes.
+ * THE sampling worker, serving every page (runtime/protocol.ts): it owns the ONNX Runtime
+ * session and runs the whole diffusion loop off the main thread, so no page ever freezes. A
+ * request may loop (core loopNet) and start from the noised clip (SDEdit); the motions come back
+ * decoded, with each loop's cycle transform.
  *
  * onnxruntime-web is loaded through ./ortRuntime.ts, which keeps it out of every entry chunk.
  *
+ * Jobs (load, warm-up, generate) run one after another: an ORT session runs one call at a time.
  * Cancel: the loop yields to the event loop once per step (a MessageChannel round trip, not a
- * clamped setTimeout), so a 'cancel' message is seen within one step.
+ * clamped setTimeout), so a 'cancel' message is seen within one step; a request cancelled while
+ * it still waits its turn is answered 'cancelled' without running.
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { decode, denormalize, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
-import { loopNet, loopPad } from '../crowd/loop';
-import type { Manifest } from '../core/index';
+import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
+import type { Diffusion, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
 
@@ -20,6 +23,7 @@ declare const self: DedicatedWorkerGlobalScope;
 let ort: typeof OrtTypes | null = null;
 let session: OrtTypes.InferenceSession | null = null;
 let manifest: Manifest | null = null;
+let diffusion: Diffusion | null = null;
 let running: { id: number; abort: AbortController; done: number; total: number; requestedAt: number } | null = null;
 /** Ids of generate requests cancelled before they started. */
 const cancelledEarly = new Set<number>();
@@ -43,17 +47,18 @@ async function load(msg: Extract<ToWorker, { type: 'load' }>): Promise<void> {
   if (session) await session.release();
   session = s;
   manifest = m;
+  diffusion = makeDiffusion(m.diffusion);
   post({ type: 'loaded', id: msg.id, info: runtimeInfo(rt, s, loadMs) });
 }
 
 async function generate(id: number, p: GenerateParams): Promise<void> {
-  if (!session || !manifest || !ort) throw new Error('no model is loaded yet');
+  if (!session || !manifest || !ort || !diffusion) throw new Error('no model is loaded yet');
   if (cancelledEarly.delete(id)) {
     post({ type: 'cancelled', id, requestedAt: 0, stoppedAt: 0, total: 0 });
     return;
   }
-  const m = manifest, s = session, rt = ort;
-  const C = m.features.num_channels;
+  const m = manifest, s = session, rt = ort, loop = p.loop ?? false;
+  const C = m.features.num_channels, B = p.batch, L = p.frames;
   const abort = new AbortController();
   const run = { id, abort, done: 0, total: 0, requestedAt: -1 };
   running = run;
@@ -62,8 +67,9 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const t0 = performance.now();
   let z: Float32Array;
   try {
-    z = await sample(p.loop ? loopNet(net, loopPad(m)) : net, makeDiffusion(m.diffusion), C, {
-      batch: p.batch, frames: p.frames, steps: p.steps, mode: p.mode, eta: p.eta, seed: p.seed, signal: abort.signal,
+    z = await sample(loop ? loopNet(net, loopPad(m)) : net, diffusion, C, {
+      batch: B, frames: L, steps: p.steps, mode: p.mode, eta: p.eta, seed: p.seed, signal: abort.signal,
+      startStep: p.startStep, startX0: p.startX0,
       onStep: (done: number, total: number) => {
         run.done = done;
         run.total = total;
@@ -85,12 +91,16 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   }
   const sampleMs = performance.now() - t0;
   const t1 = performance.now();
-  const L = p.frames;
-  const x = denormalize(m, smoothTime(z, L, m.sampling?.smoothing ?? 0, p.loop ?? false), p.batch, L);
+  const x = denormalize(m, smoothTime(z, L, m.sampling?.smoothing ?? 0, loop), B, L);
   const poses: PoseData[] = [];
-  for (let b = 0; b < p.batch; b++) {
-    const pose = decode(m, x.subarray(b * C * L, (b + 1) * C * L), L);
-    poses.push({ frames: pose.frames, joints: pose.joints, trans: pose.trans, rots: pose.rots });
+  for (let b = 0; b < B; b++) {
+    const xb = x.subarray(b * C * L, (b + 1) * C * L);
+    if (loop) {
+      const { pose, cycle } = decodeLoop(m, xb, L);
+      poses.push({ ...pose, cycle });
+    } else {
+      poses.push({ ...decode(m, xb, L), cycle: null });
+    }
   }
   const decodeMs = performance.now() - t1;
   post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, netCalls: stats.calls } },
@@ -103,7 +113,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
  * times slower than later ones; this moves part of that cost to the idle time after loading.
  */
 async function warmUp(budgetMs: number): Promise<void> {
-  if (!session || !manifest || !ort) return;
+  if (!session || !manifest || !ort || budgetMs <= 0) return;
   const m = manifest, C = m.features.num_channels, L = Math.max(m.model.min_frames, Math.round(10 / m.frame_time));
   const { net } = sessionNet(ort, session, m, new AbortController().signal);
   const x = new Float32Array(C * L), t = new Float32Array([m.diffusion.timesteps - 1]);
@@ -119,7 +129,6 @@ function describe(e: unknown): { message: string; problems: string[] } {
   };
 }
 
-/** Jobs (load, warm-up, generate) run one after another: an ORT session runs one call at a time. */
 let queue: Promise<void> = Promise.resolve();
 function enqueue(job: () => Promise<void>, id: number): void {
   queue = queue.then(job).catch((e) => post({ type: 'error', id, ...describe(e) }));

@@ -10,7 +10,7 @@
  */
 import * as THREE from 'three';
 import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
-import { BACKGROUND, orbitInContainer, shadowGround } from './stage';
+import { BACKGROUND, fitShadow, orbitInContainer, shadowGround } from './stage';
 import type { Rig } from './rig';
 
 export interface Actor {
@@ -101,12 +101,7 @@ export class Viewer {
     this.camera.near = s * 0.01;
     this.camera.far = s * 400;
     this.camera.updateProjectionMatrix();
-    const cam = this.light.shadow.camera;
-    cam.left = cam.bottom = -s * 4;
-    cam.right = cam.top = s * 4;
-    cam.near = s * 0.1;
-    cam.far = s * 20;
-    cam.updateProjectionMatrix();
+    fitShadow(this.light, s * 4, s * 0.1, s * 20);
   }
 
   clear(): void {

@@ -2,10 +2,8 @@
  * Where the agents of a crowd stand: seeded dart throwing (Poisson-disk style) of footprint
  * circles on the ground plane, so no two agents overlap over their whole first play.
  *
- * Ground coordinates (a, b): the two horizontal file axes, ordered so that a heading of theta
- * radians turns (a, b) counter-clockwise, a' = cos a - sin b, b' = sin a + cos b, which is
- * exactly core axis_angle_matrix(up, theta): (a, b) = (Z, X) for a Y-up skeleton, (X, Y) for a
- * Z-up one. File units throughout.
+ * Ground coordinates (a, b) and placements are core's (web/src/core/ground.ts). File units
+ * throughout.
  *
  * An agent's footprint is the smallest-box circle around its root's track on the ground (its
  * decoded motion, started at the origin with yaw 0) widened by the skeleton's body radius, so
@@ -14,7 +12,7 @@
  * uniform(sampleSeed(seed, i) + salt, 3k .. 3k+2) (position in a disc, heading), so a seed gives
  * the same crowd, and the disc grows by `growth` whenever `attempts` candidates in a row fail.
  */
-import { mix32, sampleSeed, uniform } from '../core/index';
+import { groundIndices, mix32, sampleSeed, uniform, type Placement } from '../../core/index';
 
 /** A circle in the agent's own ground frame (before its placement). */
 export interface Footprint {
@@ -22,19 +20,6 @@ export interface Footprint {
   ca: number;
   cb: number;
   radius: number;
-}
-
-/** A rigid placement on the ground: the agent's frame-0 origin goes to (a, b), turned by heading. */
-export interface Placement {
-  a: number;
-  b: number;
-  /** Radians about the up axis, counter-clockwise in (a, b). */
-  heading: number;
-}
-
-/** File axis indices [a, b] of the ground plane for up axis 1 (Y) or 2 (Z). */
-export function groundIndices(up: 1 | 2): [number, number] {
-  return up === 1 ? [2, 0] : [0, 1];
 }
 
 /**

@@ -3,8 +3,7 @@
  * Euler angles (core writeBvh), and a file name that says model, seed and length.
  */
 import { writeBvh } from '../core/index';
-import type { Manifest } from '../core/index';
-import type { PoseData } from './protocol';
+import type { LocalPose, Manifest } from '../core/index';
 
 /** "spider_seed7_10.0s.bvh"; variation b > 0 of a batch adds "_v{b}" (b counts from 0). */
 export function bvhFileName(model: string, seed: number, seconds: number, variation: number): string {
@@ -12,7 +11,7 @@ export function bvhFileName(model: string, seed: number, seconds: number, variat
   return `${safe}_seed${seed}${variation > 0 ? `_v${variation}` : ''}_${seconds.toFixed(1)}s.bvh`;
 }
 
-export function bvhText(m: Manifest, pose: PoseData): string {
+export function bvhText(m: Manifest, pose: LocalPose): string {
   return writeBvh(m.skeleton, pose, m.frame_time);
 }
 

@@ -5,21 +5,19 @@
  * BVH download) and downloads the whole crowd as a zip. Every failure a user can act on lands in
  * the page's error panel.
  */
-import { ManifestError, makeDiffusion, parseManifest, sampleSeed } from '../core/index';
-import type { Manifest } from '../core/index';
-import { saveText } from '../app/download';
-import { ModelFileError, fetchIndex, fetchModel, fillModelSelect } from '../app/models';
-import { makeRig, rigPositions, type Rig } from '../app/rig';
-import { $, clearError, formatSeconds, readNumber, showError } from '../app/ui';
-import { Viewer } from '../app/viewer';
-import { closenessStep } from './closeness';
-import { Cancelled, CrowdEngine, EngineError } from './engine';
-import { agentBvh, agentFileName, crowdZip, type ExportAgent } from './export';
-import { loopPad, type Cycle } from './loop';
-import { Placer, footprintOfTrack, rootTrack, type Placement } from './placement';
-import type { CrowdPose, RuntimeInfo } from './protocol';
+import { ManifestError, closenessStep, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
+import type { Cycle, Manifest, Placement } from '../../core/index';
+import { agentBvh, agentFileName, crowdZip, type ExportAgent } from '../../export/crowd';
+import { saveText } from '../../export/download';
+import { Cancelled, Engine, EngineError } from '../../runtime/engine';
+import { ModelFileError, fetchIndex, fetchModel, fillModelSelect } from '../../runtime/models';
+import type { PoseData, RuntimeInfo } from '../../runtime/protocol';
+import { CrowdRenderer, agentColor, softwareRenderer } from '../../view/crowdRenderer';
+import { makeRig, rigPositions, type Rig } from '../../view/rig';
+import { $, clearError, formatSeconds, readNumber, showError } from '../../view/ui';
+import { Viewer } from '../../view/viewer';
+import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
-import { CrowdRenderer, agentColor, softwareRenderer } from './renderer';
 
 /** Agents per network call (when their lengths agree); crowd.html?batch=N overrides it, for benchmarks. */
 const MAX_BATCH = 4;
@@ -54,7 +52,7 @@ export interface CrowdState {
 }
 
 export class CrowdPage {
-  private engine = new CrowdEngine();
+  private engine = new Engine();
   private manifest: Manifest | null = null;
   private rig: Rig | null = null;
   private queueModel: QueueModel | null = null;
@@ -146,7 +144,7 @@ export class CrowdPage {
         diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
         loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames,
       };
-      this.queue = new GenerationQueue(this.queueModel, (job, onStep) => this.engine.run(job, onStep).then((r) => {
+      this.queue = new GenerationQueue(this.queueModel, (job, onStep) => this.engine.generate(job, onStep).then((r) => {
         this.runBatches++;
         this.runNetCalls += r.timings.netCalls;
         return r.poses;
@@ -252,7 +250,7 @@ export class CrowdPage {
   }
 
   /** A motion arrived: place the agent (its old spot first, after a regeneration) and show it. */
-  private arrive(spec: AgentSpec, pose: CrowdPose): void {
+  private arrive(spec: AgentSpec, pose: PoseData): void {
     const m = this.manifest!, rig = this.rig!, placer = this.placer!, r = this.renderer!;
     const old = this.agents[spec.index];
     const fp = footprintOfTrack(rootTrack(pose.trans, pose.frames, pose.joints, m.features.up_axis), rig.size / 2);

@@ -21,8 +21,8 @@
  */
 import * as THREE from 'three';
 import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
-import { BACKGROUND, orbitInContainer, shadowGround } from '../app/stage';
-import type { Rig } from '../app/rig';
+import { BACKGROUND, fitShadow, orbitInContainer, shadowGround } from './stage';
+import type { Rig } from './rig';
 import { Poser, type PosedAgent } from './poser';
 
 const SELECTED = new THREE.Color(0xffffff);
@@ -131,12 +131,7 @@ export class CrowdRenderer {
     this.controls.target.set(0, this.rig.groundHeight, 0);
     this.camera.updateProjectionMatrix();
     this.controls.update();
-    const cam = this.light.shadow.camera;
-    cam.left = cam.bottom = -R * 1.2;
-    cam.right = cam.top = R * 1.2;
-    cam.near = s * 0.1;
-    cam.far = R * 6;
-    cam.updateProjectionMatrix();
+    fitShadow(this.light, R * 1.2, s * 0.1, R * 6);
     this.light.position.set(R * 0.8, R * 2.5, R * 1.2);
     this.light.shadow.mapSize.set(2048, 2048);
   }

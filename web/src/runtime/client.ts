@@ -1,6 +1,5 @@
 /**
- * A page's request/reply channel to a sampling worker, shared by the single view's Engine
- * (web/src/app/engine.ts) and the crowd's CrowdEngine (web/src/crowd/engine.ts).
+ * A page's request/reply channel to a worker, used by the sampling Engine (./engine.ts).
  *
  * Every request carries a fresh id; the worker answers with messages of that id: any number of
  * 'progress', then one 'error' (rejects with EngineError), 'cancelled' (rejects with the client's
@@ -34,8 +33,6 @@ type Pending<From> = {
 export class WorkerClient<To, From extends Reply> {
   private nextId = 1;
   private pending = new Map<number, Pending<From>>();
-  /** Id of the latest request sent. */
-  lastId = 0;
 
   /** worker: the worker to talk to; what: its name in the error when it crashes. */
   constructor(private worker: Worker, what: string, private cancelled: (msg: From) => Error = () => new Cancelled()) {
@@ -65,7 +62,6 @@ export class WorkerClient<To, From extends Reply> {
   /** Send make(id) (transferring `transfer`) and wait for its reply. */
   request(make: (id: number) => To, transfer: Transferable[] = [], onProgress?: (msg: Progress<From>) => void): Promise<From> {
     const id = this.nextId++;
-    this.lastId = id;
     return new Promise((resolve, reject) => {
       this.pending.set(id, { resolve, reject, onProgress });
       this.worker.postMessage(make(id), transfer);

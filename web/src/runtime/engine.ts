@@ -1,10 +1,10 @@
 /**
- * The page's handle on the sampling worker: promise-returning load() and generate(), progress
- * callbacks, and cancel(). One request runs at a time; the worker answers by request id
- * (web/src/app/workerClient.ts).
+ * A page's handle on the sampling worker (./worker.ts): load() and generate() as promises, with
+ * step progress and cancel(). Requests run one at a time in the worker, in the order sent.
+ * Failures are EngineError (a headline and plain-language problems) or Cancelled (./client.ts).
  */
+import { Cancelled, EngineError, WorkerClient } from './client';
 import type { FromWorker, GenerateParams, GenerateTimings, PoseData, RuntimeInfo, ToWorker } from './protocol';
-import { Cancelled, EngineError, WorkerClient } from './workerClient';
 
 export { Cancelled, EngineError };
 
@@ -16,23 +16,26 @@ export class Engine {
     (msg) => (msg.type === 'cancelled' ? new Cancelled(msg.requestedAt, msg.stoppedAt, msg.total) : new Cancelled()));
 
   /** Open `model` (the bytes of model.onnx) with `manifest` (parsed JSON); rejects with EngineError
-   *  listing every mismatch between them. The ArrayBuffer is transferred (unusable afterwards). */
-  async load(manifest: unknown, source: string, model: ArrayBuffer, threads: number, warmupMs = 1500, modelName = 'model.onnx'): Promise<RuntimeInfo> {
+   *  listing every mismatch between them. The ArrayBuffer is transferred (unusable afterwards).
+   *  warmupMs: network calls on zeros after loading, to get WASM compiled (0 = none). */
+  async load(manifest: unknown, source: string, model: ArrayBuffer, threads: number, warmupMs = 0, modelName = 'model.onnx'): Promise<RuntimeInfo> {
     const msg = await this.client.request((id) => ({ type: 'load', id, manifest, source, model, modelName, threads, warmupMs }), [model]);
     if (msg.type !== 'loaded') throw new EngineError(`unexpected reply ${msg.type}`);
     return msg.info;
   }
 
-  /** Sample `params.batch` variations; rejects with Cancelled after cancel(). */
+  /** Sample `params.batch` motions; rejects with Cancelled after cancel(). params.startX0, when
+   *  given, is transferred. */
   async generate(params: GenerateParams, onProgress?: OnProgress): Promise<{ poses: PoseData[]; timings: GenerateTimings }> {
-    const msg = await this.client.request((id) => ({ type: 'generate', id, params }), [],
+    const transfer = params.startX0 ? [params.startX0.buffer as ArrayBuffer] : [];
+    const msg = await this.client.request((id) => ({ type: 'generate', id, params }), transfer,
       onProgress && ((m) => onProgress(m.done, m.total, m.elapsedMs)));
     if (msg.type !== 'result') throw new EngineError(`unexpected reply ${msg.type}`);
     return { poses: msg.poses, timings: msg.timings };
   }
 
-  /** Stop the running generation; the worker checks before every network call. */
+  /** Stop every request still pending: the running one within one step, the queued ones before they start. */
   cancel(): void {
-    this.client.post({ type: 'cancel', id: this.client.lastId });
+    for (const id of this.client.pendingIds()) this.client.post({ type: 'cancel', id });
   }
 }

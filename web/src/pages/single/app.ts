@@ -3,16 +3,16 @@
  * a progress bar and Cancel, lists the motions with their BVH downloads, and drives playback.
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { BVHError, ManifestError, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest } from '../core/index';
-import type { Manifest } from '../core/index';
-import { bvhFileName, bvhText, saveText } from './download';
-import { Cancelled, Engine, EngineError } from './engine';
-import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from './models';
-import { Playback } from './playback';
-import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from './protocol';
-import { makeRig, rigPositions, type Rig } from './rig';
-import { $, clearError, formatSeconds, readNumber, showError } from './ui';
-import { Viewer, type Actor } from './viewer';
+import { BVHError, ManifestError, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest } from '../../core/index';
+import type { Manifest } from '../../core/index';
+import { bvhFileName, bvhText, saveText } from '../../export/download';
+import { Cancelled, Engine, EngineError } from '../../runtime/engine';
+import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
+import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from '../../runtime/protocol';
+import { Playback } from '../../view/playback';
+import { makeRig, rigPositions, type Rig } from '../../view/rig';
+import { $, clearError, formatSeconds, readNumber, showError } from '../../view/ui';
+import { Viewer, type Actor } from '../../view/viewer';
 
 const CLIP_COLOR = '#b0b6c2';
 /** Largest batch x frames x channels one generation may ask for (the sampler keeps a few float32

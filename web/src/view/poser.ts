@@ -8,10 +8,8 @@
  * (repetition k is moved by the cycle transform G^k, see loop.ts), else it plays in place. An
  * agent that does not loop plays frames 0..L-1 and starts over at its placement.
  */
-import { endSitesFrame, fkFrame } from '../core/index';
-import type { LocalPose, Skeleton } from '../core/index';
-import { cyclePower, type Cycle } from './loop';
-import { groundIndices, type Placement } from './placement';
+import { cyclePower, endSitesFrame, fkFrame, groundIndices } from '../core/index';
+import type { Cycle, LocalPose, Placement, Skeleton } from '../core/index';
 
 export interface PosedAgent {
   pose: LocalPose;

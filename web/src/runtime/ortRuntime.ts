@@ -1,6 +1,6 @@
 /**
- * ONNX Runtime plumbing shared by the sampling workers (web/src/app/worker.ts and
- * web/src/crowd/worker.ts). Import it only from a worker.
+ * ONNX Runtime plumbing of the sampling worker (web/src/runtime/worker.ts). Import it only from
+ * a worker.
  *
  * onnxruntime-web is imported dynamically, never from a page's entry chunk, and in its "extern
  * wasm" build (vite.config.ts aliases it) with explicit file URLs: ORT's own thread workers then
