@@ -8,7 +8,7 @@
  * driven through the app's own form; playback paused so the viewer does not draw meanwhile.
  * Reported: the worker's sampling loop (every network call and sampler step; sampleMs) and
  * click-to-result (wallMs, which adds decoding, transfer and drawing the list). Python:
- * trainer.sample.sample_features with trainer.sample.OnnxNet at the same thread count,
+ * trainer.learn.sample.sample_features with trainer.learn.sample.OnnxNet at the same thread count,
  * the same noise, sampler and frames. Each cell is the median of --repeats runs (1000-step rows: one run).
  * HERD_MODELS=folder benchmarks another models folder (index.json + model folders).
  */
@@ -114,8 +114,8 @@ const py = `
 import json, sys, time
 import onnxruntime
 sys.path.insert(0, ".")
-from trainer.manifest import load_model_dir
-from trainer.sample import OnnxNet, sample_features
+from trainer.learn.manifest import load_model_dir
+from trainer.learn.sample import OnnxNet, sample_features
 m, onnx = load_model_dir(sys.argv[1])
 threads, frames, cases = int(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4])
 net = OnnxNet(onnx, threads=threads)
@@ -151,7 +151,7 @@ const ratio = web.res.map((w, i) => w.sample / P[i]);
 const body = `Measured by \`npm run bench:web\` (scripts/bench-web.mjs) on ${new Date().toISOString().slice(0, 16).replace('T', ' ')} UTC: ${cpus().length} CPU cores (${cpus()[0]?.model ?? '?'}), no GPU, 1-minute load average ${load0.toFixed(1)} at the start and ${loadavg()[0].toFixed(1)} at the end (other work on the machine slows every number here).
 Model \`${info.model}\`${process.env.HERD_MODELS ? ` from HERD_MODELS=${process.env.HERD_MODELS}, not the bundled one,` : ' (the bundled default)'} (${manifest.model.parameters.toLocaleString('en')} parameters, ${manifest.features.num_channels} feature channels, ${manifest.skeleton.names.length} joints); ${SECONDS} s = ${frames} frames at ${(1 / manifest.frame_time).toFixed(1)} fps.
 Browser: headless Chromium ${chrome}, onnxruntime-web ${ortWeb}, WASM backend in the app's Web Worker, ${pl(th)} (the app's default on this machine; page cross-origin isolated: ${info.crossOriginIsolated}), driven through the page's own form with playback paused, after the app's load-time warm-up and 2 more warm-up generations.
-Python: onnxruntime ${python[th].ort} CPU, trainer.sample.sample_features with trainer.sample.OnnxNet (same sampler, noise and frames), after one warm-up.
+Python: onnxruntime ${python[th].ort} CPU, trainer.learn.sample.sample_features with trainer.learn.sample.OnnxNet (same sampler, noise and frames), after one warm-up.
 Seconds. "sampling": the worker's whole sampling loop; "in session.run": its network calls; "click to result": adds decoding, transfer and the page update. Median of ${repeats} runs for the first row, one run for the others.
 
 | case | browser sampling | in session.run | click to result | Python ORT, ${pl(th)} |${other ? ` Python ORT, ${pl(webMore.threads)} |` : ''} browser / Python (${pl(th)}) |

@@ -27,10 +27,10 @@ import torch.nn.functional as F
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from trainer import model as M  # noqa: E402
-from trainer.bench import _machine, _ort_version, write_section  # noqa: E402
-from trainer.config import TrainConfig  # noqa: E402
-from trainer.export import export_onnx  # noqa: E402
+from trainer.learn import model as M  # noqa: E402
+from trainer.evaluation.bench import _machine, _ort_version, write_section  # noqa: E402
+from trainer.learn.config import TrainConfig  # noqa: E402
+from trainer.learn.export import export_onnx  # noqa: E402
 
 SECTION = "## Network variants (WASM against native)"
 C, FRAMES = 238, 300

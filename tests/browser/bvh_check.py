@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from trainer.bvh import read_bvh  # noqa: E402
-from trainer.fk import motion_positions  # noqa: E402
+from trainer.motion.bvh import read_bvh  # noqa: E402
+from trainer.motion.fk import motion_positions  # noqa: E402
 
 
 def main() -> None:

@@ -45,7 +45,7 @@ def corpus_path(name: str) -> Path:
 
 @functools.lru_cache(maxsize=None)
 def _read(name: str):
-    from trainer.bvh import read_bvh
+    from trainer.motion.bvh import read_bvh
 
     return read_bvh(CORPUS / name)
 

@@ -1,4 +1,4 @@
-"""trainer.baselines and the eval command's logic (trainer.cmd_eval) without a model."""
+"""trainer.evaluation.baselines and the eval command's logic (trainer.evaluation.scoring) without a model."""
 import json
 
 import numpy as np
@@ -6,12 +6,12 @@ import pytest
 
 from test_metrics import make_walker
 from trainer.__main__ import main
-from trainer.baselines import copy_baseline, recut_baseline
-from trainer.cmd_eval import COLUMNS, evaluate, format_table
+from trainer.evaluation.baselines import copy_baseline, recut_baseline
+from trainer.evaluation.scoring import COLUMNS, evaluate, format_table
 from trainer.errors import UserError
-from trainer.features import heading_angle
-from trainer.metrics import root_heading_axis
-from trainer.motion import local_transforms
+from trainer.motion.features import heading_angle
+from trainer.motion.metrics import root_heading_axis
+from trainer.motion.motion import local_transforms
 
 
 def test_copy_baseline_is_n_independent_copies():

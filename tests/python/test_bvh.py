@@ -1,4 +1,4 @@
-"""BVH reading and writing (trainer/bvh.py): every hierarchy real files use, on the corpus in
+"""BVH reading and writing (trainer/motion/bvh.py): every hierarchy real files use, on the corpus in
 ../shared/bvh and on small synthetic texts; the writer keeps the hierarchy exactly and writes
 Euler angles that stay continuous."""
 from __future__ import annotations
@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from conftest import CORPUS_FILES, CORPUS_NAMES, corpus_motion, corpus_path, same_hierarchy
 
-from trainer.bvh import BVHError, parse_bvh, read_bvh, save_bvh, write_bvh
-from trainer.fk import motion_positions
-from trainer.motion import Motion, Skeleton, from_local_transforms, local_transforms
+from trainer.motion.bvh import BVHError, parse_bvh, read_bvh, save_bvh, write_bvh
+from trainer.motion.fk import motion_positions
+from trainer.motion.motion import Motion, Skeleton, from_local_transforms, local_transforms
 
 
 def children(skel: Skeleton, j: int) -> list[int]:

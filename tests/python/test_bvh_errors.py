@@ -7,7 +7,7 @@ import tracemalloc
 
 import pytest
 
-from trainer.bvh import MAX_JOINTS, BVHError, parse_bvh, read_bvh
+from trainer.motion.bvh import MAX_JOINTS, BVHError, parse_bvh, read_bvh
 
 # Line numbers below refer to this text.
 from bvh_texts import SMALL as GOOD  # noqa: E402

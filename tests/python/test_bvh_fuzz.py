@@ -14,8 +14,8 @@ from conftest import CORPUS, CORPUS_FILES, CORPUS_NAMES
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from trainer.bvh import MAX_ABS_VALUE, BVHError, parse_bvh, read_bvh, split_lines, write_bvh
-from trainer.fk import motion_positions
+from trainer.motion.bvh import MAX_ABS_VALUE, BVHError, parse_bvh, read_bvh, split_lines, write_bvh
+from trainer.motion.fk import motion_positions
 
 FRAMES_KEPT = 8  # each corpus file is cut to its hierarchy and first frames (Frames: adjusted)
 SETTINGS = dict(deadline=None, derandomize=True, database=None,

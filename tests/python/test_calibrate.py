@@ -1,11 +1,11 @@
-"""trainer.calibrate: the output smoothing is the smallest sigma that makes samples as smooth as the clip."""
+"""trainer.learn.calibrate: the output smoothing is the smallest sigma that makes samples as smooth as the clip."""
 import numpy as np
 import pytest
 
 from test_sample import CFG, model_dir  # noqa: F401  (the tiny trained model fixture)
-from trainer.calibrate import SAMPLES, SEED, SIGMAS, calibrate_smoothing, describe, is_current
-from trainer.manifest import load_model_dir
-from trainer.train import load_clip
+from trainer.learn.calibrate import SAMPLES, SEED, SIGMAS, calibrate_smoothing, describe, is_current
+from trainer.learn.manifest import load_model_dir
+from trainer.learn.train import load_clip
 
 
 def clip_net(manifest, model_dir, noise: float):
@@ -72,7 +72,7 @@ def test_calibrate_command_redoes_an_old_calibration_in_place(model_dir, tmp_pat
     import shutil
 
     from trainer.__main__ import main
-    from trainer.evaluate import ensure_calibrated
+    from trainer.evaluation.evaluate import ensure_calibrated
 
     d = tmp_path / "m"
     shutil.copytree(model_dir, d)

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 from conftest import REPO, corpus_motion, corpus_path, same_hierarchy
 
-from trainer.bvh import read_bvh
-from trainer.fk import motion_positions
-from trainer.resample import resample
+from trainer.motion.bvh import read_bvh
+from trainer.motion.fk import motion_positions
+from trainer.motion.resample import resample
 
 
 def convert(*args) -> subprocess.CompletedProcess:

@@ -1,8 +1,8 @@
-"""trainer.crops: crop starts that show every frame of the clip about equally often."""
+"""trainer.learn.crops: crop starts that show every frame of the clip about equally often."""
 import numpy as np
 import pytest
 
-from trainer.crops import even_start_weights, frame_coverage
+from trainer.learn.crops import even_start_weights, frame_coverage
 
 
 @pytest.mark.parametrize("F,L", [(384, 127), (201, 64), (91, 64), (358, 64), (1000, 200)])
@@ -23,10 +23,10 @@ def test_a_crop_as_long_as_the_clip_has_one_start_and_a_longer_one_is_refused():
 
 
 def test_the_trainer_draws_its_crops_with_these_weights(tmp_path):
-    from trainer.bvh import save_bvh
-    from trainer.config import TrainConfig
-    from trainer.train import Trainer, load_clip
-    from trainer.vectors import small_motion
+    from trainer.motion.bvh import save_bvh
+    from trainer.learn.config import TrainConfig
+    from trainer.learn.train import Trainer, load_clip
+    from trainer.contract.vectors import small_motion
 
     save_bvh(small_motion(120), tmp_path / "w.bvh")
     firsts = {}
@@ -43,7 +43,7 @@ def test_the_trainer_draws_its_crops_with_these_weights(tmp_path):
 
 
 def test_segment_weights_never_cross_a_boundary_and_share_by_length():
-    from trainer.crops import segment_start_weights
+    from trainer.learn.crops import segment_start_weights
 
     lengths, L = [120, 100, 30, 144], 40
     w = segment_start_weights(lengths, L)

@@ -1,4 +1,4 @@
-"""The procedural spider (trainer/demo_motion.py): structure, determinism and the gait's physics,
+"""The procedural spider (trainer/motion/demo_motion.py): structure, determinism and the gait's physics,
 all checked on the BVH text as written and parsed back."""
 from __future__ import annotations
 
@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from trainer.__main__ import main
-from trainer.bvh import parse_bvh, read_bvh, write_bvh
-from trainer.demo_motion import LEGS, SEGMENTS, generate_spider, make_spider
+from trainer.motion.bvh import parse_bvh, read_bvh, write_bvh
+from trainer.motion.demo_motion import LEGS, SEGMENTS, generate_spider, make_spider
 from trainer.errors import UserError
-from trainer.fk import end_site_positions, fk
-from trainer.motion import local_transforms
+from trainer.motion.fk import end_site_positions, fk
+from trainer.motion.motion import local_transforms
 
 FPS = 30
 

@@ -1,11 +1,11 @@
-"""trainer/diffusion.py against the definitions of shared/DIFFUSION.md."""
+"""trainer/learn/diffusion.py against the definitions of shared/DIFFUSION.md."""
 import math
 
 import numpy as np
 import pytest
 import torch
 
-from trainer.diffusion import Diffusion, respaced_timesteps
+from trainer.learn.diffusion import Diffusion, respaced_timesteps
 
 
 def test_cosine_schedule_matches_the_formula():

@@ -1,4 +1,4 @@
-"""trainer/evaluate.py and trainer/plots.py: the evaluate command end to end on a tiny network,
+"""trainer/evaluation/evaluate.py and trainer/evaluation/plots.py: the evaluate command end to end on a tiny network,
 its cache (a rerun retrains and rescores nothing), resuming, job locks, and the figures."""
 import dataclasses
 import json
@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trainer import evaluate as ev
-from trainer import plots
+from trainer.evaluation import evaluate as ev
+from trainer.evaluation import plots
 from trainer.__main__ import main
-from trainer.bvh import save_bvh
-from trainer.config import TrainConfig
-from trainer.evaluate_doc import write_document
-from trainer.vectors import small_motion
+from trainer.motion.bvh import save_bvh
+from trainer.learn.config import TrainConfig
+from trainer.evaluation.evaluate_doc import write_document
+from trainer.contract.vectors import small_motion
 
 TINY = {"width": 16, "depth": 2, "time_dim": 16, "batch": 8, "max_steps": 10, "warmup_steps": 5}  # kernel: auto
 
@@ -187,8 +187,8 @@ def test_thin_keeps_the_ends_and_at_most_n_rows():
 
 def test_filmstrip_poses_are_root_centred_in_the_heading_frame(tmp_path):
     m = small_motion(60)
-    from trainer.features import detect_up_axis
-    from trainer.metrics import root_heading_axis
+    from trainer.motion.features import detect_up_axis
+    from trainer.motion.metrics import root_heading_axis
 
     up = detect_up_axis(m)
     p = plots.heading_frame_positions(m, up, root_heading_axis(m, up))
@@ -197,8 +197,8 @@ def test_filmstrip_poses_are_root_centred_in_the_heading_frame(tmp_path):
     np.testing.assert_allclose(p[:, 0, horizontal], 0.0, atol=1e-9)  # the root on the up axis
     np.testing.assert_allclose(p[:, 0, up], m.data[:, 1] / m.skeleton.rest_size(), rtol=1e-9)  # height kept
     # turning the whole motion about the up axis changes nothing in the heading frame
-    from trainer.baselines import move_on_ground
-    from trainer.motion import from_local_transforms, local_transforms
+    from trainer.evaluation.baselines import move_on_ground
+    from trainer.motion.motion import from_local_transforms, local_transforms
     trans, rots = local_transforms(m)
     t2, r2 = move_on_ground(trans, rots, up, 1.1, np.zeros(3), np.array([30.0, 0.0, -7.0]))
     p2 = plots.heading_frame_positions(from_local_transforms(m.skeleton, t2, r2, m.frame_time), up,

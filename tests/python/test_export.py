@@ -1,4 +1,4 @@
-"""trainer/export.py: onnxruntime matches torch, dynamic B and T, plain ops, one deterministic file."""
+"""trainer/learn/export.py: onnxruntime matches torch, dynamic B and T, plain ops, one deterministic file."""
 import dataclasses
 import json
 
@@ -8,10 +8,10 @@ import onnxruntime as ort
 import pytest
 import torch
 
-from trainer.config import TrainConfig
-from trainer.export import OPSET, export_onnx
-from trainer.model import Denoiser, receptive_field
-from trainer.vectors_sampler import write
+from trainer.learn.config import TrainConfig
+from trainer.learn.export import OPSET, export_onnx
+from trainer.learn.model import Denoiser, receptive_field
+from trainer.contract.vectors_sampler import write
 
 CFG = TrainConfig(depth=3, width=24, kernel=5, time_dim=16)
 ALLOWED = {"Conv", "Pad", "Gemm", "MatMul", "Add", "Sub", "Mul", "Div", "ReduceMean", "Sqrt", "Erf", "Sigmoid", "Sin", "Cos",

@@ -1,4 +1,4 @@
-"""Motion features (trainer/features.py): the layout its docstring and shared/FEATURES.md describe,
+"""Motion features (trainer/motion/features.py): the layout its docstring and shared/FEATURES.md describe,
 the three representations and two root encodings, static and animated positions, contacts, the up
 axis, and the lossless BVH -> features -> BVH round trip on every corpus file (float64 and the
 float32 the model sees)."""
@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 from conftest import CORPUS_FILES, CORPUS_NAMES, REPO, corpus_motion
 
-from trainer import features as feat
-from trainer.bvh import parse_bvh, write_bvh
-from trainer.features import FeatureSpec, decode, detect_up_axis, encode, make_spec
-from trainer.fk import fk, motion_positions
-from trainer.motion import Motion, Skeleton, from_local_transforms, local_transforms
-from trainer.rotations import axis_angle_matrix
-from trainer.vectors import small_motion
+from trainer.motion import features as feat
+from trainer.motion.bvh import parse_bvh, write_bvh
+from trainer.motion.features import FeatureSpec, decode, detect_up_axis, encode, make_spec
+from trainer.motion.fk import fk, motion_positions
+from trainer.motion.motion import Motion, Skeleton, from_local_transforms, local_transforms
+from trainer.motion.rotations import axis_angle_matrix
+from trainer.contract.vectors import small_motion
 
 CONFIGS = [(r, e) for r in ("6d", "quaternion", "euler") for e in ("heading", "world")]
 LONG = [n for n in CORPUS_NAMES if CORPUS_FILES[n][2] >= 2]
@@ -32,7 +32,7 @@ def schema() -> dict:
 
 def fk_all(skel: Skeleton, trans: np.ndarray, rots: np.ndarray) -> np.ndarray:
     """(F, J + E, 3) joints then End Sites."""
-    from trainer.fk import end_site_positions
+    from trainer.motion.fk import end_site_positions
 
     pos, glob = fk(skel.parents, trans, rots)
     return np.concatenate([pos, end_site_positions(skel, pos, glob)], axis=1)

@@ -1,13 +1,13 @@
-"""Forward kinematics (trainer/fk.py): a hand-computed chain, scipy on a random tree, End Sites,
+"""Forward kinematics (trainer/motion/fk.py): a hand-computed chain, scipy on a random tree, End Sites,
 the rest pose, and position channels on non-root joints."""
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from trainer.bvh import parse_bvh
-from trainer.fk import end_site_positions, fk, motion_positions
-from trainer.motion import Motion, Skeleton, local_transforms, rest_positions
+from trainer.motion.bvh import parse_bvh
+from trainer.motion.fk import end_site_positions, fk, motion_positions
+from trainer.motion.motion import Motion, Skeleton, local_transforms, rest_positions
 
 CHAIN = """HIERARCHY
 ROOT root

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from trainer import manifest as mf
+from trainer.learn import manifest as mf
 from trainer.errors import UserError
 
 TINY = Path(__file__).resolve().parents[2] / "shared" / "vectors" / "tiny"

@@ -1,4 +1,4 @@
-"""trainer.metrics: the quality metrics behave as their definitions say (issue 3, issue 6 "Must show")."""
+"""trainer.motion.metrics: the quality metrics behave as their definitions say (issue 3, issue 6 "Must show")."""
 import itertools
 
 import numpy as np
@@ -6,10 +6,10 @@ import pytest
 import scipy.linalg
 
 from conftest import corpus_motion
-from trainer.baselines import copy_baseline, move_on_ground, recut_baseline
+from trainer.evaluation.baselines import copy_baseline, move_on_ground, recut_baseline
 from trainer.errors import UserError
-from trainer.metrics import frechet_distance, patched_nn, score
-from trainer.motion import Motion, Skeleton, from_local_transforms, local_transforms
+from trainer.motion.metrics import frechet_distance, patched_nn, score
+from trainer.motion.motion import Motion, Skeleton, from_local_transforms, local_transforms
 
 KEYS = ["coverage", "global_diversity", "local_diversity", "jitter_ratio", "skate_ratio", "reproduction_score",
         "diversity_score", "harmonic_mean"]
@@ -207,7 +207,7 @@ def test_too_short_motions_are_refused_by_name():
 
 
 def test_skate_ratio_counts_only_sliding_on_the_ground():
-    from trainer.metrics import foot_skate, skate_ratio
+    from trainer.motion.metrics import foot_skate, skate_ratio
 
     F, up, fps = 40, 1, 30.0
     t = np.arange(F)

@@ -1,12 +1,12 @@
-"""trainer/model.py: shapes for any length, the receptive field, the timestep input."""
+"""trainer/learn/model.py: shapes for any length, the receptive field, the timestep input."""
 import dataclasses
 
 import pytest
 import torch
 
-from trainer.config import TrainConfig
-from trainer.model import Denoiser, count_parameters, drop_path_for, min_frames, receptive_field, timestep_embedding
-from trainer.repetition import RF_MIN, RF_SCALE, rf_fraction_for
+from trainer.learn.config import TrainConfig
+from trainer.learn.model import Denoiser, count_parameters, drop_path_for, min_frames, receptive_field, timestep_embedding
+from trainer.motion.repetition import RF_MIN, RF_SCALE, rf_fraction_for
 
 SMALL = TrainConfig(depth=3, width=16, kernel=5, time_dim=16)
 

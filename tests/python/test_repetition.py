@@ -1,9 +1,9 @@
-"""trainer.repetition: how much a clip repeats itself, and the receptive field it picks."""
+"""trainer.motion.repetition: how much a clip repeats itself, and the receptive field it picks."""
 import numpy as np
 import pytest
 
 from test_metrics import make_walker, scaled
-from trainer.repetition import repetition, rf_fraction_for
+from trainer.motion.repetition import repetition, rf_fraction_for
 from conftest import corpus_motion
 
 

@@ -1,4 +1,4 @@
-"""trainer/resample.py: slerp for rotations, linear for positions, frame_time = 1 / fps, the same
+"""trainer/motion/resample.py: slerp for rotations, linear for positions, frame_time = 1 / fps, the same
 duration, the last frame held (never extrapolated)."""
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import pytest
 from conftest import corpus_motion
 from scipy.spatial.transform import Rotation, Slerp
 
-from trainer.features import make_spec
-from trainer.fk import motion_positions
-from trainer.motion import Motion, Skeleton, local_transforms
-from trainer.resample import MAX_FRAMES, resample, resample_times
+from trainer.motion.features import make_spec
+from trainer.motion.fk import motion_positions
+from trainer.motion.motion import Motion, Skeleton, local_transforms
+from trainer.motion.resample import MAX_FRAMES, resample, resample_times
 
 
 def clip(frames: int, frame_time: float, seed: int = 0) -> Motion:

@@ -1,10 +1,10 @@
-"""trainer/rng.py: the seeded noise of shared/DIFFUSION.md, checked against values computed by a
+"""trainer/learn/rng.py: the seeded noise of shared/DIFFUSION.md, checked against values computed by a
 JavaScript implementation (Math.imul, >>>) of the same definitions."""
 import math
 
 import numpy as np
 
-from trainer import rng
+from trainer.learn import rng
 
 # mix32((seed + n * 0x6D2B79F5) mod 2^32), n = 0..15 (uniform = this / 2^32), from node.
 MIX = {

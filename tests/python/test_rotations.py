@@ -1,4 +1,4 @@
-"""trainer/rotations.py against scipy.spatial.transform.Rotation (intrinsic, uppercase orders):
+"""trainer/motion/rotations.py against scipy.spatial.transform.Rotation (intrinsic, uppercase orders):
 Euler (all 6 Tait-Bryan orders, degrees) <-> matrix <-> quaternion <-> 6D, near gimbal lock
 too, and matrix_to_euler_continuous."""
 from __future__ import annotations
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-from trainer import rotations as rot
+from trainer.motion import rotations as rot
 
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
 RNG = np.random.default_rng(7)

@@ -1,4 +1,4 @@
-"""trainer/sample.py: the sample command and generate() on a tiny trained model."""
+"""trainer/learn/sample.py: the sample command and generate() on a tiny trained model."""
 import dataclasses
 import json
 import subprocess
@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from trainer.__main__ import main
-from trainer.bvh import read_bvh, save_bvh
-from trainer.config import TrainConfig
+from trainer.motion.bvh import read_bvh, save_bvh
+from trainer.learn.config import TrainConfig
 from trainer.errors import UserError
-from trainer.manifest import load_model_dir
-from trainer.rng import batch_noise
-from trainer.sample import generate, sample_features
-from trainer.train import Trainer, load_clip, write_model_dir
-from trainer.vectors import small_motion
+from trainer.learn.manifest import load_model_dir
+from trainer.learn.rng import batch_noise
+from trainer.learn.sample import generate, sample_features
+from trainer.learn.train import Trainer, load_clip, write_model_dir
+from trainer.contract.vectors import small_motion
 
 ROOT = Path(__file__).resolve().parents[2]
 CFG = TrainConfig(width=16, depth=2, kernel=3, time_dim=16, batch=8, max_steps=30)
@@ -92,7 +92,7 @@ def test_ancestral_mode_and_length_checks(model_dir, tmp_path):
 
 
 def test_sampling_never_imports_torch(model_dir):
-    code = ("import sys; from trainer.sample import generate; "
+    code = ("import sys; from trainer.learn.sample import generate; "
             f"generate({str(model_dir)!r}, 1, frames=12, steps=3, progress=False); "
             "assert 'torch' not in sys.modules, 'torch was imported'")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)

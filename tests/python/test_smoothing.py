@@ -1,7 +1,7 @@
-"""Temporal smoothing of sampled features (trainer/smoothing.py)."""
+"""Temporal smoothing of sampled features (trainer/learn/smoothing.py)."""
 import numpy as np
 
-from trainer.smoothing import gaussian_weights, smooth_time
+from trainer.learn.smoothing import gaussian_weights, smooth_time
 
 
 def test_weights_are_a_normalized_gaussian():

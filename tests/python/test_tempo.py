@@ -1,9 +1,9 @@
-"""trainer.tempo: the clip at other speeds, as extra sources of training crops."""
+"""trainer.learn.tempo: the clip at other speeds, as extra sources of training crops."""
 import numpy as np
 import pytest
 
-from trainer.tempo import at_speed, tempo_features, tempo_speeds
-from trainer.vectors import small_motion
+from trainer.learn.tempo import at_speed, tempo_features, tempo_speeds
+from trainer.contract.vectors import small_motion
 
 
 def test_speeds_are_symmetric_in_log_and_include_the_clips_own():
@@ -23,9 +23,9 @@ def test_a_faster_version_is_shorter_and_keeps_the_poses_and_the_path():
 
 
 def test_each_speed_is_encoded_with_the_clips_spec_and_speed_one_is_the_clip(tmp_path):
-    from trainer.bvh import save_bvh
-    from trainer.config import TrainConfig
-    from trainer.train import Trainer, load_clip, tempo_versions
+    from trainer.motion.bvh import save_bvh
+    from trainer.learn.config import TrainConfig
+    from trainer.learn.train import Trainer, load_clip, tempo_versions
 
     save_bvh(small_motion(120), tmp_path / "w.bvh")
     cfg = TrainConfig(width=8, depth=1, kernel=3, time_dim=8, batch=32, crop_frames=40, tempo=0.5)

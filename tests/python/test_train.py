@@ -1,4 +1,4 @@
-"""trainer/train.py with tiny configs on a short clip: outputs, determinism, resume, refusals."""
+"""trainer/learn/train.py with tiny configs on a short clip: outputs, determinism, resume, refusals."""
 import dataclasses
 import json
 from pathlib import Path
@@ -8,15 +8,15 @@ import pytest
 import torch
 
 from trainer.__main__ import main
-from trainer.bvh import read_bvh, save_bvh
-from trainer.config import TrainConfig
-from trainer.diffusion import Diffusion
-from trainer.features import decode
-from trainer.fk import fk
-from trainer.manifest import validate_manifest
-from trainer.rotations import sixd_to_matrix
-from trainer.train import Losses, Trainer, load_clip, normalization
-from trainer.vectors import small_motion
+from trainer.motion.bvh import read_bvh, save_bvh
+from trainer.learn.config import TrainConfig
+from trainer.learn.diffusion import Diffusion
+from trainer.motion.features import decode
+from trainer.motion.fk import fk
+from trainer.learn.manifest import validate_manifest
+from trainer.motion.rotations import sixd_to_matrix
+from trainer.learn.train import Losses, Trainer, load_clip, normalization
+from trainer.contract.vectors import small_motion
 
 TINY = ["--width", "16", "--depth", "2", "--kernel", "3", "--time-dim", "16", "--batch", "8", "--quiet"]
 CFG = TrainConfig(width=16, depth=2, kernel=3, time_dim=16, batch=8, max_steps=20, warmup_steps=5)
@@ -46,8 +46,8 @@ def test_train_command_writes_a_valid_model_folder(clip_path, tmp_path, capsys):
     clip = read_bvh(str(out / "clip.bvh"))
     assert clip.skeleton.names == small_motion(2).skeleton.names and clip.num_frames == F
     # the features are the clip's own, normalised: decoding them reproduces clip.bvh's pose
-    from trainer.features import FeatureSpec
-    from trainer.motion import local_transforms
+    from trainer.motion.features import FeatureSpec
+    from trainer.motion.motion import local_transforms
     x = z.astype(np.float64) * std[:, None] + mean[:, None]
     trans, rots = decode(x, FeatureSpec.from_json(m["features"]), clip.skeleton, m["start"])
     t2, r2 = local_transforms(clip)

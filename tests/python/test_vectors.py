@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from trainer.vectors import VECTORS_DIR, write_all
+from trainer.contract.vectors import VECTORS_DIR, write_all
 
 
 def _same(a, b, path="") -> list[str]:

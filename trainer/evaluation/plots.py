@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io_utils import atomic_write_bytes
+from ..io_utils import atomic_write_bytes
 
 MARKERS = "osD^vP*X<>"
 
@@ -110,9 +110,9 @@ def receptive_field(series: dict[str, list[tuple[int, float, float]]], path: Pat
 def heading_frame_positions(motion, up_axis: int, heading_axis: np.ndarray) -> np.ndarray:
     """FK joint and End Site positions, per frame with the root moved to the origin on the ground
     plane and turned to face forward0, in rest sizes: (F, K, 3) world axes."""
-    from .features import heading_angle, up_rotation
-    from .fk import end_site_positions, fk
-    from .motion import local_transforms
+    from ..motion.features import heading_angle, up_rotation
+    from ..motion.fk import end_site_positions, fk
+    from ..motion.motion import local_transforms
 
     trans, rots = local_transforms(motion)
     pos, glob = fk(motion.skeleton.parents, trans, rots)
@@ -126,7 +126,7 @@ def heading_frame_positions(motion, up_axis: int, heading_axis: np.ndarray) -> n
 def view_axis(p: np.ndarray, up_axis: int) -> np.ndarray:
     """(3,) the horizontal axis to draw against up: forward0 or side (up x forward0) of the heading
     frame, whichever the poses p (F, K, 3) spread along more (the view that hides the least)."""
-    from .features import FORWARD0
+    from ..motion.features import FORWARD0
 
     fwd = FORWARD0[up_axis]
     side = np.cross(np.eye(3)[up_axis], fwd)
@@ -146,8 +146,8 @@ def filmstrip(rows: list[tuple[str, object]], path: Path, frames: int = 8, title
     per row, drawn from FK positions root-centred in the heading frame and seen along its forward
     or side axis (view_axis of the input). rows: (label, Motion); the first row's motion (the
     input) sets the up, heading and view axes."""
-    from .features import detect_up_axis
-    from .metrics import root_heading_axis
+    from ..motion.features import detect_up_axis
+    from ..motion.metrics import root_heading_axis
 
     up = detect_up_axis(rows[0][1])
     axis = root_heading_axis(rows[0][1], up)

@@ -1,7 +1,7 @@
-"""docs/evaluation.md from the evaluate command's results (trainer/evaluate.py runs the jobs).
+"""docs/evaluation.md from the evaluate command's results (trainer/evaluation/evaluate.py runs the jobs).
 
 write_document(report, out, s) writes out/evaluation.md, out/evaluation/results.json and the
-figures (trainer/plots.py); every number in the document comes from the report.
+figures (trainer/evaluation/plots.py); every number in the document comes from the report.
 """
 from __future__ import annotations
 
@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import TrainConfig
+from ..learn.config import TrainConfig
 from .evaluate import ABLATION, RUN_FIELDS, Settings, input_motion, sampler
-from .io_utils import atomic_write_json
+from ..io_utils import atomic_write_json
 
 METRICS_TEXT = """\
-All metrics come from `trainer/metrics.py` (`score(input, samples)`). Every motion is resampled to
+All metrics come from `trainer/motion/metrics.py` (`score(input, samples)`). Every motion is resampled to
 30 fps, turned into FK joint and End Site positions and divided by the skeleton's rest size (the
 diagonal of the rest pose's bounding box), so no number depends on the file's units or frame
 rate. A *window* is a run of w frames moved on the ground so that its first frame's root is at
@@ -59,19 +59,19 @@ def _table(head: list[str], body: list[list[str]]) -> list[str]:
 
 
 def _cells(row: dict) -> list[str]:
-    from .cmd_eval import COLUMNS
+    from .scoring import COLUMNS
 
     return [fmt.format(row[k]) for k, _, fmt in COLUMNS]
 
 
 def _mean(rows: list[dict]) -> dict:
-    from .cmd_eval import COLUMNS
+    from .scoring import COLUMNS
 
     return {k: float(np.mean([r[k] for r in rows])) for k, _, _ in COLUMNS}
 
 
 def _head() -> list[str]:
-    from .cmd_eval import COLUMNS
+    from .scoring import COLUMNS
 
     return [title for _, title, _ in COLUMNS]
 
@@ -125,10 +125,10 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     # main table
     main = _rows(res, "main")
     L += [f"## Default config, {st['minutes']:g} minutes per clip", ""]
-    L += ["RF: the receptive field in frames (chosen from the clip's repetition, trainer/repetition.py); "
+    L += ["RF: the receptive field in frames (chosen from the clip's repetition, trainer/motion/repetition.py); "
           "drop: the drop path it trained with (automatic, from the clip's length in receptive fields, "
-          "trainer/model.py drop_path_for); "
-          "sigma: the output smoothing in frames that sampling applied, calibrated by trainer/calibrate.py after "
+          "trainer/learn/model.py drop_path_for); "
+          "sigma: the output smoothing in frames that sampling applied, calibrated by trainer/learn/calibrate.py after "
           "training (and again here for a cached model whose calibration had other settings).", ""]
     body = []
     for r, row in main:
@@ -177,10 +177,10 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     L += ["## Reproduce", "", "```", report["command"], "```", "",
           "Results are cached under the cache folder (`runs/evaluate/` by default) per clip and config; running "
           "the same command again rescores nothing and retrains nothing that is there, and resumes an "
-          "interrupted training from its checkpoint. Changing `trainer/metrics.py`, `trainer/baselines.py` or "
-          "`trainer/smoothing.py` rescores (cheap), changing `trainer/calibrate.py` recalibrates the models' "
+          "interrupted training from its checkpoint. Changing `trainer/motion/metrics.py`, `trainer/evaluation/baselines.py` or "
+          "`trainer/learn/smoothing.py` rescores (cheap), changing `trainer/learn/calibrate.py` recalibrates the models' "
           "smoothing and rescores them (cheap too); changing the clip, the config or the budget retrains that model.", ""]
-    from .io_utils import atomic_write_text
+    from ..io_utils import atomic_write_text
 
     atomic_write_text(out / "evaluation.md", "\n".join(L))
 
@@ -263,7 +263,7 @@ def _ablation_section(res: list[dict], st: dict) -> list[str]:
     L += ["### Receptive field against diversity", "",
           "The default and half / double receptive field rows of the ablation, per clip, at 1x (receptive field "
           "= depth x (kernel - 1) + 1 frames at 30 fps; the kernel is chosen per clip so that it comes nearest "
-          "rf_scale x rf_fraction x the clip's length, rf_fraction from the clip's repetition, trainer/repetition.py; 13 frames, kernel 3, is the shortest a "
+          "rf_scale x rf_fraction x the clip's length, rf_fraction from the clip's repetition, trainer/motion/repetition.py; 13 frames, kernel 3, is the shortest a "
           "depth-6 network has, so on a clip already at 13 the half row trains the default network again); figure "
           "`receptive_field.png`.", ""]
     body = []

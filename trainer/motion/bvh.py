@@ -427,6 +427,6 @@ def write_bvh(motion: Motion) -> str:
 
 def save_bvh(motion: Motion, path: str | os.PathLike) -> None:
     """Write atomically: a reader never sees half a file."""
-    from .io_utils import atomic_write_text
+    from ..io_utils import atomic_write_text
 
     atomic_write_text(path, write_bvh(motion))

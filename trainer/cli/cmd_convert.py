@@ -12,11 +12,11 @@ import os
 
 import numpy as np
 
-from .bvh import read_bvh, save_bvh
-from .errors import UserError
-from .features import REPRESENTATION_SIZE, ROOT_ENCODINGS, decode, encode, make_spec
-from .fk import motion_positions
-from .motion import from_local_transforms
+from ..motion.bvh import read_bvh, save_bvh
+from ..errors import UserError
+from ..motion.features import REPRESENTATION_SIZE, ROOT_ENCODINGS, decode, encode, make_spec
+from ..motion.fk import motion_positions
+from ..motion.motion import from_local_transforms
 
 UP_AXES = {"y": 1, "z": 2}
 
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{args.output}: is a folder, expected an output file name")
     motion = read_bvh(args.input)
     if args.fps is not None:
-        from .resample import resample
+        from ..motion.resample import resample
 
         try:
             motion = resample(motion, args.fps)

@@ -4,10 +4,10 @@ the thesis' ablation, and write docs/evaluation.md (issue 6).
     python -m trainer evaluate [--clips FILE...] [--minutes M] [--out docs] [--ablation]
                                [--ablation-minutes m] [--quick] [--workers N] [--time-limit MIN]
 
-For every clip: train TrainConfig() for M minutes (in-process, trainer.train.Trainer), generate
+For every clip: train TrainConfig() for M minutes (in-process, trainer.learn.train.Trainer), generate
 5 samples at 1x and at 2x the clip's length (50 DDIM steps, seed 0) and score them with
-trainer.metrics.score against the clip at the training frame rate; score the copy and re-cut
-baselines (trainer.baselines) the same way. --ablation adds, at m minutes per model: cosine vs
+trainer.motion.metrics.score against the clip at the training frame rate; score the copy and re-cut
+baselines (trainer.evaluation.baselines) the same way. --ablation adds, at m minutes per model: cosine vs
 linear schedule, 6D vs quaternion vs Euler, half / double depth, half / double receptive field
 (rf_scale: the kernel follows it), and 50 / 100 / 1000 sampling steps on the main models,
 all scored at 1x.
@@ -15,7 +15,7 @@ all scored at 1x.
 Everything is cached under runs/evaluate/ (--cache): one folder per trained model, named by a
 hash of the clip's path and bytes and the config dict (budget included), holding the model
 folder, checkpoint.pt, losses.json and one score file per sampling setting (whose key adds the
-sample count, lengths, seed and the source of trainer/metrics.py). A rerun retrains nothing it
+sample count, lengths, seed and the source of trainer/motion/metrics.py). A rerun retrains nothing it
 has and resumes a model whose training stopped from its checkpoint. Each job is locked
 (fcntl.flock) while it runs, so --workers N (or N copies of the command) share the work.
 """
@@ -29,6 +29,7 @@ import hashlib
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import time
@@ -39,9 +40,11 @@ from typing import Callable
 
 import numpy as np
 
-from .config import TrainConfig
-from .errors import UserError
-from .io_utils import atomic_write_json
+from ..learn.config import TrainConfig
+from ..errors import UserError
+from ..io_utils import atomic_write_json
+
+PACKAGE = Path(__file__).resolve().parents[1]  # trainer/
 
 DEFAULT_CLIPS = [
     "../shared/bvh/ganimator/Crab-dance-long.bvh",
@@ -122,7 +125,7 @@ def _hash(obj) -> str:
 @functools.lru_cache(maxsize=None)
 def clip_facts(clip: str, fps: float, up_axis: int | None) -> tuple[int, float]:
     """(frames at the training rate, repetition) of a clip: what cfg.resolved needs from it."""
-    from .train import load_clip
+    from ..learn.train import load_clip
 
     c = load_clip(clip, dataclasses.replace(TrainConfig(), fps=fps, up_axis=up_axis))
     return c.z.shape[1], c.repetition
@@ -138,10 +141,38 @@ def model_key(clip: str, cfg: TrainConfig) -> str:
     return _hash({"clip": os.path.normpath(clip), "sha256": file_sha256(clip), "config": c})
 
 
+# the modules a score's key reads the code of (a model's scores follow its calibration, too)
+SCORE_CODE = (PACKAGE / "motion" / "metrics.py", PACKAGE / "evaluation" / "baselines.py",
+              PACKAGE / "learn" / "smoothing.py")
+CALIBRATION_CODE = PACKAGE / "learn" / "calibrate.py"
+_LAYER_PATH = re.compile(r"\btrainer([./])(?:motion|learn|evaluation|contract|cli)[./]")
+_RELATIVE_IMPORT = re.compile(r"^(\s*)from (\.+)([\w.]*) import ", re.M)
+
+
+def flat_source(path: Path) -> str:
+    """The module's text as it read when trainer/ was one flat package: each relative import
+    written `from .module import` (`from . import module` for a module of a package), and
+    trainer.<layer>.module / trainer/<layer>/module as trainer.module / trainer/module. So a
+    score key follows the code, not the folder it lives in, and caches from before the layers
+    stay valid."""
+    package = path.resolve().parent
+
+    def flat(m: re.Match) -> str:
+        target = package
+        for _ in range(len(m.group(2)) - 1):
+            target = target.parent
+        target = target.joinpath(*m.group(3).split(".")) if m.group(3) else target
+        name = "" if target.is_dir() else target.name
+        return f"{m.group(1)}from .{name} import "
+
+    text = _RELATIVE_IMPORT.sub(flat, path.read_text())
+    return _LAYER_PATH.sub(lambda m: "trainer" + m.group(1), text)
+
+
 def score_key(s: Settings, steps: int | None, factors: tuple[int, ...]) -> str:
     """Hash of what a score depends on besides the model: samples, lengths, seed, steps, metric code."""
-    files = ("metrics.py", "baselines.py", "smoothing.py") + (("calibrate.py",) if steps is not None else ())
-    src = "".join(Path(__file__).with_name(f).read_text() for f in files)  # a model's scores follow its calibration
+    files = SCORE_CODE + ((CALIBRATION_CODE,) if steps is not None else ())
+    src = "".join(flat_source(f) for f in files)
     return _hash({"n": s.n, "factors": list(factors), "seed": s.seed, "steps": steps, "smoothing": "manifest",
                   "code": hashlib.sha256(src.encode()).hexdigest()})
 
@@ -205,8 +236,8 @@ def train_model(clip: str, cfg: TrainConfig, folder: Path, progress: bool = True
     there) and write folder/train.json: steps, seconds, final loss, parameters, receptive field."""
     import torch
 
-    from .model import count_parameters, receptive_field
-    from .train import CHECKPOINT, Trainer, load_clip, pick_device, write_model_dir
+    from ..learn.model import count_parameters, receptive_field
+    from ..learn.train import CHECKPOINT, Trainer, load_clip, pick_device, write_model_dir
 
     cfg.validate()
     model = folder / "model"
@@ -227,9 +258,9 @@ def train_model(clip: str, cfg: TrainConfig, folder: Path, progress: bool = True
 
 
 def ensure_calibrated(model: Path) -> None:
-    """Calibrate a cached model's smoothing again when trainer.calibrate's settings changed since
+    """Calibrate a cached model's smoothing again when trainer.learn.calibrate's settings changed since
     it was trained (the calibration needs no training, so the model stays valid)."""
-    from .calibrate import is_current, recalibrate
+    from ..learn.calibrate import is_current, recalibrate
 
     if not is_current(json.loads((model / "manifest.json").read_text())):
         recalibrate(model)
@@ -237,16 +268,16 @@ def ensure_calibrated(model: Path) -> None:
 
 def input_motion(clip: str, fps: float):
     """The clip as the trainer sees it: read and resampled down to `fps` when it is faster."""
-    from .train import load_clip
+    from ..learn.train import load_clip
 
     return load_clip(clip, TrainConfig(fps=fps), 2).motion
 
 
 def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool):
-    """generate(n, frames) -> n Motions from the model folder (trainer.sample, onnxruntime)."""
-    from .manifest import load_model_dir
-    from .sample import OnnxNet, sample_features, to_motion
-    from .smoothing import smooth_time
+    """generate(n, frames) -> n Motions from the model folder (trainer.learn.sample, onnxruntime)."""
+    from ..learn.manifest import load_model_dir
+    from ..learn.sample import OnnxNet, sample_features, to_motion
+    from ..learn.smoothing import smooth_time
 
     manifest, onnx_path = load_model_dir(model)
     net = OnnxNet(onnx_path, threads)
@@ -263,7 +294,7 @@ def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool):
 def run_job(s: Settings, job: Job) -> dict:
     """The job's result (from the cache when it is there): {"job", "rows", "train", "losses"}.
     Raises Busy when another process holds the model this job needs."""
-    from .cmd_eval import evaluate
+    from .scoring import evaluate
 
     folder = job_dir(s, job)
     steps = None if job.group == "baselines" else job.steps

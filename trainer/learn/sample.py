@@ -4,7 +4,7 @@
                                  [--mode ddim|ancestral] [--at-clip-start] --out OUTDIR
 
 numpy + onnxruntime only (no torch), so it is exactly what the browser does: noise from
-trainer.rng (shared/DIFFUSION.md), the sampler of trainer.diffusion, denormalise with the
+trainer.learn.rng (shared/DIFFUSION.md), the sampler of trainer.learn.diffusion, denormalise with the
 manifest's stats, decode the features, write BVH with the training clip's hierarchy and frame
 rate. Sample b of seed S is the same motion however many samples are asked for.
 """
@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from .diffusion import Diffusion
-from .errors import UserError
-from .features import FeatureSpec, decode
+from ..errors import UserError
+from ..motion.features import FeatureSpec, decode
 from .manifest import load_model_dir
-from .motion import Motion, Skeleton, from_local_transforms
+from ..motion.motion import Motion, Skeleton, from_local_transforms
 from .rng import batch_noise
 from .smoothing import smooth_time
 
@@ -74,7 +74,7 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
              mode: str = "ddim", progress: bool = True, start: dict | None = None,
              smoothing: float | None = None) -> list[Motion]:
     """n new motions from the model folder; frames defaults to the training clip's length.
-    smoothing: Gaussian sigma over time in frames (trainer/smoothing.py); None = the manifest's
+    smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
     sampling.smoothing (0 when it has none)."""
     manifest, onnx_path = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
@@ -101,7 +101,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .bvh import save_bvh
+    from ..motion.bvh import save_bvh
 
     if args.n < 1 or args.steps < 1:
         raise UserError("--n and --steps must be at least 1")

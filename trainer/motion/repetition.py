@@ -2,7 +2,7 @@
 
 repetition(motion) is the share of the clip's half-second windows that have a near twin
 elsewhere in the clip: another window, not overlapping it, closer than TWIN_DISTANCE in the
-window distance of trainer.metrics (joint positions in rest sizes at 30 fps, each window moved
+window distance of trainer.motion.metrics (joint positions in rest sizes at 30 fps, each window moved
 so that its first frame's root is at the origin facing forward). A walk of several steps or an
 idle with repeated pecks scores high; a dance that never does the same thing twice scores low.
 
@@ -22,7 +22,7 @@ import numpy as np
 from .motion import Motion
 
 WINDOW_SECONDS = 0.5      # the window a twin must match (15 frames at 30 fps)
-TWIN_DISTANCE = 0.05      # rest sizes: the coverage threshold of trainer.metrics
+TWIN_DISTANCE = 0.05      # rest sizes: the coverage threshold of trainer.motion.metrics
 MAX_WINDOWS = 1500        # longer clips are compared at a stride (cost grows with its square)
 
 # rf_fraction = max(RF_SCALE * (1 - repetition), RF_MIN), fitted on the four clips of
@@ -34,7 +34,7 @@ RF_MIN = 0.02
 def repetition(motion: Motion, up_axis: int | None = None) -> float:
     """Share in [0, 1] of the clip's WINDOW_SECONDS windows with a non-overlapping twin closer
     than TWIN_DISTANCE. 0 for a clip too short to hold two windows. up_axis: 1 | 2 | None
-    (detect, trainer.features.detect_up_axis)."""
+    (detect, trainer.motion.features.detect_up_axis)."""
     from .features import detect_up_axis
     from .metrics import aligned_windows, at_metric_fps, normalized_track, rms_distances, root_heading_axis
 

@@ -3,7 +3,7 @@
     python -m trainer bench [--seconds S] [--out docs/benchmarks.md]
 
 - training: steps/s of the default TrainConfig on the default clip (the procedural spider of
-  trainer.demo_motion, 16 s at 30 fps), torch CPU, 1 and 2 threads, after 3 warm-up steps;
+  trainer.motion.demo_motion, 16 s at 30 fps), torch CPU, 1 and 2 threads, after 3 warm-up steps;
 - sampling: ms per DDIM step (one net call plus the update) for 1 and 16 samples of 300 frames
   on onnxruntime CPU, with the default config's network exported for the spider's channels
   (speed does not depend on the weights), 1 and 2 intra-op threads.
@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .io_utils import atomic_write_text
+from ..io_utils import atomic_write_text
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]  # the repository
 SECTION = "## Python (trainer)"
 
 
@@ -51,9 +51,9 @@ def bench_training(clip_path: str, seconds: float, threads: int) -> tuple[float,
     """(steps/s, steps timed, facts) of the default config."""
     import dataclasses
 
-    from .config import TrainConfig
-    from .model import count_parameters
-    from .train import Trainer, load_clip
+    from ..learn.config import TrainConfig
+    from ..learn.model import count_parameters
+    from ..learn.train import Trainer, load_clip
 
     cfg = dataclasses.replace(TrainConfig(), threads=threads, max_steps=10**9)
     clip = load_clip(clip_path, cfg)
@@ -71,9 +71,9 @@ def bench_training(clip_path: str, seconds: float, threads: int) -> tuple[float,
 
 def bench_sampling(onnx_bytes: bytes, channels: int, batch: int, threads: int, steps: int = 10) -> float:
     """ms per DDIM step for `batch` samples of 300 frames (after 2 warm-up calls)."""
-    from .diffusion import Diffusion
-    from .rng import batch_noise
-    from .sample import OnnxNet
+    from ..learn.diffusion import Diffusion
+    from ..learn.rng import batch_noise
+    from ..learn.sample import OnnxNet
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "model.onnx"
@@ -108,10 +108,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from .bvh import save_bvh
-    from .demo_motion import make_spider
-    from .export import export_onnx
-    from .model import Denoiser
+    from ..motion.bvh import save_bvh
+    from ..motion.demo_motion import make_spider
+    from ..learn.export import export_onnx
+    from ..learn.model import Denoiser
 
     rows_train, rows_sample = [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -138,7 +138,7 @@ The 2 cores are shared with other work on this machine, so the numbers vary from
 
 Training: the default TrainConfig (depth {cfg.depth}, width {cfg.width}, kernel {cfg.kernel} and drop path {cfg.drop_path:g} (both auto for this clip), batch
 {facts['batch']} crops of {facts['crop']} frames, {facts['parameters']:,} parameters) on the procedural
-spider (`trainer.demo_motion`, {facts['frames']} frames at 30 fps, {facts['channels']} feature channels),
+spider (`trainer.motion.demo_motion`, {facts['frames']} frames at 30 fps, {facts['channels']} feature channels),
 timed for {args.seconds:g} s after 3 warm-up steps.
 
 | torch threads | steps/s | steps timed |

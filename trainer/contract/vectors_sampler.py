@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import TrainConfig
-from .diffusion import Diffusion, respaced_timesteps
-from .features import FeatureSpec, decode, encode, make_spec
-from .fk import end_site_positions, fk
-from .io_utils import atomic_write_bytes, atomic_write_json
-from .motion import Skeleton
-from . import rng
+from ..learn.config import TrainConfig
+from ..learn.diffusion import Diffusion, respaced_timesteps
+from ..motion.features import FeatureSpec, decode, encode, make_spec
+from ..motion.fk import end_site_positions, fk
+from ..io_utils import atomic_write_bytes, atomic_write_json
+from ..motion.motion import Skeleton
+from ..learn import rng
 
 TINY = TrainConfig(depth=2, width=8, kernel=3, expansion=2, time_dim=8, drop_path=0.0, seed=0)
 SEED, BATCH, FRAMES, STEPS = 7, 2, 16, 5
@@ -39,7 +39,7 @@ def tiny_net(channels: int):
     """The tiny Denoiser with weights from numpy's default_rng(0): normal / sqrt(fan-in)."""
     import torch
 
-    from .model import Denoiser
+    from ..learn.model import Denoiser
 
     net = Denoiser(channels, TINY).eval()
     g = np.random.default_rng(0)
@@ -72,9 +72,9 @@ def write(out_dir: Path) -> list[Path]:
     """Write out_dir/tiny/{model.onnx, manifest.json} and out_dir/sampler.json; returns the paths."""
     import torch
 
-    from .export import export_onnx
-    from .manifest import build_manifest
-    from .train import normalization
+    from ..learn.export import export_onnx
+    from ..learn.manifest import build_manifest
+    from ..learn.train import normalization
     from .vectors import small_motion
 
     out_dir = Path(out_dir)
@@ -89,6 +89,7 @@ def write(out_dir: Path) -> list[Path]:
     manifest = build_manifest(
         name="tiny", skeleton=motion.skeleton, frame_time=motion.frame_time, source_frame_time=motion.frame_time,
         spec=spec, mean=mean, std=std, start=start, diffusion=diff.describe(), model=model,
+        # the module's name before trainer/ had subpackages: kept, so the committed vectors stay byte-identical
         training={"source_file": "trainer.vectors.small_motion(48)", "clip_frames": motion.num_frames,
                   "config": TINY.to_json(), "steps": 0, "date": "2026-01-01T00:00:00+00:00",
                   "note": "untrained: weights from numpy default_rng(0), for golden vectors only"},
@@ -127,6 +128,7 @@ def write(out_dir: Path) -> list[Path]:
                        "rotations_6d": _r(np.concatenate([rots[..., :, 0], rots[..., :, 1]], axis=-1)),
                        "fk_positions": _r(pos)})
     doc = {
+        # the module's name before trainer/ had subpackages: kept, so the committed vectors stay byte-identical
         "about": "trainer/vectors_sampler.py; definitions in shared/DIFFUSION.md; net = tiny/model.onnx",
         "schedule": _schedule_checks(diff),
         "schedule_linear": _schedule_checks(Diffusion("linear", 1000)),

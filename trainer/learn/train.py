@@ -3,7 +3,7 @@
     python -m trainer train INPUT.bvh --out DIR [--minutes M] [--seed S] [--fps N] [--resume]
                                       [--device auto|cpu|cuda] [any TrainConfig field as a flag]
 
-Steps: read the BVH; resample to cfg.fps when the clip is faster; features (trainer.features);
+Steps: read the BVH; resample to cfg.fps when the clip is faster; features (trainer.motion.features);
 normalise per channel; train the x0-predicting Denoiser on random temporal crops (Adam, warm-up
 then cosine decay, EMA, gradient clipping) until the time budget or cfg.max_steps; export the
 EMA weights. DIR/checkpoint.pt is written atomically every cfg.checkpoint_minutes, at the end and
@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from .config import TrainConfig, add_config_arguments, config_from_args
-from .errors import UserError
-from .features import FORWARD0, FeatureSpec, encode, make_spec
-from .motion import Motion
+from ..errors import UserError
+from ..motion.features import FORWARD0, FeatureSpec, encode, make_spec
+from ..motion.motion import Motion
 from .smoothing import DEFAULT_SMOOTHING
 
 CHECKPOINT = "checkpoint.pt"
@@ -48,7 +48,7 @@ class Clip:
     mean: np.ndarray
     std: np.ndarray
     start: dict
-    repetition: float  # trainer.repetition.repetition of the motion: picks the automatic receptive field
+    repetition: float  # trainer.motion.repetition.repetition of the motion: picks the automatic receptive field
 
 
 def normalization(x: np.ndarray, spec: FeatureSpec, floor: float) -> tuple[np.ndarray, np.ndarray]:
@@ -66,17 +66,17 @@ def normalization(x: np.ndarray, spec: FeatureSpec, floor: float) -> tuple[np.nd
 
 def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Clip:
     """Read, resample and encode; UserError (writing nothing) when the clip cannot be trained on.
-    min_frames: default, that of the network cfg gives for this clip (trainer.model.min_frames)."""
-    from .bvh import read_bvh
+    min_frames: default, that of the network cfg gives for this clip (trainer.learn.model.min_frames)."""
+    from ..motion.bvh import read_bvh
     from .model import min_frames as net_min_frames
-    from .repetition import repetition
+    from ..motion.repetition import repetition
 
     if not os.path.isfile(path):
         raise UserError(f"{path}: no such file")
     motion = read_bvh(path)
     source_ft = motion.frame_time
     if motion.fps > cfg.fps * 1.01:  # 30.0003 fps (Frame Time 0.033333) is 30
-        from .resample import resample
+        from ..motion.resample import resample
 
         motion = resample(motion, cfg.fps)
     F = motion.num_frames
@@ -105,7 +105,7 @@ def crop_length(cfg: TrainConfig, clip_frames: int) -> int:
 
 def tempo_versions(cfg: TrainConfig, clip: Clip) -> list[np.ndarray]:
     """The normalised features (C, F_s) float32 that crops are cut from: [clip.z] without tempo
-    augmentation, else the clip at each speed of trainer.tempo.tempo_speeds(cfg.tempo), with the
+    augmentation, else the clip at each speed of trainer.learn.tempo.tempo_speeds(cfg.tempo), with the
     clip's own normalisation."""
     from .tempo import tempo_features, tempo_speeds
 
@@ -211,7 +211,7 @@ class Losses:
 
 
 def _sixd_to_matrix(d6):
-    """(N, 6) -> (N, 3, 3), Gram-Schmidt, the same as trainer.rotations.sixd_to_matrix."""
+    """(N, 6) -> (N, 3, 3), Gram-Schmidt, the same as trainer.motion.rotations.sixd_to_matrix."""
     import torch
 
     a1, a2 = d6[:, 0:3], d6[:, 3:6]
@@ -330,7 +330,7 @@ class Trainer:
     def save_checkpoint(self, path: Path) -> None:
         import torch
 
-        from .io_utils import atomic_write_bytes
+        from ..io_utils import atomic_write_bytes
 
         buf = io.BytesIO()
         torch.save(self.state_dict(), buf)
@@ -379,11 +379,11 @@ class Trainer:
 def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict:
     """Export the EMA network and write model.onnx, manifest.json, clip.bvh, clip.f32 into `out`
     (each atomically), then register the folder in web/public/models/index.json when it is there.
-    calibrate: choose sampling.smoothing for this model and clip (trainer.calibrate; a few
+    calibrate: choose sampling.smoothing for this model and clip (trainer.learn.calibrate; a few
     seconds of sampling); False writes DEFAULT_SMOOTHING."""
-    from .bvh import save_bvh
+    from ..motion.bvh import save_bvh
     from .export import export_onnx
-    from .io_utils import atomic_write_bytes, atomic_write_json
+    from ..io_utils import atomic_write_bytes, atomic_write_json
     from .manifest import build_manifest, register_model
 
     clip, cfg = trainer.clip, trainer.cfg

@@ -9,7 +9,7 @@ input's frame 0 pose; when D * fps is a whole number the last frame is the input
 Rotations: each joint's local rotation as a quaternion, made sign-continuous over time, slerped
 between the two input frames around each output time. Positions (every position channel):
 a + u * (b - a), so a channel that is constant stays exactly constant. The Euler angles of the
-result are re-derived continuous in time (trainer.motion.from_local_transforms).
+result are re-derived continuous in time (trainer.motion.motion.from_local_transforms).
 """
 from __future__ import annotations
 

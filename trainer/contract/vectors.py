@@ -6,7 +6,7 @@ not followed shows up in both test suites).
 
 Files: rotations.json (Euler/matrix/quaternion/6D for every order), fk.json (a small skeleton's
 FK), features.json (a short synthetic clip: its layout, features, decoded local pose, FK and the
-BVH the writer makes), and the sampler's (trainer/vectors_sampler.py) when present.
+BVH the writer makes), and the sampler's (trainer/contract/vectors_sampler.py) when present.
 """
 from __future__ import annotations
 
@@ -15,14 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
-from . import rotations as rot
-from .bvh import parse_bvh, write_bvh
-from .features import decode, encode, make_spec
-from .fk import end_site_positions, fk, motion_positions
-from .io_utils import atomic_write_json
-from .motion import Motion, Skeleton, from_local_transforms, local_transforms
+from ..motion import rotations as rot
+from ..motion.bvh import parse_bvh, write_bvh
+from ..motion.features import decode, encode, make_spec
+from ..motion.fk import end_site_positions, fk, motion_positions
+from ..io_utils import atomic_write_json
+from ..motion.motion import Motion, Skeleton, from_local_transforms, local_transforms
 
-VECTORS_DIR = Path(__file__).resolve().parent.parent / "shared" / "vectors"
+VECTORS_DIR = Path(__file__).resolve().parents[2] / "shared" / "vectors"
 ORDERS = ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
 
 
@@ -131,8 +131,8 @@ def feature_vectors() -> dict:
 
 
 def smoothing_vectors() -> dict:
-    """trainer/smoothing.py on a short random signal, edge and circular, a few sigmas."""
-    from .smoothing import gaussian_weights, smooth_time
+    """trainer/learn/smoothing.py on a short random signal, edge and circular, a few sigmas."""
+    from ..learn.smoothing import gaussian_weights, smooth_time
 
     z = np.random.default_rng(1).normal(size=(2, 3, 9))
     cases = []
@@ -152,16 +152,9 @@ def write_all(out_dir: Path = VECTORS_DIR, sampler: bool = True) -> list[Path]:
         atomic_write_json(out_dir / name, make(), indent=None)
         files.append(out_dir / name)
     if sampler:
-        import importlib
+        from . import vectors_sampler
 
-        try:
-            vectors_sampler = importlib.import_module("trainer.vectors_sampler")
-        except ModuleNotFoundError as e:
-            if e.name != "trainer.vectors_sampler":
-                raise
-            vectors_sampler = None
-        if vectors_sampler is not None:
-            files += list(vectors_sampler.write(out_dir) or [])
+        files += list(vectors_sampler.write(out_dir) or [])
     return files
 
 

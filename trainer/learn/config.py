@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 @dataclass
 class TrainConfig:
-    # --- features (trainer.features.make_spec) ---
+    # --- features (trainer.motion.features.make_spec) ---
     representation: str = "6d"        # joint rotations as "6d" | "quaternion" | "euler"
     root_encoding: str = "heading"    # root motion relative to its heading ("heading") or world axes ("world")
     up_axis: int | None = None        # 1 = Y-up, 2 = Z-up, None = detect from the clip
@@ -21,10 +21,10 @@ class TrainConfig:
     fps: float = 30.0                 # clips above this rate are resampled down to it; slower clips keep theirs
     # --- data ---
     crop_frames: int = 0              # training crop length, frames; 0 = auto: 1.5 receptive fields (>= 64), at most the clip
-    crop_sampling: str = "even"       # "even": crop starts weighted so every frame is seen about as often (trainer.crops);
+    crop_sampling: str = "even"       # "even": crop starts weighted so every frame is seen about as often (trainer.learn.crops);
                                       # "uniform": uniform starts, which show the clip's ends ~1/80 as often as its middle
     tempo: float = 0.0                # tempo augmentation: crops also come from the clip played at 5 speeds in
-                                      # [1 / (1 + tempo), 1 + tempo] (trainer.tempo); 0 = the clip's speed only
+                                      # [1 / (1 + tempo), 1 + tempo] (trainer.learn.tempo); 0 = the clip's speed only
     std_floor: float = 0.01           # per-channel std floor, as a fraction of the largest std of the same slice kind
     # --- optimisation ---
     batch: int = 12                   # crops per step (64 costs 3x the CPU time per step for no gain per second)
@@ -34,12 +34,12 @@ class TrainConfig:
     weight_decay: float = 0.0         # AdamW weight decay
     ema_decay: float = 0.995          # EMA of the weights, used for sampling and export (0 = no EMA)
     grad_clip: float = 1.0            # clip the global gradient norm to this (0 = off)
-    # --- network (trainer.model.Denoiser) ---
+    # --- network (trainer.learn.model.Denoiser) ---
     depth: int = 6                    # ConvNeXt blocks
     width: int = 96                   # channels inside the network
     kernel: int = 0                   # depthwise kernel over time, frames (odd); 0 = auto from rf_fraction
     rf_fraction: float = 0.0          # auto kernel: receptive field depth * (kernel - 1) + 1 nearest this share of
-                                      # the clip; 0 = from how much the clip repeats itself (trainer.repetition:
+                                      # the clip; 0 = from how much the clip repeats itself (trainer.motion.repetition:
                                       # a crab dance gets 0.22, a kick standing between kicks 0.04)
     rf_scale: float = 1.0             # multiplies that share (the evaluation's half / double receptive field)
     temporal_blocks: int = 0          # blocks (the first ones) that convolve over time; the rest use kernel 1, so a
@@ -49,10 +49,10 @@ class TrainConfig:
     activation: str = "silu"          # "silu" | "gelu" (exact, erf) | "gelu_tanh"; silu is the fastest in the browser
     drop_path: float = -1.0           # stochastic depth: while training, each block's residual branch is dropped
                                       # for a crop with this probability (0 = off; sampling always uses every block);
-                                      # -1 = auto from the clip's length in receptive fields (trainer.model.drop_path_for:
+                                      # -1 = auto from the clip's length in receptive fields (trainer.learn.model.drop_path_for:
                                       # 0 up to 7 of them, so the crab and the walk get 0, the chicken 0.25, the kick 0.62)
-    skip: bool = False                # True: x0 = sqrt(ab) x_t + sqrt(1 - ab) F(x_t, t) (see trainer.model); False: x0 = F
-    # --- diffusion (trainer.diffusion.Diffusion) ---
+    skip: bool = False                # True: x0 = sqrt(ab) x_t + sqrt(1 - ab) F(x_t, t) (see trainer.learn.model); False: x0 = F
+    # --- diffusion (trainer.learn.diffusion.Diffusion) ---
     schedule: str = "cosine"          # "cosine" | "linear"
     timesteps: int = 1000             # T
     # --- losses: x0 MSE always, the rest behind flags (weights; 0 = off) ---
@@ -81,17 +81,17 @@ class TrainConfig:
 
     def resolved(self, clip_frames: int, repetition: float | None = None) -> "TrainConfig":
         """A copy with the automatic choices made for a clip of `clip_frames` frames that repeats
-        itself `repetition` (trainer.repetition.repetition, [0, 1]): rf_fraction 0 ->
+        itself `repetition` (trainer.motion.repetition.repetition, [0, 1]): rf_fraction 0 ->
         rf_fraction_for(repetition); kernel 0 -> the odd kernel (>= 3) whose receptive field is
         nearest rf_scale * rf_fraction * clip_frames (a config with a kernel keeps it); then
-        drop_path -1 -> trainer.model.drop_path_for(clip_frames, that receptive field)."""
+        drop_path -1 -> trainer.learn.model.drop_path_for(clip_frames, that receptive field)."""
         cfg = dataclasses.replace(self)
         if not cfg.kernel:
             frac = cfg.rf_fraction
             if frac == 0:
                 if repetition is None:
                     raise ValueError("rf_fraction 0 (auto) needs the clip's repetition")
-                from .repetition import rf_fraction_for
+                from ..motion.repetition import rf_fraction_for
 
                 frac = rf_fraction_for(repetition)
             target = cfg.rf_scale * frac * clip_frames
@@ -109,7 +109,7 @@ class TrainConfig:
 
     def validate(self) -> None:
         """UserError naming the field when a value is out of range."""
-        from .errors import UserError
+        from ..errors import UserError
 
         checks = [
             (self.representation in ("6d", "quaternion", "euler"), "representation", "6d, quaternion or euler"),

@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
-from .features import FeatureSpec
-from .motion import Skeleton
+from ..errors import UserError
+from ..motion.features import FeatureSpec
+from ..motion.motion import Skeleton
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]  # the repository
 SCHEMA_PATH = ROOT / "shared" / "manifest.schema.json"
 MODELS_DIR = ROOT / "web" / "public" / "models"
 
@@ -27,7 +27,7 @@ def build_manifest(*, name: str, skeleton: Skeleton, frame_time: float, source_f
                    diffusion: dict, model: dict, training: dict, sampling: dict | None = None,
                    clip: dict | None = None) -> dict:
     """All arguments are plain values; mean and std are (C,) arrays. `diffusion` is the schedule
-    description of trainer.diffusion, `model` the ONNX description (file, inputs, outputs,
+    description of trainer.learn.diffusion, `model` the ONNX description (file, inputs, outputs,
     receptive_field, min_frames, parameters, opset), `training` its provenance."""
     training = dict(training)
     training.setdefault("date", _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"))
@@ -127,7 +127,7 @@ def load_model_dir(folder: str | os.PathLike) -> tuple[dict, Path]:
 def register_model(folder: str | os.PathLike, manifest: dict) -> Path | None:
     """Add or update the model in web/public/models/index.json when `folder` is under
     web/public/models/; returns the index path, or None when the folder is elsewhere."""
-    from .io_utils import atomic_write_json
+    from ..io_utils import atomic_write_json
 
     folder = Path(folder).resolve()
     try:

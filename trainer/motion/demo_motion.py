@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .bvh import save_bvh
-from .errors import UserError
+from ..errors import UserError
 from .motion import Motion, Skeleton, from_local_transforms
 from .rotations import axis_angle_matrix
 

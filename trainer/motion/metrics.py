@@ -7,7 +7,7 @@ motion to 30 fps, so the numbers do not depend on the file's units or frame rate
 Two ways of looking at a motion:
 - windows: a window of w frames is moved on the ground plane so that its first frame's root is
   at the origin horizontally (height kept) and faces forward0 (+Z for Y-up, +Y for Z-up; see
-  trainer.features). Root travel inside the window counts; where the clip stands and which way
+  trainer.motion.features). Root travel inside the window counts; where the clip stands and which way
   it faces do not. The distance of two windows is the root-mean-square joint distance over all
   their frames and joints, in rest sizes.
 - poses: each frame on its own, joints relative to the root with the heading removed; the cost
@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import UserError
+from ..errors import UserError
 from .features import CONTACT_FRACTION, detect_up_axis, heading_angle, up_rotation
 from .fk import end_site_positions, fk
 from .motion import Motion, local_transforms
@@ -49,7 +49,7 @@ Track = tuple[np.ndarray, np.ndarray]  # (positions (F, K, 3) in rest sizes, hea
 
 def root_heading_axis(motion: Motion, up_axis: int) -> np.ndarray:
     """(3,) the root's local axis (a unit coordinate axis) that stays most horizontal over the
-    motion: the one whose mean |component along up| is smallest (as trainer.features.make_spec)."""
+    motion: the one whose mean |component along up| is smallest (as trainer.motion.features.make_spec)."""
     _, rots = local_transforms(motion)
     tilt = np.abs(rots[:, 0, up_axis, :]).mean(axis=0)  # |(R e_k) . up| per local axis k
     return np.eye(3)[int(np.argmin(tilt))]
@@ -70,7 +70,7 @@ def normalized_track(motion: Motion, heading_axis: np.ndarray, up_axis: int) -> 
 
 def rest_size_positions(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
     """Joint then End Site positions divided by the rest size (F, K, 3), and the joints' global
-    rotations (F, J, 3, 3) from trainer.fk."""
+    rotations (F, J, 3, 3) from trainer.motion.fk."""
     trans, rots = local_transforms(motion)
     pos, glob = fk(motion.skeleton.parents, trans, rots)
     pos = np.concatenate([pos, end_site_positions(motion.skeleton, pos, glob)], axis=1)
@@ -271,7 +271,7 @@ def jitter_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray]) -> float:
     return float(jit_gen / jit_in) if jit_in > 0 else (1.0 if jit_gen == 0 else float("inf"))
 
 
-# The contact channels' rule (trainer.features, c = CONTACT_FRACTION rest sizes), in rest sizes:
+# The contact channels' rule (trainer.motion.features, c = CONTACT_FRACTION rest sizes), in rest sizes:
 SKATE_NEAR = CONTACT_FRACTION        # ground points: their lowest point comes within c of the lowest of all
 SKATE_HEIGHT = CONTACT_FRACTION / 4  # a ground point is planted within c / 4 of its own lowest height in the input
 
@@ -293,7 +293,7 @@ def foot_skate(pos: np.ndarray, points: np.ndarray, up: int, floor, fps: float =
 
 def skate_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray], up: int, fps: float = METRIC_FPS) -> float:
     """Mean sliding speed of the generated motions' planted points over the input's (foot_skate),
-    with the rule of trainer.features' contact channels: the points are those whose lowest height
+    with the rule of trainer.motion.features' contact channels: the points are those whose lowest height
     in the input comes within SKATE_NEAR of the input's lowest point, and each is planted within
     SKATE_HEIGHT of its own lowest height in the input. Positions (F, K, 3) in rest sizes at `fps`
     (metric_positions). 1 = as planted as the clip; nan when the input's planted points never move."""
@@ -319,7 +319,7 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     """Score generated `samples` against the training clip `input_motion` (same skeleton).
 
     Every motion is resampled to `fps` first. up_axis: 1 (Y-up) or 2 (Z-up); None detects it from
-    the input (trainer.features.detect_up_axis). Returns floats: coverage, global_diversity,
+    the input (trainer.motion.features.detect_up_axis). Returns floats: coverage, global_diversity,
     local_diversity, jitter_ratio, skate_ratio, reproduction_score, diversity_score, harmonic_mean, plus the
     raw SinMDM terms (sifid, sifid_reference, inter_diversity, intra_diversity,
     input_intra_diversity). Distances are RMS joint distances in rest sizes.

@@ -1,4 +1,4 @@
-"""Baselines that need no model, to read the metrics against (trainer.metrics).
+"""Baselines that need no model, to read the metrics against (trainer.motion.metrics).
 
 - copy_baseline: the input itself, n times. Coverage 1, diversity 0: the upper bound of
   reproduction and the lower bound of novelty.
@@ -12,11 +12,11 @@ import copy
 
 import numpy as np
 
-from .errors import UserError
-from .features import detect_up_axis, heading_angle, up_rotation
-from .metrics import root_heading_axis
-from . import rotations as rot
-from .motion import Motion, local_transforms
+from ..errors import UserError
+from ..motion.features import detect_up_axis, heading_angle, up_rotation
+from ..motion.metrics import root_heading_axis
+from ..motion import rotations as rot
+from ..motion.motion import Motion, local_transforms
 
 
 def copy_baseline(motion: Motion, n: int) -> list[Motion]:

@@ -2,9 +2,9 @@
 
 A single clip shows each movement at one speed, so a model trained on it can only recombine
 the clip's pieces at that speed: a kick is always the same kick. With TrainConfig.tempo = a > 0
-the clip is also resampled (trainer.resample) to play at TEMPO_COUNT speeds spread evenly in
+the clip is also resampled (trainer.motion.resample) to play at TEMPO_COUNT speeds spread evenly in
 log-speed over [1 / (1 + a), 1 + a], and each version is encoded with the clip's own feature
-spec and normalisation; crops are drawn from all versions (trainer.crops.segment_start_weights),
+spec and normalisation; crops are drawn from all versions (trainer.learn.crops.segment_start_weights),
 so the model learns each movement at several speeds and samples can vary timing as well as order.
 
 Speed s: the version lasts 1 / s of the clip; its per-frame root displacements are s times the
@@ -16,8 +16,8 @@ import dataclasses
 
 import numpy as np
 
-from .features import FeatureSpec, encode
-from .motion import Motion
+from ..motion.features import FeatureSpec, encode
+from ..motion.motion import Motion
 
 TEMPO_COUNT = 5  # speeds, the clip's own included (odd, so speed 1 is one of them)
 
@@ -31,7 +31,7 @@ def tempo_speeds(tempo: float, count: int = TEMPO_COUNT) -> np.ndarray:
 
 def at_speed(motion: Motion, speed: float) -> Motion:
     """The motion played `speed` times as fast, at its own frame rate: about F / speed frames."""
-    from .resample import resample
+    from ..motion.resample import resample
 
     if speed == 1.0:
         return motion
@@ -39,5 +39,5 @@ def at_speed(motion: Motion, speed: float) -> Motion:
 
 
 def tempo_features(motion: Motion, spec: FeatureSpec, speeds: np.ndarray) -> list[np.ndarray]:
-    """Raw features (C, F_s) float64 of the motion at each speed (trainer.features.encode)."""
+    """Raw features (C, F_s) float64 of the motion at each speed (trainer.motion.features.encode)."""
     return [encode(at_speed(motion, float(s)), spec)[0] for s in speeds]

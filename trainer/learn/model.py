@@ -149,7 +149,7 @@ class Block(nn.Module):
 class Denoiser(nn.Module):
     """x0 = net(x_t, t). channels: C, the feature count; the rest comes from cfg (depth, width,
     kernel, expansion, time_dim, skip). alphas_cumprod: (T,) the schedule's, needed when cfg.skip
-    (default: trainer.diffusion.Diffusion(cfg.schedule, cfg.timesteps))."""
+    (default: trainer.learn.diffusion.Diffusion(cfg.schedule, cfg.timesteps))."""
 
     def __init__(self, channels: int, cfg: TrainConfig, alphas_cumprod=None):
         super().__init__()

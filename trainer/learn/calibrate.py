@@ -2,12 +2,12 @@
 
 The final x0 of the sampler carries frame-to-frame noise the clip does not have, and how much
 depends on the clip and on the receptive field: a short view (a clip that repeats itself, see
-trainer.repetition) gives the jerkiest samples. After training, calibrate_smoothing samples
+trainer.motion.repetition) gives the jerkiest samples. After training, calibrate_smoothing samples
 SAMPLES motions the way the app does by default (50 DDIM steps, the clip's length) with a seed
 of its own (SEED: the app's default seed and the evaluation's are 0, so calibrating on seed 0
 would fit the smoothing to the very samples that are then scored), smooths them with each
-candidate sigma (trainer.smoothing) and keeps the smallest sigma whose jitter ratio
-(trainer.metrics.jitter_ratio: mean joint acceleration, samples over clip) is at most
+candidate sigma (trainer.learn.smoothing) and keeps the smallest sigma whose jitter ratio
+(trainer.motion.metrics.jitter_ratio: mean joint acceleration, samples over clip) is at most
 TARGET_JITTER, i.e. samples as smooth as the clip itself. The network is run once; only the
 cheap smoothing and FK are repeated per candidate.
 
@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .motion import Motion
+from ..motion.motion import Motion
 
 SIGMAS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0)  # candidates, frames (a kick with --drop-path 0.5 needed 5)
 TARGET_JITTER = 1.0
@@ -29,9 +29,9 @@ SEED = 101
 def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPLES, steps: int = 50, seed: int = SEED,
                         target: float = TARGET_JITTER, sigmas=SIGMAS) -> tuple[float, list[list[float]]]:
     """(sigma, [[sigma, jitter ratio], ...]) for the model of `manifest` run by `net`
-    (trainer.sample.OnnxNet or any net(x, t) -> x0) against the training clip (at training fps).
+    (trainer.learn.sample.OnnxNet or any net(x, t) -> x0) against the training clip (at training fps).
     The largest candidate when none reaches the target."""
-    from .metrics import jitter_ratio, metric_positions
+    from ..motion.metrics import jitter_ratio, metric_positions
     from .sample import sample_features, to_motion
     from .smoothing import smooth_time
 
@@ -80,9 +80,9 @@ def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:
 def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
     """Calibrate the model folder's smoothing again (against its clip.bvh) and rewrite its
     manifest.json atomically; returns the new manifest."""
-    from .bvh import read_bvh
-    from .errors import UserError
-    from .io_utils import atomic_write_json
+    from ..motion.bvh import read_bvh
+    from ..errors import UserError
+    from ..io_utils import atomic_write_json
     from .manifest import load_model_dir
     from .sample import OnnxNet
 

@@ -1,0 +1,61 @@
+"""Score rows: a model's samples and the copy and re-cut baselines scored against the clip
+(trainer.motion.metrics.score), and the rows as a text table. The eval command prints them and
+the evaluate command keeps them.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+from tqdm import tqdm
+
+from ..motion.metrics import score
+from ..motion.motion import Motion
+from .baselines import copy_baseline, recut_baseline
+
+# (key, column title, format) in table order
+COLUMNS = [
+    ("coverage", "cov", "{:.3f}"),
+    ("global_diversity", "gdiv", "{:.4f}"),
+    ("local_diversity", "ldiv", "{:.4f}"),
+    ("jitter_ratio", "jitter", "{:.2f}"),
+    ("skate_ratio", "skate", "{:.2f}"),
+    ("reproduction_score", "repro", "{:.3f}"),
+    ("diversity_score", "div", "{:.3f}"),
+    ("harmonic_mean", "HM", "{:.3f}"),
+]
+
+Generator = Callable[[int, int], list[Motion]]  # (n, frames) -> n motions
+
+
+def evaluate(motion: Motion, generate: Generator | None, n: int, seed: int = 0, baselines: bool = False,
+             factors: tuple[int, ...] = (1, 2), progress: bool = True) -> list[dict]:
+    """Score rows: {"name", "length" ("1x"...), "frames", metric: value ...}.
+
+    motion: the input at the model's frame rate. generate(n, frames) gives the model's samples
+    (None: baselines only). Baselines: copy at 1x (a copy has the input's length), re-cut at
+    every factor."""
+    jobs: list[tuple[str, int, Callable[[], list[Motion]]]] = []
+    F = motion.num_frames
+    for f in factors:
+        if generate is not None:
+            jobs.append(("model", f, lambda f=f: generate(n, f * F)))
+    if baselines:
+        jobs.append(("copy", 1, lambda: copy_baseline(motion, n)))
+        for f in factors:
+            jobs.append(("recut", f, lambda f=f: recut_baseline(motion, n, seed=seed, frames=f * F)))
+    rows = []
+    bar = tqdm(jobs, desc="eval", unit="set", disable=not progress)
+    for name, f, make in bar:
+        bar.set_postfix_str(f"{name} {f}x")
+        samples = make()
+        rows.append({"name": name, "length": f"{f}x", "frames": samples[0].num_frames, **score(motion, samples)})
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """The rows as a fixed-width text table, one line per row."""
+    head = ["what", "len", "frames"] + [title for _, title, _ in COLUMNS]
+    body = [[r["name"], r["length"], str(r["frames"])] + [fmt.format(r[k]) for k, _, fmt in COLUMNS] for r in rows]
+    widths = [max(len(x) for x in col) for col in zip(head, *body)]
+    line = lambda cells: "  ".join(c.rjust(w) if i >= 2 else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+    return "\n".join([line(head), line(["-" * w for w in widths])] + [line(b) for b in body])
