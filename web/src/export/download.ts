@@ -17,7 +17,12 @@ export function bvhText(m: Manifest, pose: LocalPose): string {
 
 /** Let the browser save `text` as `name`. */
 export function saveText(text: string, name: string): void {
-  const url = URL.createObjectURL(new Blob([text], { type: 'text/plain' }));
+  saveBytes(text, name, 'text/plain');
+}
+
+/** Let the browser save `data` as `name`. */
+export function saveBytes(data: BlobPart, name: string, type: string): void {
+  const url = URL.createObjectURL(new Blob([data], { type }));
   const a = document.createElement('a');
   a.href = url;
   a.download = name;

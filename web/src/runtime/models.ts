@@ -27,9 +27,17 @@ export interface ModelFiles {
   model: ArrayBuffer;
   modelName: string;
   clipBvh: string | null;
+  /** The clip BVH's file name, for messages (the manifest's clip.bvh, or the dropped file's name). */
+  clipBvhName: string | null;
   /** NORMALIZED clip features, (C, clip_frames) float32. */
   clipFeatures: Float32Array | null;
+  /** Dropped or picked files: the names read, and those left alone (checkpoint.pt, ...). */
+  used: string[];
+  ignored: string[];
 }
+
+/** How a user turns a BVH clip into a model this page opens. */
+export const TRAIN_HINT = 'npm run train -- CLIP.bvh --out web/public/models/NAME';
 
 /** A problem the user can fix, with the plain-language details. */
 export class ModelFileError extends Error {
@@ -57,10 +65,11 @@ async function fetchOk(url: string, what: string): Promise<Response> {
   return r;
 }
 
-const base = new URL('models/', document.baseURI);
+/** The bundled models' folder (web/public/models/, served as models/). */
+const base = (): URL => new URL('models/', document.baseURI);
 
 export async function fetchIndex(): Promise<ModelIndex> {
-  const url = new URL('index.json', base).href;
+  const url = new URL('index.json', base()).href;
   const r = await fetchOk(url, 'the list of bundled models');
   const idx = parseJson(await r.text(), 'models/index.json') as Partial<ModelIndex>;
   if (!idx || !Array.isArray(idx.models)) {
@@ -87,7 +96,7 @@ export function fillModelSelect(sel: HTMLSelectElement, index: ModelIndex, label
 
 /** The files of a bundled model folder (path relative to models/). */
 export async function fetchModel(path: string): Promise<ModelFiles> {
-  const folder = new URL(path.replace(/\/?$/, '/'), base);
+  const folder = new URL(path.replace(/\/?$/, '/'), base());
   const source = `models/${path}/manifest.json`;
   const manifest = parseJson(await (await fetchOk(new URL('manifest.json', folder).href, source)).text(), source) as
     { model?: { file?: string }; clip?: { bvh?: string; features?: string } };
@@ -103,20 +112,33 @@ export async function fetchModel(path: string): Promise<ModelFiles> {
   return {
     source, manifest, model, modelName: `models/${path}/${file}`,
     clipBvh: bvh ? await bvh.text() : null,
+    clipBvhName: bvh ? `models/${path}/${manifest.clip!.bvh}` : null,
     clipFeatures: f32 ? new Float32Array(await f32.arrayBuffer()) : null,
+    used: [], ignored: [],
   };
 }
 
-/** Sort dropped/picked files by extension; needs exactly one .onnx and one .json. */
+/**
+ * Sort dropped or picked files by extension: exactly one .onnx and one .json, at most one .bvh
+ * and one .f32; anything else (the trainer's checkpoint.pt, a README) is ignored and listed in
+ * `ignored`. A BVH alone is a clip, not a model: the error says how to train it.
+ */
 export async function readDroppedFiles(files: File[]): Promise<ModelFiles> {
   const by = (ext: string) => files.filter((f) => f.name.toLowerCase().endsWith(ext));
   const onnx = by('.onnx'), json = by('.json'), bvh = by('.bvh'), f32 = by('.f32');
+  if (!onnx.length && !json.length && bvh.length) {
+    throw new ModelFileError(`${bvh.map((f) => f.name).join(', ')} ${bvh.length > 1 ? 'are clips' : 'is a clip'}, not a model: train it first`, [
+      `a model is the folder the trainer writes: model.onnx and manifest.json (with clip.bvh and clip.f32 beside them)`,
+      `train one with: ${TRAIN_HINT} (then pick it in the list, or drop that folder's files here)`]);
+  }
   const problems: string[] = [];
-  if (onnx.length !== 1) problems.push(`expected one .onnx model file, got ${onnx.length}${onnx.length ? ` (${onnx.map((f) => f.name).join(', ')})` : ''}`);
-  if (json.length !== 1) problems.push(`expected one manifest .json file, got ${json.length}${json.length ? ` (${json.map((f) => f.name).join(', ')})` : ''}`);
-  const unknown = files.filter((f) => !/\.(onnx|json|bvh|f32)$/i.test(f.name));
-  if (unknown.length) problems.push(`not a model file: ${unknown.map((f) => f.name).join(', ')} (expected .onnx, .json, .bvh or .f32)`);
-  if (problems.length) throw new ModelFileError('these files are not a model', problems);
+  const names = (fs: File[]) => (fs.length ? ` (${fs.map((f) => f.name).join(', ')})` : '');
+  if (onnx.length !== 1) problems.push(`expected one .onnx model file, got ${onnx.length}${names(onnx)}`);
+  if (json.length !== 1) problems.push(`expected one manifest .json file, got ${json.length}${names(json)}`);
+  if (bvh.length > 1) problems.push(`expected at most one training clip .bvh, got ${bvh.length}${names(bvh)}`);
+  if (f32.length > 1) problems.push(`expected at most one clip features .f32, got ${f32.length}${names(f32)}`);
+  if (problems.length) throw new ModelFileError('these files are not one model', problems);
+  const used = [onnx[0], json[0], ...bvh, ...f32];
   const source = `dropped ${json[0].name}`;
   return {
     source,
@@ -124,6 +146,9 @@ export async function readDroppedFiles(files: File[]): Promise<ModelFiles> {
     model: await onnx[0].arrayBuffer(),
     modelName: onnx[0].name,
     clipBvh: bvh[0] ? await bvh[0].text() : null,
+    clipBvhName: bvh[0]?.name ?? null,
     clipFeatures: f32[0] ? new Float32Array(await f32[0].arrayBuffer()) : null,
+    used: used.map((f) => f.name),
+    ignored: files.filter((f) => !used.includes(f)).map((f) => f.name),
   };
 }

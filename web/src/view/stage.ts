@@ -16,6 +16,32 @@ export function shadowGround(): THREE.Mesh {
   return ground;
 }
 
+/** Camera presets: the direction the camera looks from (three.js world, Y up), unnormalized. */
+export const VIEWS = {
+  perspective: [0.45, 0.35, 1],
+  front: [0, 0.08, 1],
+  side: [1, 0.08, 0],
+  top: [0, 1, 0.0001],
+} as const;
+export type ViewName = keyof typeof VIEWS;
+
+/**
+ * Aim `camera` at a sphere (centre, radius; three.js world) from the preset direction `view`,
+ * near enough that the whole sphere fits the view, and make `controls` orbit its centre.
+ */
+export function frameSphere(camera: THREE.PerspectiveCamera, controls: OrbitControls, centre: THREE.Vector3, radius: number, view: ViewName): void {
+  const [x, y, z] = VIEWS[view];
+  const dir = new THREE.Vector3(x, y, z).normalize();
+  const fov = THREE.MathUtils.degToRad(camera.fov);
+  const half = Math.min(fov, 2 * Math.atan(Math.tan(fov / 2) * camera.aspect)) / 2;
+  const dist = Math.max(radius, 1e-6) / Math.sin(half) * 1.05;
+  controls.target.copy(centre);
+  camera.position.copy(centre).addScaledVector(dir, dist);
+  camera.far = Math.max(camera.far, dist * 4);
+  camera.updateProjectionMatrix();
+  controls.update();
+}
+
 /** Fit a directional light's shadow camera to a square of half-width `half` around its target. */
 export function fitShadow(light: THREE.DirectionalLight, half: number, near: number, far: number): void {
   const cam = light.shadow.camera;

@@ -11,7 +11,8 @@ export function $<T extends HTMLElement = HTMLElement>(id: string): T {
 
 const panel = () => $('errors');
 
-/** Show a failure in the page: a headline and one line per problem. */
+/** Show a failure in the page (over the top of the stage, with a close button): a headline and
+ *  one line per problem. */
 export function showError(headline: string, problems: string[] = []): void {
   const el = panel();
   el.replaceChildren();
@@ -27,8 +28,41 @@ export function showError(headline: string, problems: string[] = []): void {
     }
     el.appendChild(ul);
   }
+  const close = document.createElement('button');
+  close.type = 'button';
+  close.className = 'close';
+  close.title = 'Dismiss';
+  close.setAttribute('aria-label', 'Dismiss');
+  close.textContent = '×';
+  close.onclick = () => clearError();
+  el.appendChild(close);
   el.hidden = false;
   console.error(headline, problems);
+}
+
+/** Whether a key press on `target` is typing (a text or number field, a select, a text area),
+ *  which page shortcuts must leave alone. */
+export function typingIn(target: EventTarget | null): boolean {
+  const el = target as HTMLElement | null;
+  if (!el || !el.tagName) return false;
+  if (el.tagName === 'TEXTAREA' || el.tagName === 'SELECT' || el.isContentEditable) return true;
+  if (el.tagName !== 'INPUT') return false;
+  const type = (el as HTMLInputElement).type;
+  return !['checkbox', 'radio', 'button', 'submit', 'range'].includes(type);
+}
+
+/**
+ * Buttons and check boxes clicked with the mouse give the focus back to the page, so the next
+ * Space plays or pauses instead of pressing the same button again (a second download). Keyboard
+ * users keep the focus where they tabbed to (a click from a key press has event.detail 0).
+ */
+export function releaseFocusAfterClicks(): void {
+  document.addEventListener('click', (ev) => {
+    const el = ev.target as HTMLElement | null;
+    if (ev.detail === 0 || !el) return;
+    const control = el.closest('button, input[type=checkbox], input[type=range], label');
+    if (control) (document.activeElement as HTMLElement | null)?.blur();
+  });
 }
 
 /** Show every uncaught error and unhandled rejection of the page in its error panel. */

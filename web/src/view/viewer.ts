@@ -1,7 +1,11 @@
 /**
  * The three.js stage: every motion (the training clip and each variation) drawn as a skeleton of
  * solid bones and joints, side by side on a ground grid with shadows, under an orbit camera that
- * can follow the motions' roots.
+ * can follow the motions' roots, frame them all from a preset view, and hide any of them.
+ *
+ * Layout: motion i starts in slot i along the display X axis; each slot is as wide as that
+ * body's own extent on X about its root over all its frames (a chicken facing X takes more room
+ * than one facing Z), with a gap of a tenth of the skeleton's size between neighbours.
  *
  * Positions are precomputed per motion (FK of every frame, joints then End Sites, file units) and
  * interpolated between frames at draw time. Bones are matched by the manifest's joint indices,
@@ -10,7 +14,7 @@
  */
 import * as THREE from 'three';
 import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
-import { BACKGROUND, fitShadow, orbitInContainer, shadowGround } from './stage';
+import { BACKGROUND, fitShadow, frameSphere, orbitInContainer, shadowGround, type ViewName } from './stage';
 import type { Rig } from './rig';
 
 export interface Actor {
@@ -30,6 +34,9 @@ interface Shown {
   shift: THREE.Vector3;
 }
 
+/** Display X axis (three.js world) of file axis x: the layout axis for both up axes. */
+const LAYOUT_AXIS = 0;
+
 const UP = new THREE.Vector3(0, 1, 0);
 
 /** Whether this browser's WebGL is a CPU rasterizer (headless Chromium, VMs without a GPU). */
@@ -48,6 +55,8 @@ export class Viewer {
   readonly camera = new THREE.PerspectiveCamera(45, 1, 0.1, 1000);
   readonly controls: OrbitControls;
   follow = true;
+  /** The camera preset "Frame all" looks from. */
+  view: ViewName = 'perspective';
   /** True when WebGL runs on a software rasterizer. */
   readonly software: boolean;
   private world = new THREE.Group();
@@ -58,6 +67,8 @@ export class Viewer {
   private rig: Rig | null = null;
   private size = 1;
   private lastFollow = new THREE.Vector3();
+  /** Time of the last render, seconds. */
+  private lastT = 0;
   private tmp = { a: new THREE.Vector3(), b: new THREE.Vector3(), m: new THREE.Matrix4(), q: new THREE.Quaternion(), s: new THREE.Vector3() };
 
   constructor(container: HTMLElement) {
@@ -115,13 +126,37 @@ export class Viewer {
     this.shown = [];
   }
 
-  /** Show these motions side by side along the file's X axis, in order. */
-  setActors(actors: Actor[]): void {
+  /** The canvas drawn into. */
+  get canvas(): HTMLCanvasElement {
+    return this.renderer.domElement;
+  }
+
+  /** Show these motions side by side (see the file comment), in order; `frame`: then frame them
+   *  all (false keeps the camera where the user put it). */
+  setActors(actors: Actor[], frame = true): void {
     if (!this.rig) throw new Error('setRig first');
     this.clear();
     const rig = this.rig;
-    const spacing = this.size * 1.3;
+    const gap = this.size * 0.1;
     const r = this.size * 0.012;
+    // Each body's extent on the layout axis about its own root, over all frames (legs swinging
+    // out count, the root's travel does not).
+    const P = rig.points;
+    const extents = actors.map((a) => {
+      let lo = Infinity, hi = -Infinity;
+      const p = a.positions;
+      for (let f = 0; f < a.frames; f++) {
+        const root = p[f * P * 3 + LAYOUT_AXIS];
+        for (let k = 0; k < P; k++) {
+          const x = p[(f * P + k) * 3 + LAYOUT_AXIS] - root;
+          if (x < lo) lo = x;
+          if (x > hi) hi = x;
+        }
+      }
+      return Number.isFinite(lo) ? [lo, hi] : [0, 0];
+    });
+    const total = extents.reduce((s, [lo, hi]) => s + hi - lo, 0) + gap * Math.max(0, actors.length - 1);
+    let left = -total / 2;
     actors.forEach((actor, i) => {
       const color = new THREE.Color(actor.color);
       const mat = new THREE.MeshStandardMaterial({ color, roughness: 0.55, metalness: 0.05 });
@@ -136,14 +171,59 @@ export class Viewer {
       const group = new THREE.Group();
       group.add(joints, bones);
       this.world.add(group);
-      // Stand motion i in slot i: its first root position moved to x = (i - (n-1)/2) * spacing.
-      const p = actor.positions;
-      const shift = new THREE.Vector3((i - (actors.length - 1) / 2) * spacing - p[0], 0, 0);
+      // Slot i: the body's extent [lo, hi] about its frame-0 root starts at `left`; the other ground axis at 0.
+      const p = actor.positions, [lo, hi] = extents[i];
+      const shift = new THREE.Vector3(left - lo - p[LAYOUT_AXIS], 0, 0);
+      left += hi - lo + gap;
       if (rig.upAxis === 2) shift.y = -p[1];
       else shift.z = -p[2];
       this.shown.push({ actor, group, joints, bones, shift });
     });
-    this.frameCamera();
+    this.lastFollow.copy(this.followPoint(0, new THREE.Vector3()));
+    if (frame) this.frameAll(0);
+  }
+
+  /** Hide or show shown motion i (its place in the row stays). */
+  setVisible(i: number, visible: boolean): void {
+    const sh = this.shown[i];
+    if (!sh) throw new Error(`no shown motion ${i}`);
+    sh.group.visible = visible;
+    // Follow the visible motions from here on without a jump of the camera.
+    this.lastFollow.copy(this.followPoint(this.lastT, new THREE.Vector3()));
+  }
+
+  /** Point the camera, from the current preset view, at every visible motion as posed at time t. */
+  frameAll(t: number): void {
+    const vis = this.shown.filter((sh) => sh.group.visible);
+    const box = new THREE.Box3();
+    if (this.rig) {
+      this.world.updateMatrixWorld();
+      for (const sh of vis.length ? vis : this.shown) {
+        const f = this.frameOf(sh.actor, t);
+        for (let k = 0; k < this.rig.points; k++) box.expandByPoint(this.pointAt(sh, f, k, this.tmp.a).applyMatrix4(this.world.matrixWorld));
+      }
+    }
+    const sphere = box.isEmpty() ? new THREE.Sphere(new THREE.Vector3(), this.size) : box.getBoundingSphere(new THREE.Sphere());
+    frameSphere(this.camera, this.controls, sphere.center, Math.max(sphere.radius, this.size * 0.3), this.view);
+    this.lastFollow.copy(this.followPoint(t, new THREE.Vector3()));
+  }
+
+  /** Camera position and orbit target, three.js world: [px, py, pz, tx, ty, tz]. */
+  cameraState(): number[] {
+    const p = this.camera.position, t = this.controls.target;
+    return [p.x, p.y, p.z, t.x, t.y, t.z];
+  }
+
+  /** Every point of shown motion i at frame f in normalized device coordinates (x, y in -1..1 on
+   *  screen, z < 1 in front of the far plane), as the camera sees it now. (P * 3) numbers. */
+  screenPoints(i: number, f: number): number[] {
+    const pts = this.displayPoints(i, f), out: number[] = [];
+    this.camera.updateMatrixWorld();
+    for (let k = 0; k < pts.length; k += 3) {
+      const v = this.tmp.b.set(pts[k], pts[k + 1], pts[k + 2]).project(this.camera);
+      out.push(v.x, v.y, v.z);
+    }
+    return out;
   }
 
   /** Every point (joints then End Sites) of shown motion i at frame f, in three.js world
@@ -160,26 +240,16 @@ export class Viewer {
     return out;
   }
 
-  /** Point the camera at the whole row of motions. */
-  frameCamera(): void {
-    const n = Math.max(1, this.shown.length);
-    const target = this.followPoint(0, new THREE.Vector3());
-    const d = this.size * (1.6 + 0.55 * n);
-    this.controls.target.copy(target);
-    this.camera.position.copy(target).add(new THREE.Vector3(d * 0.3, d * 0.3, d));
-    this.lastFollow.copy(target);
-    this.controls.update();
-  }
-
   /** Mean root position of the shown motions at time t (display coordinates). */
   private followPoint(t: number, out: THREE.Vector3): THREE.Vector3 {
     out.set(0, 0, 0);
-    if (!this.shown.length || !this.rig) return out;
-    for (const sh of this.shown) {
+    const vis = this.shown.filter((sh) => sh.group.visible);
+    if (!vis.length || !this.rig) return out;
+    for (const sh of vis) {
       this.pointAt(sh, this.frameOf(sh.actor, t), 0, this.tmp.a);
       out.add(this.tmp.a);
     }
-    out.divideScalar(this.shown.length);
+    out.divideScalar(vis.length);
     this.world.updateMatrixWorld();
     out.applyMatrix4(this.world.matrixWorld);
     out.y = this.rig.groundHeight + this.size * 0.3;
@@ -204,6 +274,7 @@ export class Viewer {
 
   /** Pose every shown motion at time t seconds, move the follow camera, and draw. */
   render(t: number): void {
+    this.lastT = t;
     const rig = this.rig;
     if (rig) {
       const { a, b, m, q, s } = this.tmp;

@@ -1,17 +1,20 @@
 /**
- * The page's controller: opens a model (bundled or dropped), runs generations in the worker with
- * a progress bar and Cancel, lists the motions with their BVH downloads, and drives playback.
+ * The single view's controller: opens a model (bundled or dropped), runs generations in the worker
+ * with a progress bar and Cancel, lists the motions (hide, solo, BVH download, download all as a
+ * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
 import { BVHError, ManifestError, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest } from '../../core/index';
 import type { Manifest } from '../../core/index';
-import { bvhFileName, bvhText, saveText } from '../../export/download';
+import { bvhFileName, bvhText, saveBytes, saveText } from '../../export/download';
+import { zipFiles } from '../../export/zip';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
-import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
+import { ModelFileError, TRAIN_HINT, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from '../../runtime/protocol';
 import { Playback } from '../../view/playback';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
-import { $, clearError, formatSeconds, readNumber, showError } from '../../view/ui';
+import { $, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
+import type { ViewName } from '../../view/stage';
 import { Viewer, type Actor } from '../../view/viewer';
 
 const CLIP_COLOR = '#b0b6c2';
@@ -59,8 +62,16 @@ export interface AppState {
   progress: { done: number; total: number };
   /** The last cancelled generation, as the worker saw it. */
   lastCancel: { requestedAt: number; stoppedAt: number; total: number } | null;
-  /** Shown motions: the clip (when shown) first, then the variations. */
-  shown: { label: string; frames: number; kind: 'clip' | 'variation'; file: string | null }[];
+  /** Shown motions: the clip (when shown) first, then the variations; hidden ones stay listed. */
+  shown: { label: string; frames: number; kind: 'clip' | 'variation'; file: string | null; visible: boolean }[];
+  /** The files the last dropped or picked model was read from, and those ignored. */
+  files: { used: string[]; ignored: string[] } | null;
+  /** Playback now: time (s), frame (0-based) of frames, playing, loop, measured draws per second. */
+  playback(): { time: number; frame: number; frames: number; playing: boolean; loop: boolean; fps: number };
+  /** [px, py, pz, tx, ty, tz]: camera position and orbit target, three.js world. */
+  camera(): number[];
+  /** (P * 3) normalized device coordinates of shown motion i at frame f, as on screen now. */
+  screen(i: number, frame: number): number[];
   points: number;
   frameTime: number;
   /** (F * P * 3) positions of shown motion i, file units, as drawn (before layout shift). */
@@ -77,6 +88,8 @@ export class App {
   private playback: Playback;
   private model: Loaded | null = null;
   private variations: Variation[] = [];
+  /** Shown motions the user hid (by actor, so they stay hidden when the clip is toggled). */
+  private hidden = new Set<Actor>();
   readonly state: AppState;
 
   constructor() {
@@ -85,8 +98,15 @@ export class App {
     const self = this;
     this.state = {
       status: 'starting', model: null, info: null, lastTimings: null, progress: { done: 0, total: 0 }, lastCancel: null, shown: [], points: 0, frameTime: 0,
+      files: null,
       positions: (i) => Array.from(self.shownActors()[i].positions),
       displayed: (i, frame) => self.viewer.displayPoints(i, frame),
+      playback: () => {
+        const p = self.playback;
+        return { time: p.time, frame: p.frame, frames: p.frames, playing: p.playing, loop: p.loop, fps: p.fps };
+      },
+      camera: () => self.viewer.cameraState(),
+      screen: (i, frame) => self.viewer.screenPoints(i, frame),
       bvh: (i) => self.variationBvh(i),
     };
     this.bindControls();
@@ -99,6 +119,7 @@ export class App {
     $<HTMLButtonElement>('generate').disabled = busy || !this.model;
     $<HTMLButtonElement>('cancel').disabled = s !== 'generating';
     $<HTMLSelectElement>('model-select').disabled = busy;
+    $<HTMLButtonElement>('download-all').disabled = busy || !this.variations.length;
   }
 
   // ---- models --------------------------------------------------------------------------------
@@ -110,7 +131,8 @@ export class App {
         (e) => `${e.name} (${e.joints} joints, ${e.frames} frames @ ${e.fps} fps)`);
       if (!first) {
         this.setStatus('error');
-        showError('No bundled model yet', ['models/index.json lists no models: drop a model.onnx and its manifest.json to start']);
+        showError('No bundled model yet', ['models/index.json lists no models: drop a model.onnx and its manifest.json to start',
+          `or train one from a BVH clip: ${TRAIN_HINT}`]);
         return;
       }
       await this.open(() => fetchModel(first));
@@ -135,6 +157,9 @@ export class App {
       const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName);
       this.model = { manifest, rig, info, clip };
       this.variations = [];
+      this.hidden.clear();
+      this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
+      this.playback.frameTime = manifest.frame_time;
       this.state.model = manifest.name;
       this.state.info = info;
       this.state.points = rig.points;
@@ -148,7 +173,8 @@ export class App {
         `${manifest.name}: ${manifest.skeleton.names.length} joints, learned from ${manifest.training.source_file} ` +
         `(${manifest.training.clip_frames} frames @ ${(1 / manifest.frame_time).toFixed(1)} fps); ` +
         `${manifest.model.parameters.toLocaleString('en')} parameters; ONNX Runtime ${info.backend}, ` +
-        `${info.threads} thread${info.threads > 1 ? 's' : ''}${info.crossOriginIsolated ? '' : ' (page not cross-origin isolated)'}.`;
+        `${info.threads} thread${info.threads > 1 ? 's' : ''}${info.crossOriginIsolated ? '' : ' (page not cross-origin isolated)'}.` +
+        (files.used.length ? ` Read ${files.used.join(', ')}${files.ignored.length ? `; ignored ${files.ignored.join(', ')} (not used by the page)` : ''}.` : '');
       this.setStatus('ready');
     } catch (e) {
       $('model-info').textContent = this.model ? `Still using ${this.model.manifest.name}.` : 'No model loaded.';
@@ -171,7 +197,7 @@ export class App {
       return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: L };
     }
     if (files.clipBvh === null) return null;
-    const source = m.clip?.bvh ?? 'clip.bvh';
+    const source = files.clipBvhName ?? m.clip?.bvh ?? 'clip.bvh';
     let bvh;
     try {
       bvh = parseBvh(files.clipBvh, source);
@@ -210,16 +236,16 @@ export class App {
     const mode = $<HTMLSelectElement>('mode').value as GenerateParams['mode'];
     const steps = mode === 'ancestral' ? m.diffusion.timesteps : get('steps', 'Steps', 1, m.diffusion.timesteps, true);
     const seed = get('seed', 'Seed', 0, 2 ** 32 - 1, true);
-    if (problems.length) throw new ModelFileError('Check the generation settings', problems);
+    if (problems.length) throw new ModelFileError('', problems);
     const frames = Math.max(m.model.min_frames, Math.round(seconds / m.frame_time));
     const values = batch * frames * m.features.num_channels;
     if (values > MAX_VALUES) {
       const most = Math.floor(MAX_VALUES / (frames * m.features.num_channels));
-      throw new ModelFileError('Check the generation settings', [
+      throw new ModelFileError('', [
         `${batch} variations x ${frames} frames x ${m.features.num_channels} channels = ${(values / 1e6).toFixed(1)} million values per step, ` +
         `more than the ${MAX_VALUES / 1e6} million this page works with: ask for at most ${most} variations of this length, or shorter ones`]);
     }
-    const loop = $<HTMLInputElement>('loop').checked;
+    const loop = $<HTMLInputElement>('seamless').checked;
     return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop };
   }
 
@@ -231,6 +257,9 @@ export class App {
     try {
       params = this.readParams(model.manifest);
     } catch (e) {
+      // A refused run leaves no trace of the previous one's status behind.
+      $('progress').hidden = true;
+      $('gen-info').textContent = 'Not generated: check the settings.';
       this.fail('Check the generation settings', e, false);
       return;
     }
@@ -289,48 +318,99 @@ export class App {
     return { name: bvhFileName(m.name, v.seed, v.seconds, v.index), text: bvhText(m, v.pose) };
   }
 
-  private showMotions(): void {
-    const actors = this.shownActors();
-    this.viewer.setActors(actors);
-    this.playback.setDuration(Math.max(0, ...actors.map((a) => (a.frames - 1) * this.model!.manifest.frame_time)));
+  /** List and draw the motions; `frame`: frame them all (false keeps the user's camera). */
+  private showMotions(frame = true): void {
+    const actors = this.shownActors(), m = this.model!.manifest;
+    this.viewer.setActors(actors, frame);
+    actors.forEach((a, i) => this.viewer.setVisible(i, !this.hidden.has(a)));
+    this.playback.setDuration(Math.max(0, ...actors.map((a) => (a.frames - 1) * m.frame_time)));
     const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked;
     this.state.shown = actors.map((a, i) => {
       const isClip = !!clip && i === 0;
-      return { label: a.label, frames: a.frames, kind: isClip ? 'clip' : 'variation', file: isClip ? null : this.variationBvh(i - (clip ? 1 : 0)).name };
+      return { label: a.label, frames: a.frames, kind: isClip ? 'clip' : 'variation', file: isClip ? null : this.variationBvh(i - (clip ? 1 : 0)).name, visible: !this.hidden.has(a) };
     });
     const list = $('variation-list');
     list.replaceChildren();
+    const button = (text: string, cls: string, title: string, onclick: () => void) => {
+      const btn = document.createElement('button');
+      btn.type = 'button';
+      btn.className = cls;
+      btn.textContent = text;
+      btn.title = title;
+      btn.onclick = onclick;
+      return btn;
+    };
     const row = (a: Actor, cls: string) => {
       const li = document.createElement('li');
-      li.className = cls;
+      li.className = cls + (this.hidden.has(a) ? ' hidden' : '');
       const sw = document.createElement('span');
       sw.className = 'swatch';
       sw.style.background = a.color;
       const name = document.createElement('span');
       name.className = 'name';
-      name.textContent = `${a.label}, ${((a.frames - 1) * this.model!.manifest.frame_time).toFixed(1)} s`;
+      name.textContent = `${a.label}, ${((a.frames - 1) * m.frame_time).toFixed(1)} s`;
       li.append(sw, name);
+      const drawn = actors.includes(a);
+      if (drawn) {
+        const hidden = this.hidden.has(a);
+        li.append(
+          button(hidden ? 'Show' : 'Hide', 'visibility', `${hidden ? 'Show' : 'Hide'} ${a.label}`, () => this.toggleHidden(a)),
+          button('Solo', `solo${this.soloed() === a ? ' on' : ''}`, `Show only ${a.label} (again: show all)`, () => this.solo(a)));
+      }
       list.appendChild(li);
       return li;
     };
     if (this.model?.clip) row(this.model.clip, 'clip');
     this.variations.forEach((v, i) => {
       const li = row(v.actor, 'variation');
-      const btn = document.createElement('button');
-      btn.type = 'button';
-      btn.className = 'download';
-      btn.textContent = 'BVH';
-      btn.title = `Download ${this.variationBvh(i).name}`;
-      btn.onclick = () => {
+      li.appendChild(button('BVH', 'download', `Download ${this.variationBvh(i).name}`, () => {
         try {
           const { name, text } = this.variationBvh(i);
           saveText(text, name);
         } catch (e) {
           this.fail('Could not write the BVH file', e, false);
         }
-      };
-      li.appendChild(btn);
+      }));
     });
+    $<HTMLButtonElement>('download-all').disabled = !this.variations.length || this.state.status === 'generating';
+  }
+
+  /** The one drawn motion left visible when every other is hidden, else null. */
+  private soloed(): Actor | null {
+    const vis = this.shownActors().filter((a) => !this.hidden.has(a));
+    return vis.length === 1 && this.shownActors().length > 1 ? vis[0] : null;
+  }
+
+  private toggleHidden(a: Actor): void {
+    if (this.hidden.has(a)) this.hidden.delete(a);
+    else this.hidden.add(a);
+    this.showMotions(false);
+  }
+
+  /** Show only `a`; soloing the soloed motion again shows them all. */
+  private solo(a: Actor): void {
+    const again = this.soloed() === a;
+    this.hidden.clear();
+    if (!again) for (const o of this.shownActors()) if (o !== a) this.hidden.add(o);
+    this.showMotions(false);
+  }
+
+  /** Every variation as BVH in one zip. */
+  private downloadAll(): void {
+    const m = this.model?.manifest;
+    if (!m || !this.variations.length) return;
+    try {
+      const enc = new TextEncoder();
+      const files = this.variations.map((_, i) => {
+        const { name, text } = this.variationBvh(i);
+        return { name, data: enc.encode(text) };
+      });
+      const v = this.variations[0];
+      const safe = m.name.replace(/[^A-Za-z0-9_-]+/g, '_') || 'model';
+      saveBytes(zipFiles(files) as BlobPart, `${safe}_seed${v.seed}_${files.length}_variations_${v.seconds.toFixed(1)}s.zip`, 'application/zip');
+    } catch (e) {
+      this.fail('Could not write the zip of variations', e, false);
+    }
   }
 
   // ---- wiring --------------------------------------------------------------------------------
@@ -340,7 +420,7 @@ export class App {
       showError(headline, e.problems);
     } else if (e instanceof EngineError || e instanceof ModelFileError) {
       // Their message is a one-line summary ("broken.json is not valid JSON"), the problems the details.
-      showError(`${headline}: ${e.message}`, e.problems);
+      showError(e.message ? `${headline}: ${e.message}` : headline, e.problems);
     } else {
       showError(headline, [e instanceof Error ? e.message : String(e)]);
     }
@@ -360,7 +440,24 @@ export class App {
       const path = (ev.target as HTMLSelectElement).value;
       void this.open(() => fetchModel(path));
     });
-    $<HTMLInputElement>('show-clip').addEventListener('change', () => this.model && this.showMotions());
+    $<HTMLInputElement>('show-clip').addEventListener('change', () => this.model && this.showMotions(false));
+    $('download-all').addEventListener('click', () => this.downloadAll());
+    const frameAll = () => {
+      this.viewer.frameAll(this.playback.time);
+      this.playback.invalidate();
+    };
+    $('frame-all').addEventListener('click', frameAll);
+    $<HTMLSelectElement>('view').addEventListener('change', (ev) => {
+      this.viewer.view = (ev.target as HTMLSelectElement).value as ViewName;
+      frameAll();
+    });
+    $<HTMLInputElement>('follow').addEventListener('change', (ev) => {
+      this.viewer.follow = (ev.target as HTMLInputElement).checked;
+      this.playback.invalidate();
+    });
+    window.addEventListener('keydown', (ev) => {
+      if (ev.code === 'KeyF' && !typingIn(ev.target) && !ev.ctrlKey && !ev.metaKey && !ev.altKey) frameAll();
+    });
     const openFiles = (files: File[]) => {
       if (this.state.status === 'generating') {
         showError('Wait for the generation to finish (or cancel it) before opening another model');

@@ -3,7 +3,7 @@
  * (window.__herd), and make sure no error is ever only in the console.
  */
 import { App } from './app';
-import { showUnexpectedErrors } from '../../view/ui';
+import { releaseFocusAfterClicks, showUnexpectedErrors } from '../../view/ui';
 
 declare global {
   interface Window {
@@ -12,6 +12,7 @@ declare global {
 }
 
 showUnexpectedErrors();
+releaseFocusAfterClicks();
 
 const app = new App();
 window.__herd = app.state;
