@@ -1,11 +1,10 @@
 """Where the training crops start: weights that show every frame of the clip about equally often.
 
 With crop starts drawn uniformly from 0..F-L, a frame in the middle of the clip is inside L of
-the F-L+1 possible crops but the first and the last frame are inside one each: on the crab (384
-frames, crops of 127) the clip's ends were seen 1/80 as often as its middle, and the samples
-then missed the clip's last seconds (coverage of its last 100 frames 0.2, of the rest 0.9).
-even_start_weights reweights the starts so that frame coverage is nearly flat (the ends at
-0.7-0.9 of the mean): a multiplicative fixed-point iteration of p_s <- p_s * mean over the
+the F-L+1 possible crops but the first and the last frame are inside one each, so a model sees
+the clip's ends far less often than its middle, and its samples then miss them (measured on the
+crab: docs/quality.md, section 3). even_start_weights reweights the starts so that frame
+coverage is nearly flat: a multiplicative fixed-point iteration of p_s <- p_s * mean over the
 crop's frames of (1 / coverage), which lowers starts whose frames are seen too often.
 """
 from __future__ import annotations

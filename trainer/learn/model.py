@@ -6,12 +6,11 @@ channels and the convolutions run along the frames. Every block is
     h -> replicate-pad -> depthwise conv over time (kernel k) -> + timestep embedding
       -> LayerNorm over channels (per frame) -> pointwise W -> e*W -> activation -> e*W -> W -> * gamma -> + h
 
-The pointwise layers are stored as Conv1d(k=1) but applied as W @ h + b (ONNX MatMul + Add): alone,
-onnxruntime-web's WASM backend ran the 96 -> 192 -> 96 pair on 300 frames in 0.87 ms as MatMul
-against 1.33 ms as 1x1 Conv (Node 20, 1 thread); in the whole network the difference is within
-the noise (scripts/bench_network.py, docs/benchmarks.md). The activation (cfg.activation) is SiLU
-by default, as in OpenAI's improved-diffusion: the erf of the exact GELU is not vectorised in WASM
-(the whole network 7.7-7.9 ms per call with SiLU against 8.4-11.0 ms with GELU, kernel 3).
+The pointwise layers are stored as Conv1d(k=1) but applied as W @ h + b (ONNX MatMul + Add), which
+onnxruntime-web's WASM backend runs faster than a 1x1 Conv. The activation (cfg.activation) is
+SiLU by default, as in OpenAI's improved-diffusion: the erf of the exact GELU is not vectorised in
+WASM. The timings of both choices: docs/benchmarks.md, "Web (browser): notes" and "Network
+variants" (scripts/bench_network.py).
 
 The normalisation is per frame (over channels only), never over time, so one output frame
 depends on exactly `receptive_field(cfg) = depth * (kernel - 1) + 1` input frames: a single
@@ -33,10 +32,10 @@ long has few windows, and dropping blocks then costs coverage.
 
 Output parametrisation: by default the head predicts x0 directly. cfg.skip = True instead uses
 x0 = sqrt(ab_t) x_t + sqrt(1 - ab_t) F(x_t, t) (v-prediction written as x0; ab_t looked up from the
-schedule inside the graph). It is off by default because it trains worse here: F then has to
-carry the noise itself through the W-wide body, and C > W for most skeletons (crab: C = 340,
-W = 96; after ~560 steps x0 MSE 0.157 with skip vs 0.066 without). Direct x0 prediction through
-the bottleneck projects every output onto the low-dimensional motion the clip spans.
+schedule inside the graph). It is off by default because it trains worse here (docs/quality.md, "The first round"): F
+then has to carry the noise itself through the W-wide body, and C > W for most skeletons (crab:
+C = 340, W = 96). Direct x0 prediction through the bottleneck projects every output onto the
+low-dimensional motion the clip spans.
 
 Shapes: x (B, C, T) float32 normalised features, t (B,) float32 step index 0..T_steps-1 (not
 scaled) -> x0 (B, C, T).
