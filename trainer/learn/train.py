@@ -348,14 +348,13 @@ class Trainer:
 
     def fit(self, checkpoint: Path | None = None, progress: bool = True) -> None:
         """Train until cfg.max_steps or the time budget; checkpoint every cfg.checkpoint_minutes."""
-        from tqdm import tqdm
+        from .progress import Progress
 
         c = self.cfg
         by_steps = bool(c.max_steps)
         total = c.max_steps if by_steps else int(round(c.minutes * 60))
-        bar = tqdm(total=total, initial=self.step_count if by_steps else int(self.elapsed), disable=not progress,
-                   unit="step" if by_steps else "s", dynamic_ncols=True,
-                   bar_format="{l_bar}{bar}| {n_fmt}/{total_fmt}{unit} [{elapsed}<{remaining}{postfix}]")
+        bar = Progress(total, initial=self.step_count if by_steps else int(self.elapsed),
+                       unit="step" if by_steps else "s", enabled=progress)
         t_last, last_ckpt, s0, e0 = time.monotonic(), self.elapsed, self.step_count, self.elapsed
         try:
             while not self.done():
@@ -365,9 +364,8 @@ class Trainer:
                 t_last = now
                 if self.step_count % 10 == 0 or self.done():
                     rate = (self.step_count - s0) / max(1e-9, self.elapsed - e0)
-                    bar.set_postfix_str(f"step {self.step_count}, loss {loss:.4f}, {rate:.1f} steps/s", refresh=False)
-                    bar.n = self.step_count if by_steps else min(total, int(self.elapsed))
-                    bar.refresh()
+                    bar.update(self.step_count if by_steps else min(total, int(self.elapsed)),
+                               f"step {self.step_count}, loss {loss:.4f}, {rate:.1f} steps/s")
                 if checkpoint and self.elapsed - last_ckpt >= c.checkpoint_minutes * 60:
                     self.save_checkpoint(checkpoint)
                     last_ckpt = self.elapsed
