@@ -101,8 +101,8 @@ def write_section(path: Path, body: str, section: str = SECTION) -> None:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--seconds", type=float, default=20.0, help="seconds of training to time per setting (default 20)")
-    p.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"), help="markdown file to update")
+    p.add_argument("--seconds", type=float, default=20.0, help="seconds of training to time per setting")
+    p.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"), help="markdown file to update (default: docs/benchmarks.md)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -410,10 +410,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ablation-minutes", type=float, help="training budget per ablation model (default minutes / 5)")
     p.add_argument("--quick", action="store_true", help="1 clip, 2 samples, a small network (to try the command)")
     p.add_argument("--out", help="folder for evaluation.md and evaluation/ (default docs; --quick runs/evaluate/quick)")
-    p.add_argument("--cache", default="runs/evaluate", help="cache folder (default runs/evaluate)")
-    p.add_argument("--workers", type=int, default=1, help="processes sharing the jobs (default 1)")
+    p.add_argument("--cache", default="runs/evaluate", help="cache folder")
+    p.add_argument("--workers", type=int, default=1, help="processes sharing the jobs")
     p.add_argument("--threads", type=int, default=0, help="torch/onnxruntime threads per worker (default: cores / workers)")
-    p.add_argument("--time-limit", type=float, help="start no training after this many minutes; the document lists what was left")
+    p.add_argument("--time-limit", type=float, help="start no training after this many minutes; the document lists what was left (default: no limit)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # a helper process of --workers
 
 

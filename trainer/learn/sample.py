@@ -90,7 +90,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--n", type=int, default=5, help="number of motions")
     p.add_argument("--seconds", type=float, default=None, help="length (default: the training clip's)")
     p.add_argument("--steps", type=int, default=50, help="DDIM steps (ddim mode)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="noise seed; the same seed gives the same motions")
     p.add_argument("--eta", type=float, default=0.0, help="DDIM eta: 0 deterministic, 1 ancestral-like")
     p.add_argument("--mode", choices=["ddim", "ancestral"], default="ddim",
                    help="ddim: respaced over --steps; ancestral: all T posterior steps")

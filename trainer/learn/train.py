@@ -410,15 +410,19 @@ def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict
 
 
 # --------------------------------------------------------------------------- command
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", help="the BVH clip to learn from")
-    p.add_argument("--out", required=True, help="model folder to write (model.onnx, manifest.json, clip.bvh, clip.f32)")
-    p.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    add_config_arguments(p)
-
-
 RESUME_OVERRIDES = ("minutes", "max_steps", "device", "threads", "checkpoint_minutes")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    io_ = p.add_argument_group("input and output")
+    io_.add_argument("input", help="the BVH clip to learn from")
+    io_.add_argument("--out", required=True, help="model folder to write (model.onnx, manifest.json, clip.bvh, clip.f32); "
+                                                 "under web/public/models/ the web app lists it")
+    kept = ", ".join("--" + k.replace("_", "-") for k in RESUME_OVERRIDES)
+    io_.add_argument("--resume", action="store_true",
+                     help=f"continue from OUT/checkpoint.pt with its config (of the flags, only {kept} change it)")
+    io_.add_argument("--quiet", action="store_true", help="no progress (on a terminal a bar, in a file or pipe a line per 5 %%)")
+    add_config_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:

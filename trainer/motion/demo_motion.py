@@ -351,8 +351,8 @@ def make_spider(seconds: float = 16.0, fps: float = 30, seed: int = 0) -> Motion
 
 def add_arguments(parser) -> None:
     parser.add_argument("out", metavar="OUT.bvh", help="where to write the BVH file")
-    parser.add_argument("--seconds", type=float, default=16.0, help="clip length, 10 to 20 (default 16)")
-    parser.add_argument("--fps", type=float, default=30, help="frames per second (default 30)")
+    parser.add_argument("--seconds", type=float, default=16.0, help="clip length in seconds, 10 to 20")
+    parser.add_argument("--fps", type=float, default=30, help="frames per second")
     parser.add_argument("--seed", type=int, default=0, help="random seed; the same seed gives the same clip")
 
 
