@@ -199,3 +199,28 @@ def test_contact_loss_penalises_sliding_contacts(clip_path):
     off[:, [s.offset for s in c]] = (0.0 - torch.tensor(clip.mean[[s.offset for s in c]])[None, :, None]).float() / \
         torch.tensor(clip.std[[s.offset for s in c]])[None, :, None].float()
     assert losses.contact(z, losses.positions(z), off) == 0
+
+
+def test_train_ends_saying_what_to_open_next_and_logs_plain_progress(clip_path, tmp_path, capsys):
+    out = tmp_path / "walker"
+    shown = [a for a in TINY if a != "--quiet"]  # with progress: stderr is a pipe here, not a terminal
+    assert main(["train", str(clip_path), "--out", str(out), "--max-steps", "40", *shown]) == 0
+    cap = capsys.readouterr()
+    lines = cap.out.splitlines()
+    nxt = "\n".join(lines[lines.index("next:"):])
+    assert "npm start" in nxt and "http://127.0.0.1:5173" in nxt
+    assert f"drop {out / 'model.onnx'} and {out / 'manifest.json'} onto the page" in nxt
+    assert f"python -m trainer sample {out} --n 5 --out samples/walker" in nxt
+    assert "\r" not in cap.err
+    progress = [line for line in cap.err.splitlines() if line.startswith("train ")]
+    assert 1 <= len(progress) <= 21 and progress[-1].startswith("train 100% 40/40 steps")
+
+
+def test_next_steps_of_a_model_the_site_lists(tmp_path, monkeypatch):
+    from trainer.learn import manifest as mf
+    from trainer.learn.train import next_steps
+
+    monkeypatch.setattr(mf, "MODELS_DIR", tmp_path / "models")
+    text = next_steps(tmp_path / "models" / "walker", {"name": "walker"})
+    assert "npm start" in text and "pick the model 'walker'" in text and "drop" not in text
+    assert f"python -m trainer sample {tmp_path / 'models' / 'walker'} --n 5" in text

@@ -124,15 +124,22 @@ def load_model_dir(folder: str | os.PathLike) -> tuple[dict, Path]:
     return m, onnx_path
 
 
+def site_path(folder: str | os.PathLike) -> Path | None:
+    """The folder's path relative to web/public/models/ (the models the web app lists), or None
+    when it is elsewhere."""
+    try:
+        return Path(folder).resolve().relative_to(MODELS_DIR.resolve())
+    except ValueError:
+        return None
+
+
 def register_model(folder: str | os.PathLike, manifest: dict) -> Path | None:
     """Add or update the model in web/public/models/index.json when `folder` is under
     web/public/models/; returns the index path, or None when the folder is elsewhere."""
     from ..io_utils import atomic_write_json
 
-    folder = Path(folder).resolve()
-    try:
-        rel = folder.relative_to(MODELS_DIR.resolve())
-    except ValueError:
+    rel = site_path(folder)
+    if rel is None:
         return None
     index_path = MODELS_DIR / "index.json"
     index = {"default": None, "models": []}

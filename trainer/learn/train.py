@@ -425,6 +425,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_config_arguments(p)
 
 
+def next_steps(out: Path, manifest: dict) -> str:
+    """What to open after training: the web app, which lists the model when `out` is under
+    web/public/models/ (else the model's two files are dropped onto the page), and the sample
+    command."""
+    from .manifest import site_path
+
+    name = manifest["name"]
+    lines = ["next:", "  watch variations in the browser: npm start, then open http://127.0.0.1:5173"]
+    if site_path(out) is not None:
+        lines.append(f"    and pick the model {name!r} (training listed it in web/public/models/index.json)")
+    else:
+        lines += [f"    and drop {out / 'model.onnx'} and {out / 'manifest.json'} onto the page",
+                  f"    (or train with --out web/public/models/{name} and the app lists the model)"]
+    lines.append(f"  write variations as BVH files: python -m trainer sample {out} --n 5 --out samples/{name}")
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> int:
     import torch
 
@@ -470,4 +487,5 @@ def run(args: argparse.Namespace) -> int:
     print(describe(manifest["training"]["smoothing_calibration"]))
     print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
           f"({trainer.elapsed / 60:.1f} min), final loss {trainer.last_loss:.4f}")
+    print(next_steps(out, manifest))
     return 130 if interrupted else 0
