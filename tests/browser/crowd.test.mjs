@@ -3,10 +3,12 @@
  * the bundled default model: a crowd of 50 generates with one progress bar and animates, the
  * agents do not overlap, a click selects an agent (detail panel), a regeneration replaces just
  * that agent, and the downloaded zip holds one BVH per agent that the trainer reads with the
- * training skeleton, each with its placement baked into the root.
+ * training skeleton, each with its placement baked into the root. Then what a new user needs
+ * around that: the shared transport, camera presets, hide / solo, the agent panel and the
+ * errors in view at laptop sizes, Space after a click, and model files dropped on the page.
  */
 import assert from 'node:assert/strict';
-import { writeFileSync } from 'node:fs';
+import { mkdirSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 
 /** Open crowd.html and wait for its default model. */
@@ -56,24 +58,55 @@ function overlaps(placements) {
 }
 
 /** An agent whose root is on screen and at least `gap` px from every other agent's root. */
-async function lonelyAgent(page, gap = 40) {
-  return page.evaluate((gap) => {
+async function lonelyAgent(page, gap = 40, skip = -1) {
+  return page.evaluate(([gap, skip]) => {
     const c = window.__crowd, pts = [];
     for (let i = 0; i < c.count; i++) pts.push(c.screenOf(i));
     const canvas = document.querySelector('#viewport canvas').getBoundingClientRect();
     for (let i = 0; i < pts.length; i++) {
+      if (i === skip) continue;
       const [x, y] = pts[i];
       if (x < canvas.left + 20 || x > canvas.right - 20 || y < canvas.top + 20 || y > canvas.bottom - 20) continue;
       if (pts.every((q, j) => j === i || Math.hypot(q[0] - x, q[1] - y) > gap)) return { i, x, y };
     }
     return null;
-  }, gap);
+  }, [gap, skip]);
+}
+
+/** The default model's manifest and its folder's URL. */
+async function defaultModel(page, url) {
+  const index = await (await page.request.get(`${url}models/index.json`)).json();
+  const folder = `${url}models/${index.default}/`;
+  return { folder, manifest: await (await page.request.get(`${folder}manifest.json`)).json() };
+}
+
+/** Whether the element's box lies inside the window. */
+async function inWindow(page, selector) {
+  const box = await page.locator(selector).boundingBox();
+  const { width, height } = page.viewportSize();
+  return box && box.x >= 0 && box.y >= 0 && box.x + box.width <= width + 0.5 && box.y + box.height <= height + 0.5
+    ? true : `${selector} at ${JSON.stringify(box)}, window ${width}x${height}`;
+}
+
+/** Ids that occur more than once on the page. */
+const repeatedIds = (page) => page.evaluate(() => {
+  const seen = new Map();
+  for (const el of document.querySelectorAll('[id]')) seen.set(el.id, (seen.get(el.id) ?? 0) + 1);
+  return [...seen].filter(([, n]) => n > 1).map(([id]) => id);
+});
+
+const transport = (page) => page.evaluate(() => window.__crowd.transport());
+
+/** Press a key with the focus on the page itself (not on a control). */
+async function key(page, k) {
+  await page.evaluate(() => document.activeElement?.blur());
+  await page.keyboard.press(k);
 }
 
 const PY_CHECK = `
 import json, os, sys, tempfile, zipfile
 sys.path.insert(0, '.')
-from trainer.bvh import read_bvh
+from trainer.motion.bvh import read_bvh
 m = json.load(open(sys.argv[2]))
 z = zipfile.ZipFile(sys.argv[1])
 assert z.testzip() is None, 'a CRC-32 in the zip does not match its data'
@@ -175,6 +208,157 @@ export const tests = [
       assert.equal(near.netCalls, near.batches * 2);
       assert.match(await page.innerText('#gen-info'), /from the clip at step 109/);
       assert.equal(await page.evaluate(() => window.__crowd.shown), 4);
+      assert.deepEqual(page.problems, []);
+    },
+  },
+  {
+    name: 'at 1280x800: unique ids, the agent panel in view, hide / solo / show all, Space after BVH, transport, frame all and presets',
+    async run(ctx) {
+      const page = await openCrowd(ctx);
+      await page.setViewportSize({ width: 1280, height: 800 });
+      assert.deepEqual(await repeatedIds(page), [], 'an id repeats on the crowd page');
+      const { manifest } = await defaultModel(page, ctx.url);
+      const ft = manifest.frame_time;
+      const run = await generateCrowd(page, { count: 8, min: 2, max: 4, steps: 2, seed: 3 });
+
+      // A click on an agent opens its panel, detail viewer included, inside the window, also
+      // when another agent's panel was open and the side panel scrolled down to the crowd form.
+      await page.click('#play');
+      const target = await lonelyAgent(page);
+      assert.ok(target, 'no agent stands apart on screen to click');
+      const other = await lonelyAgent(page, 40, target.i);
+      for (const a of other ? [other, target] : [target]) {
+        await page.evaluate(() => { document.getElementById('panel').scrollTop = 10_000; });
+        await page.mouse.click(a.x, a.y);
+        assert.equal(await page.evaluate(() => window.__crowd.selected), a.i);
+        assert.equal(await inWindow(page, '#agent-section'), true);
+        assert.equal(await inWindow(page, '#detail-view'), true);
+      }
+
+      // Hide it, solo it, show all.
+      await page.click('#agent-hide');
+      assert.deepEqual(await page.evaluate(() => window.__crowd.hidden()), [target.i]);
+      assert.equal(await page.evaluate((i) => window.__crowd.screenOf(i), target.i), null, 'a hidden agent is still on the stage');
+      assert.equal(await page.innerText('#agent-hide'), 'Show');
+      assert.ok(await page.isVisible('#show-all'));
+      await page.click('#agent-solo');
+      const others = [...Array(8).keys()].filter((k) => k !== target.i);
+      assert.deepEqual(await page.evaluate(() => window.__crowd.hidden()), others);
+      assert.ok(await page.evaluate((i) => window.__crowd.screenOf(i) !== null, target.i), 'the soloed agent is not shown');
+      await page.click('#show-all');
+      assert.deepEqual(await page.evaluate(() => window.__crowd.hidden()), []);
+      assert.ok(!(await page.isVisible('#show-all')));
+
+      // Space after clicking BVH plays or pauses; it does not download the file again.
+      let downloads = 0;
+      page.on('download', () => downloads++);
+      const wasPlaying = (await transport(page)).playing;
+      await Promise.all([page.waitForEvent('download'), page.click('#agent-download')]);
+      await page.keyboard.press('Space');
+      await page.waitForTimeout(700);
+      assert.equal((await transport(page)).playing, !wasPlaying, 'Space after the BVH button did not play / pause');
+      assert.equal(downloads, 1, 'Space after the BVH button downloaded it again');
+
+      // The timeline is the longest agent's; frame numbers, stepping, scrubbing, speed, fps.
+      const longest = Math.max(...run.seconds);
+      let tr = await transport(page);
+      assert.equal(tr.frames, Math.round(longest / ft), `the timeline has ${tr.frames} frames, the longest agent ${longest} s`);
+      await page.waitForTimeout(1200);
+      assert.match(await page.innerText('#fps-text'), /^\d+ fps$/);
+      if ((await transport(page)).playing) await key(page, 'Space');
+      await key(page, 'Home');
+      await key(page, 'ArrowRight');
+      await key(page, 'Shift+ArrowRight');
+      tr = await transport(page);
+      assert.equal(tr.playing, false);
+      assert.equal(tr.frame, 11);
+      await page.waitForFunction(() => /^frame 11 \//.test(document.getElementById('time-text').textContent), null, { timeout: 5000 });
+      await key(page, 'End');
+      assert.equal((await transport(page)).frame, tr.frames - 1);
+      await key(page, 'ArrowLeft');
+      assert.equal((await transport(page)).frame, tr.frames - 2);
+      await key(page, 'Space');
+      assert.equal((await transport(page)).playing, true);
+      await page.fill('#scrub', '0.5');
+      tr = await transport(page);
+      assert.equal(tr.playing, false, 'scrubbing did not pause');
+      assert.ok(Math.abs(tr.time - tr.duration / 2) < 1e-6, `scrubbed to ${tr.time} of ${tr.duration} s`);
+      await page.selectOption('#speed', '2');
+      assert.equal((await transport(page)).speed, 2);
+
+      // Camera presets and Frame all (button and F): every shown agent is in view.
+      await page.selectOption('#view', 'top');
+      const [px, py, pz, tx, ty, tz] = await page.evaluate(() => window.__crowd.camera());
+      assert.ok(py - ty > 10 * (Math.abs(px - tx) + Math.abs(pz - tz)), `the top view does not look down: ${[px, py, pz, tx, ty, tz]}`);
+      await page.selectOption('#view', 'front');
+      await page.click('#frame-all');
+      await page.waitForTimeout(600);
+      const framed = await page.evaluate(() => window.__crowd.camera());
+      const canvas = await page.locator('#viewport canvas').boundingBox();
+      for (let i = 0; i < 8; i++) {
+        const [x, y] = await page.evaluate((i) => window.__crowd.screenOf(i), i);
+        assert.ok(x > canvas.x && x < canvas.x + canvas.width && y > canvas.y && y < canvas.y + canvas.height, `agent ${i} is outside the view after Frame all`);
+      }
+      await page.mouse.move(canvas.x + canvas.width / 2, canvas.y + canvas.height / 2);
+      await page.mouse.wheel(0, -600);
+      await page.waitForTimeout(600);
+      const zoomed = await page.evaluate(() => window.__crowd.camera());
+      assert.ok(zoomed.some((v, k) => Math.abs(v - framed[k]) > 1e-3), 'the wheel did not move the camera');
+      await key(page, 'f');
+      await page.waitForTimeout(600);
+      const again = await page.evaluate(() => window.__crowd.camera());
+      for (let k = 0; k < 6; k++) assert.ok(Math.abs(again[k] - framed[k]) < 1e-3 * (1 + Math.abs(framed[k])), `F framed differently: ${again} vs ${framed}`);
+      assert.deepEqual(await repeatedIds(page), []);
+      assert.deepEqual(page.problems, []);
+    },
+  },
+  {
+    name: 'errors in view at 1280x800 and 1024x700, a refused run clears the old status; dropped model files open, a BVH alone is explained',
+    async run(ctx) {
+      const page = await openCrowd(ctx);
+      await generateCrowd(page, { count: 2, min: 2, max: 2, steps: 2, seed: 1 });
+      for (const [width, height] of [[1280, 800], [1024, 700]]) {
+        await page.setViewportSize({ width, height });
+        await page.fill('#count', '501');
+        await page.click('#generate');
+        await page.waitForFunction(() => !document.getElementById('errors').hidden, null, { timeout: 5000 });
+        assert.equal(await inWindow(page, '#errors'), true, `at ${width}x${height}`);
+        const text = await page.innerText('#errors');
+        assert.equal(text.split('Check the crowd settings').length - 1, 1, `the headline is not said once: ${text}`);
+        assert.match(text, /Agents: 501 is outside 1 to 500/);
+        assert.ok(!(await page.isVisible('#progress')), 'the previous run\'s "done" is still shown after a refused run');
+        assert.equal(await page.innerText('#gen-info'), '');
+        assert.equal(await page.evaluate(() => window.__crowd.status), 'ready');
+        await page.fill('#count', '2');
+      }
+
+      // A whole model folder, picked: the page reads the four files it uses and ignores the checkpoint.
+      const { folder, manifest } = await defaultModel(page, ctx.url);
+      const dir = join(ctx.tmp, 'crowd-drop');
+      mkdirSync(dir, { recursive: true });
+      const files = { 'manifest.json': JSON.stringify({ ...manifest, name: 'dropped-model' }), 'checkpoint.pt': 'not a model' };
+      for (const f of [manifest.model.file, manifest.clip.bvh, manifest.clip.features]) files[f] = await (await page.request.get(`${folder}${f}`)).body();
+      for (const [name, data] of Object.entries(files)) writeFileSync(join(dir, name), data);
+      await page.setInputFiles('#file-input', Object.keys(files).map((f) => join(dir, f)));
+      await page.waitForFunction(() => window.__crowd.status === 'ready' && window.__crowd.model === 'dropped-model', null, { timeout: 60_000 });
+      assert.equal(await page.evaluate(() => document.getElementById('errors').hidden), true, await page.innerText('#errors'));
+      assert.deepEqual(await page.evaluate(() => window.__crowd.files.ignored), ['checkpoint.pt']);
+      assert.equal((await page.evaluate(() => window.__crowd.files.used)).length, 4);
+      assert.match(await page.innerText('#model-info'), /^dropped-model:.*ignored checkpoint\.pt/);
+      assert.equal(await page.isDisabled('#closeness'), false, 'the dropped clip features were not used');
+      const run = await generateCrowd(page, { count: 2, min: 2, max: 2, steps: 2, seed: 1 });
+      assert.equal(run.count, 2);
+
+      // A BVH alone fails in the page, explained, and the dropped model stays open.
+      await page.setInputFiles('#file-input', [join(dir, manifest.clip.bvh)]);
+      await page.waitForFunction(() => !document.getElementById('errors').hidden && window.__crowd.status === 'ready', null, { timeout: 30_000 });
+      const text = await page.innerText('#errors');
+      assert.match(text, /not a model: train it first/);
+      assert.match(text, /npm run train/);
+      assert.equal(await inWindow(page, '#errors'), true);
+      assert.equal(await page.evaluate(() => window.__crowd.model), 'dropped-model');
+      assert.match(await page.innerText('#model-info'), /^dropped-model:/);
+      assert.equal(await page.isDisabled('#generate'), false);
       assert.deepEqual(page.problems, []);
     },
   },

@@ -21,7 +21,7 @@
  */
 import * as THREE from 'three';
 import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
-import { BACKGROUND, fitShadow, orbitInContainer, shadowGround } from './stage';
+import { BACKGROUND, fitShadow, frameSphere, orbitInContainer, shadowGround, type ViewName } from './stage';
 import type { Rig } from './rig';
 import { Poser, type PosedAgent } from './poser';
 
@@ -111,8 +111,12 @@ export class CrowdRenderer {
     this.frame(rig.size * 3);
   }
 
-  /** Fit grid, ground, shadow camera and view to a crowd disc of `radius` file units around the origin. */
-  frame(radius: number): void {
+  /**
+   * Fit grid, ground, shadow camera and view to a crowd disc of `radius` file units around the
+   * origin. The camera looks from `view`: for 'perspective' from high above the disc's front
+   * (an overview of the whole crowd, its agents apart on screen), else from that preset.
+   */
+  frame(radius: number, view: ViewName = 'perspective'): void {
     const s = this.rig.size, R = Math.max(radius, s * 2);
     const extent = R * 3;
     if (this.grid) {
@@ -127,13 +131,29 @@ export class CrowdRenderer {
     this.ground.position.y = this.rig.groundHeight + s * 1e-4;
     this.camera.near = s * 0.02;
     this.camera.far = R * 20;
-    this.camera.position.set(R * 0.15, R * 0.95 + s, R * 1.3);
-    this.controls.target.set(0, this.rig.groundHeight, 0);
-    this.camera.updateProjectionMatrix();
-    this.controls.update();
+    if (view === 'perspective') {
+      this.camera.position.set(R * 0.15, R * 0.95 + s, R * 1.3);
+      this.controls.target.set(0, this.rig.groundHeight, 0);
+      this.camera.updateProjectionMatrix();
+      this.controls.update();
+    } else {
+      frameSphere(this.camera, this.controls, new THREE.Vector3(0, this.rig.groundHeight, 0), R, view);
+    }
     fitShadow(this.light, R * 1.2, s * 0.1, R * 6);
     this.light.position.set(R * 0.8, R * 2.5, R * 1.2);
     this.light.shadow.mapSize.set(2048, 2048);
+  }
+
+  /** Aim the camera from preset `view` at every shown agent as last drawn (the whole crowd disc before any is drawn). */
+  frameAll(view: ViewName): void {
+    const sphere = boundingSphere(this.points, this.rig.points, this.agents.map((a) => !!a));
+    if (!sphere) {
+      frameSphere(this.camera, this.controls, new THREE.Vector3(0, this.rig.groundHeight, 0), this.rig.size * 2, view);
+      return;
+    }
+    this.group.updateMatrixWorld();
+    const centre = new THREE.Vector3(...sphere.centre).applyMatrix4(this.group.matrixWorld);
+    frameSphere(this.camera, this.controls, centre, Math.max(sphere.radius, this.rig.size * 0.5), view);
   }
 
   /** Bones as solid instanced cylinders ('mesh') or as one set of line segments ('lines'). */
@@ -282,6 +302,32 @@ export class CrowdRenderer {
     const p = i * this.rig.points * 3;
     return [this.points[p], this.points[p + 1], this.points[p + 2]];
   }
+}
+
+/**
+ * The sphere (file units) around the points of the agents `shown[i]`: (N, P, 3) `points`, P per
+ * agent; the centre of their bounding box and the farthest point's distance from it. Agents
+ * not drawn yet (their points still far outside the view) are left out; null when none is left.
+ */
+export function boundingSphere(points: Float32Array, P: number, shown: boolean[]): { centre: [number, number, number]; radius: number } | null {
+  const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+  const each = (f: (o: number) => void) => {
+    for (let i = 0; i < shown.length; i++) {
+      if (!shown[i] || points[i * P * 3] <= FAR / 2) continue;
+      for (let n = 0; n < P; n++) f((i * P + n) * 3);
+    }
+  };
+  each((o) => {
+    for (let k = 0; k < 3; k++) {
+      lo[k] = Math.min(lo[k], points[o + k]);
+      hi[k] = Math.max(hi[k], points[o + k]);
+    }
+  });
+  if (!(lo[0] <= hi[0])) return null;
+  const c: [number, number, number] = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
+  let r2 = 0;
+  each((o) => { r2 = Math.max(r2, (points[o] - c[0]) ** 2 + (points[o + 1] - c[1]) ** 2 + (points[o + 2] - c[2]) ** 2); });
+  return { centre: c, radius: Math.sqrt(r2) };
 }
 
 /** Mark the first `count` values of a buffer attribute for upload. */

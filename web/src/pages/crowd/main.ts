@@ -1,8 +1,9 @@
 /**
  * Entry point of the crowd page (web/crowd.html): start the crowd controller, expose its state
- * for tests and benchmarks (window.__crowd), and show every unexpected error in the page.
+ * for tests and benchmarks (window.__crowd), show every unexpected error in the page, and give
+ * the focus back after mouse clicks so that Space always plays or pauses.
  */
-import { showUnexpectedErrors } from '../../view/ui';
+import { releaseFocusAfterClicks, showUnexpectedErrors } from '../../view/ui';
 import { CrowdPage } from './page';
 
 declare global {
@@ -12,6 +13,7 @@ declare global {
 }
 
 showUnexpectedErrors();
+releaseFocusAfterClicks();
 
 const page = new CrowdPage();
 window.__crowd = page.state;

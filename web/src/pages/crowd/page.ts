@@ -1,23 +1,33 @@
 /**
- * The crowd page's controller: opens the bundled model, generates a crowd through the queue and
- * its worker with one progress bar, places each agent as its motion arrives, animates them all,
- * lets a click select an agent (detail panel with its own viewer, regenerate with a new seed,
- * BVH download) and downloads the whole crowd as a zip. Every failure a user can act on lands in
- * the page's error panel.
+ * The crowd page's controller: opens a bundled model or dropped / picked model files, generates
+ * a crowd through the queue and its worker with one progress bar, places each agent as its
+ * motion arrives, animates them all with the shared transport (Playback: play, scrubber, speed,
+ * frame stepping, fps), lets a click select an agent (a panel at the top of the side panel with
+ * its own viewer, regenerate with a new seed, BVH download, hide or solo it), frames the crowd
+ * from a camera preset, and downloads the whole crowd as a zip. Every failure a user can act on
+ * lands in the page's error panel, over the stage.
+ *
+ * Timeline: every agent starts at time 0 and the timeline is as long as the longest agent
+ * (timeline.ts, crowdDuration); shorter agents repeat within it, and at its end the whole crowd
+ * starts over together (the transport's Loop) or stops.
  */
 import { ManifestError, closenessStep, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
 import type { Cycle, Manifest, Placement } from '../../core/index';
 import { agentBvh, agentFileName, crowdZip, type ExportAgent } from '../../export/crowd';
 import { saveText } from '../../export/download';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
-import { ModelFileError, fetchIndex, fetchModel, fillModelSelect } from '../../runtime/models';
+import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { PoseData, RuntimeInfo } from '../../runtime/protocol';
 import { CrowdRenderer, agentColor, softwareRenderer } from '../../view/crowdRenderer';
+import { Playback, type Drawable } from '../../view/playback';
+import type { PosedAgent } from '../../view/poser';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
-import { $, clearError, formatSeconds, readNumber, showError } from '../../view/ui';
+import { VIEWS, type ViewName } from '../../view/stage';
+import { $, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
 import { Viewer } from '../../view/viewer';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
+import { Visibility, crowdDuration } from './timeline';
 
 /** Agents per network call (when their lengths agree); crowd.html?batch=N overrides it, for benchmarks. */
 const MAX_BATCH = 4;
@@ -27,11 +37,16 @@ interface Agent extends ExportAgent {
   regenerations: number;
 }
 
+/** What the renderer draws of an agent: every agent's clock starts at time 0 of the timeline. */
+const posed = (g: Agent): PosedAgent => ({ pose: g.pose, cycle: g.cycle, placement: g.placement, t0: 0 });
+
 /** Everything a test or benchmark reads back (window.__crowd). */
 export interface CrowdState {
   status: 'starting' | 'loading' | 'ready' | 'generating' | 'error';
   model: string | null;
   info: RuntimeInfo | null;
+  /** The files read and those ignored, when the model came from dropped or picked files. */
+  files: { used: string[]; ignored: string[] } | null;
   /** Crowd size asked for, agents shown, overall progress 0..1. */
   count: number;
   shown: number;
@@ -47,6 +62,12 @@ export interface CrowdState {
   screenOf(i: number): [number, number] | null;
   rootOf(i: number): [number, number, number] | null;
   placements(): { index: number; a: number; b: number; heading: number; radius: number; ca: number; cb: number }[];
+  /** The transport (null before a model is open). */
+  transport(): { playing: boolean; time: number; frame: number; frames: number; duration: number; speed: number; fps: number } | null;
+  /** Camera position and orbit target, three.js world. */
+  camera(): number[] | null;
+  /** Agents hidden on the stage. */
+  hidden(): number[];
   /** Show n agents reusing the motions generated so far (cycling through them), newly placed: for rendering benchmarks. */
   replicate(n: number): void;
 }
@@ -61,10 +82,8 @@ export class CrowdPage {
   private placer: Placer | null = null;
   private agents: (Agent | null)[] = [];
   private detail: Viewer | null = null;
-  private playing = true;
-  private time = 0;
-  private last = performance.now();
-  private lastDraw = 0;
+  private playback: Playback | null = null;
+  private visibility = new Visibility();
   private stats = { frames: 0, frameMs: 0, poseMs: 0, drawMs: 0, since: performance.now() };
   private runStart = 0;
   private runSettings: CrowdSettings | null = null;
@@ -77,7 +96,7 @@ export class CrowdPage {
   constructor() {
     const self = this;
     this.state = {
-      status: 'starting', model: null, info: null, count: 0, shown: 0, progress: 0, selected: null, glRenderer: null, lastRun: null,
+      status: 'starting', model: null, info: null, files: null, count: 0, shown: 0, progress: 0, selected: null, glRenderer: null, lastRun: null,
       timing: () => {
         const s = self.stats, n = Math.max(1, s.frames);
         return { frames: s.frames, frameMs: s.frames ? (performance.now() - s.since) / s.frames : 0, poseMs: s.poseMs / n, drawMs: s.drawMs / n };
@@ -89,10 +108,15 @@ export class CrowdPage {
         const fp = self.placer?.footprints[index];
         return g && fp ? [{ index, ...g.placement, radius: fp.radius, ca: fp.ca, cb: fp.cb }] : [];
       }),
+      transport: () => {
+        const p = self.playback;
+        return p && { playing: p.playing, time: p.time, frame: p.frame, frames: p.frames, duration: p.duration, speed: p.speed, fps: p.fps };
+      },
+      camera: () => (self.renderer ? [...self.renderer.camera.position.toArray(), ...self.renderer.controls.target.toArray()] : null),
+      hidden: () => self.visibility.list(),
       replicate: (n) => self.replicate(n),
     };
     this.bind();
-    requestAnimationFrame((t) => this.tick(t));
   }
 
   private setStatus(s: CrowdState['status']): void {
@@ -102,13 +126,21 @@ export class CrowdPage {
     $<HTMLButtonElement>('generate').disabled = busy || !this.manifest;
     $<HTMLButtonElement>('cancel').disabled = s !== 'generating';
     $<HTMLSelectElement>('model-select').disabled = busy;
+    $<HTMLInputElement>('file-input').disabled = busy;
     $<HTMLButtonElement>('download-zip').disabled = busy || !this.agents.some((g) => g);
     $<HTMLButtonElement>('agent-regenerate').disabled = s === 'loading';
   }
 
+  /**
+   * Show a failure under `headline`. A ManifestError's problems are its details; an EngineError's
+   * or ModelFileError's message is a one-line summary ("clip.bvh is a clip, not a model"), said
+   * after the headline unless it is the headline itself (the settings' own error).
+   */
   private fail(headline: string, e: unknown): void {
-    const problems = e instanceof ManifestError || e instanceof EngineError || e instanceof ModelFileError ? e.problems : [];
-    showError(headline, problems.length ? problems : [e instanceof Error ? e.message : String(e)]);
+    if (e instanceof ManifestError) showError(headline, e.problems);
+    else if (e instanceof EngineError || e instanceof ModelFileError) {
+      showError(e.message && e.message !== headline ? `${headline}: ${e.message}` : headline, e.problems);
+    } else showError(headline, [e instanceof Error ? e.message : String(e)]);
   }
 
   // ---- model -----------------------------------------------------------------------------------
@@ -118,20 +150,22 @@ export class CrowdPage {
     try {
       const first = fillModelSelect($<HTMLSelectElement>('model-select'), await fetchIndex(),
         (e) => `${e.name} (${e.joints} joints)`, new URLSearchParams(location.search).get('model'));
-      if (!first) throw new ModelFileError('No bundled model yet', ['models/index.json lists no models']);
-      await this.open(first);
+      if (!first) throw new ModelFileError('No bundled model yet', ['models/index.json lists no models: drop a model.onnx and its manifest.json to start']);
+      await this.open(() => fetchModel(first), `models/${first}`);
     } catch (e) {
       this.setStatus('error');
       this.fail('Could not open the bundled model', e);
     }
   }
 
-  private async open(path: string): Promise<void> {
+  /** Open a model (`what` names it in messages); on any failure the previous model stays open. */
+  private async open(get: () => Promise<ModelFiles>, what: string): Promise<void> {
     clearError();
     this.setStatus('loading');
+    const before = $('model-info').textContent;
     $('model-info').textContent = 'Loading model…';
     try {
-      const files = await fetchModel(path);
+      const files = await get();
       const m = parseManifest(files.manifest, files.source);
       const threads = Math.max(1, Math.min(navigator.hardwareConcurrency || 1, 8));
       const info = await this.engine.load(files.manifest, files.source, files.model, threads);
@@ -157,6 +191,9 @@ export class CrowdPage {
       this.renderer?.renderer.dispose();
       viewport.replaceChildren();
       this.renderer = new CrowdRenderer(viewport, this.rig, 500);
+      this.renderer.controls.addEventListener('change', () => this.playback?.invalidate());
+      this.playback ??= this.startPlayback();
+      this.playback.frameTime = m.frame_time;
       this.detail?.renderer.dispose();
       this.detail = null;
       $('detail-view').replaceChildren();
@@ -169,17 +206,59 @@ export class CrowdPage {
       this.renderer.boneStyle = gpu.software ? 'lines' : 'mesh';
       this.renderer.poser.carry = $<HTMLInputElement>('carry').checked;
       this.agents = [];
+      this.visibility.showAll();
+      this.showHidden();
+      this.updateDuration();
+      $('gen-info').textContent = '';
+      $('progress').hidden = true;
       $<HTMLInputElement>('closeness').disabled = !clip;
       this.state.model = m.name;
       this.state.info = info;
+      this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
       $('model-info').textContent = `${m.name}: ${m.skeleton.names.length} joints, ${(1 / m.frame_time).toFixed(1)} fps, ` +
         `${m.model.parameters.toLocaleString('en')} parameters; ONNX Runtime wasm, ${info.threads} thread${info.threads > 1 ? 's' : ''}` +
-        (clip ? '.' : '; no training clip features, so closeness is unavailable.');
+        (clip ? '.' : '; no training clip features, so closeness is unavailable.') +
+        (files.used.length ? ` Read ${files.used.join(', ')}${files.ignored.length ? `; ignored ${files.ignored.join(', ')} (not used by the page)` : ''}.` : '');
       this.setStatus('ready');
     } catch (e) {
       this.setStatus(this.manifest ? 'ready' : 'error');
-      this.fail(`Could not open models/${path}`, e);
+      $('model-info').textContent = this.manifest ? before : 'No model loaded.';
+      this.fail(`Could not open ${what}`, e);
     }
+  }
+
+  /** Dropped or picked files: open them as a model, unless the page is busy. */
+  private openFiles(files: File[]): void {
+    if (!files.length) return;
+    if (this.state.status === 'generating' || this.state.status === 'loading') {
+      showError(this.state.status === 'generating' ? 'Cancel the crowd (or let it finish) before opening another model'
+        : 'Wait until the model being opened is ready');
+      return;
+    }
+    void this.open(() => readDroppedFiles(files), 'the dropped files');
+  }
+
+  /**
+   * The shared transport, drawing the current crowd renderer (it is replaced with each model, so
+   * the viewport stands in for its canvas). While the worker samples, it draws at most 2 frames a
+   * second: on a machine without a GPU the drawing and the sampling share the CPU, and new agents
+   * still show up within half a second; otherwise every animation frame.
+   */
+  private startPlayback(): Playback {
+    const self = this;
+    const stage: Drawable = {
+      render: (t) => this.draw(t),
+      get controls() { return self.renderer!.controls; },
+      canvas: $('viewport'),
+      software: false,
+    };
+    return new Playback(stage, { minFrameMs: () => (this.state.status === 'generating' ? 500 : 0) });
+  }
+
+  /** Timeline length: the longest agent's (timeline.ts). */
+  private updateDuration(): void {
+    if (!this.playback || !this.manifest) return;
+    this.playback.setDuration(crowdDuration(this.agents.flatMap((g) => (g ? [g.pose.frames] : [])), this.manifest.frame_time));
   }
 
   // ---- generation ------------------------------------------------------------------------------
@@ -214,6 +293,9 @@ export class CrowdPage {
     try {
       s = this.readSettings(m);
     } catch (e) {
+      // Refused: the old run's status goes, so that it does not read as this run's result.
+      $('progress').hidden = true;
+      $('gen-info').textContent = '';
       this.fail('Check the crowd settings', e);
       return;
     }
@@ -221,7 +303,11 @@ export class CrowdPage {
     this.renderer.clear();
     this.agents = new Array(s.count).fill(null);
     this.placer = new Placer(s.seed, s.count);
+    this.visibility.showAll();
+    this.showHidden();
+    this.updateDuration();
     this.select(null);
+    $('gen-info').textContent = '';
     this.state.count = s.count;
     this.state.shown = 0;
     this.runSettings = s;
@@ -260,8 +346,10 @@ export class CrowdPage {
     if (first) this.frame();
     const agent: Agent = { spec, pose, cycle: pose.cycle, placement, regenerations: regen };
     this.agents[spec.index] = agent;
-    r.setAgent(spec.index, { pose, cycle: pose.cycle, placement, t0: this.time });
+    if (!this.visibility.isHidden(spec.index)) r.setAgent(spec.index, posed(agent));
     this.state.shown = this.agents.filter((g) => g).length;
+    this.updateDuration();
+    this.playback?.invalidate();
     if (this.state.selected === spec.index) this.select(spec.index);
   }
 
@@ -286,9 +374,22 @@ export class CrowdPage {
     this.setStatus('ready');
   }
 
+  /** Fit the stage to the crowd disc, the camera looking from the chosen preset. */
   private frame(): void {
     this.framedRadius = this.placer!.discRadius;
-    this.renderer!.frame(this.framedRadius);
+    this.renderer!.frame(this.framedRadius, this.view());
+    this.playback?.invalidate();
+  }
+
+  /** "Frame all" (button, key F, a new preset): every shown agent in view, from the chosen preset. */
+  private frameAll(): void {
+    this.renderer?.frameAll(this.view());
+    this.playback?.invalidate();
+  }
+
+  private view(): ViewName {
+    const v = $<HTMLSelectElement>('view').value;
+    return v in VIEWS ? (v as ViewName) : 'perspective';
   }
 
   // ---- one agent -------------------------------------------------------------------------------
@@ -298,7 +399,9 @@ export class CrowdPage {
     this.renderer?.select(i);
     const agent = i === null ? null : this.agents[i];
     $('agent-section').hidden = !agent;
+    this.playback?.invalidate();
     if (!agent || !this.rig || !this.manifest) return;
+    this.showHidden();
     const m = this.manifest, s = agent.spec, ft = m.frame_time;
     $('agent-title').textContent = `#${s.index}`;
     $('agent-info').textContent = `seed ${s.seed}, variant ${s.variant} (sample seed ${sampleSeed(s.seed, s.variant)}); ` +
@@ -307,6 +410,7 @@ export class CrowdPage {
     if (!this.detail) {
       this.detail = new Viewer($('detail-view'));
       this.detail.setRig(this.rig);
+      this.detail.controls.addEventListener('change', () => this.playback?.invalidate());
     }
     this.detail.setActors([{ label: `agent ${s.index}`, color: `#${agentColor(s.index).getHexString()}`, positions: rigPositions(this.rig, agent.pose), frames: agent.pose.frames }]);
   }
@@ -328,6 +432,39 @@ export class CrowdPage {
       $('progress').hidden = false;
     }
     this.queue.add([{ ...agent.spec, seed, variant: 0, closeness, loop, steps }], true);
+  }
+
+  // ---- hide and solo ---------------------------------------------------------------------------
+
+  /** Hide or show the selected agent. */
+  private toggleHidden(): void {
+    const i = this.state.selected;
+    if (i !== null && this.visibility.set(i, !this.visibility.isHidden(i))) this.applyVisibility([i]);
+  }
+
+  private solo(): void {
+    const i = this.state.selected;
+    if (i !== null) this.applyVisibility(this.visibility.solo(i, this.agents.length));
+  }
+
+  /** Put the agents whose visibility changed on (or off) the stage. */
+  private applyVisibility(changed: number[]): void {
+    for (const i of changed) {
+      const g = this.agents[i];
+      if (g) this.renderer?.setAgent(i, this.visibility.isHidden(i) ? null : posed(g));
+    }
+    this.showHidden();
+    this.playback?.invalidate();
+  }
+
+  /** The Show all button and the selected agent's Hide / Show label. */
+  private showHidden(): void {
+    const n = this.visibility.size, all = $<HTMLButtonElement>('show-all');
+    all.hidden = n === 0;
+    all.textContent = `Show all (${n} hidden)`;
+    const i = this.state.selected, hidden = i !== null && this.visibility.isHidden(i);
+    $('agent-hide').textContent = hidden ? 'Show' : 'Hide';
+    $('agent-hidden').hidden = !hidden;
   }
 
   private downloadAgent(): void {
@@ -368,6 +505,8 @@ export class CrowdPage {
     r.clear();
     this.placer = new Placer(src[0].spec.seed, count);
     this.agents = new Array(count).fill(null);
+    this.visibility.showAll();
+    this.showHidden();
     this.select(null);
     for (let i = 0; i < count; i++) {
       const g = src[i % src.length];
@@ -389,7 +528,26 @@ export class CrowdPage {
     $('agent-regenerate').addEventListener('click', () => this.regenerate());
     $('agent-download').addEventListener('click', () => this.downloadAgent());
     $('agent-close').addEventListener('click', () => this.select(null));
-    $<HTMLSelectElement>('model-select').addEventListener('change', (ev) => void this.open((ev.target as HTMLSelectElement).value));
+    $('agent-hide').addEventListener('click', () => this.toggleHidden());
+    $('agent-solo').addEventListener('click', () => this.solo());
+    $('show-all').addEventListener('click', () => this.applyVisibility(this.visibility.showAll()));
+    $<HTMLSelectElement>('model-select').addEventListener('change', (ev) => {
+      const path = (ev.target as HTMLSelectElement).value;
+      void this.open(() => fetchModel(path), `models/${path}`);
+    });
+    $<HTMLInputElement>('file-input').addEventListener('change', (ev) => {
+      const input = ev.target as HTMLInputElement;
+      this.openFiles([...(input.files ?? [])]);
+      input.value = '';
+    });
+    const zone = $('dropzone');
+    window.addEventListener('dragover', (ev) => { ev.preventDefault(); zone.classList.add('over'); });
+    window.addEventListener('dragleave', () => zone.classList.remove('over'));
+    window.addEventListener('drop', (ev) => {
+      ev.preventDefault();
+      zone.classList.remove('over');
+      this.openFiles([...(ev.dataTransfer?.files ?? [])]);
+    });
     const closeness = $<HTMLInputElement>('closeness');
     const showCloseness = () => {
       const c = Number(closeness.value) / 100, T = this.manifest?.diffusion.timesteps ?? 1000;
@@ -398,26 +556,20 @@ export class CrowdPage {
     };
     closeness.addEventListener('input', showCloseness);
     showCloseness();
-    $<HTMLInputElement>('carry').addEventListener('change', (ev) => {
-      if (this.renderer) this.renderer.poser.carry = (ev.target as HTMLInputElement).checked;
+    // Stage options: each applies to the current renderer and asks for a draw (even while paused).
+    const option = (id: string, apply: (r: CrowdRenderer, on: boolean) => void) => $<HTMLInputElement>(id).addEventListener('change', (ev) => {
+      if (this.renderer) apply(this.renderer, (ev.target as HTMLInputElement).checked);
+      this.playback?.invalidate();
     });
-    $<HTMLInputElement>('solid-bones').addEventListener('change', (ev) => {
-      if (this.renderer) this.renderer.boneStyle = (ev.target as HTMLInputElement).checked ? 'mesh' : 'lines';
-    });
-    $<HTMLInputElement>('shadows').addEventListener('change', (ev) => {
-      if (this.renderer) this.renderer.shadows = (ev.target as HTMLInputElement).checked;
-    });
-    const togglePlay = () => {
-      this.playing = !this.playing;
-      $('play').textContent = this.playing ? 'Pause' : 'Play';
-    };
-    $('play').addEventListener('click', togglePlay);
+    option('carry', (r, on) => { r.poser.carry = on; });
+    option('solid-bones', (r, on) => { r.boneStyle = on ? 'mesh' : 'lines'; });
+    option('shadows', (r, on) => { r.shadows = on; });
+    $('frame-all').addEventListener('click', () => this.frameAll());
+    $('view').addEventListener('change', () => this.frameAll());
     window.addEventListener('keydown', (ev) => {
-      const tag = (ev.target as HTMLElement).tagName;
-      if (ev.code === 'Space' && tag !== 'INPUT' && tag !== 'SELECT' && tag !== 'BUTTON') {
-        ev.preventDefault();
-        togglePlay();
-      }
+      if (ev.code !== 'KeyF' || typingIn(ev.target) || ev.ctrlKey || ev.metaKey || ev.altKey) return;
+      ev.preventDefault();
+      this.frameAll();
     });
     // A click (not an orbit drag) selects the agent under the mouse.
     const vp = $('viewport');
@@ -427,28 +579,22 @@ export class CrowdPage {
       if (!down || Math.hypot(ev.clientX - down[0], ev.clientY - down[1]) > 5 || !this.renderer) return;
       down = null;
       this.select(this.renderer.pick(ev.clientX, ev.clientY));
+      // The agent's panel is the side panel's first section: bring it into view.
+      if (this.state.selected !== null) $('panel').scrollTo({ top: 0 });
     });
   }
 
-  private tick(now: number): void {
-    const dt = Math.min(0.1, (now - this.last) / 1000);
-    this.last = now;
-    if (this.playing) this.time += dt;
-    // While the worker samples, draw at most 2 frames a second: on a machine without a GPU the
-    // drawing and the sampling share the CPU, and new agents still show up within half a second.
-    const busy = this.state.status === 'generating' && now - this.lastDraw < 500;
-    if (this.renderer && !busy) {
-      this.lastDraw = now;
-      const t = this.renderer.render(this.time);
-      this.stats.frames++;
-      this.stats.poseMs += t.poseMs;
-      this.stats.drawMs += t.drawMs;
-      if (this.stats.frames % 30 === 0) {
-        const f = this.state.timing();
-        $('frame-text').textContent = `${f.frameMs.toFixed(1)} ms/frame, posing ${f.poseMs.toFixed(1)} ms`;
-      }
-      if (!$('agent-section').hidden) this.detail?.render(this.time);
+  /** Draw the crowd at playback time `time` (Playback calls this), and the selected agent's viewer. */
+  private draw(time: number): void {
+    if (!this.renderer) return;
+    const t = this.renderer.render(time);
+    this.stats.frames++;
+    this.stats.poseMs += t.poseMs;
+    this.stats.drawMs += t.drawMs;
+    if (this.stats.frames % 30 === 0) {
+      const f = this.state.timing();
+      $('frame-text').textContent = `${f.frameMs.toFixed(1)} ms/frame, posing ${f.poseMs.toFixed(1)} ms`;
     }
-    requestAnimationFrame((t) => this.tick(t));
+    if (!$('agent-section').hidden) this.detail?.render(time);
   }
 }
