@@ -209,8 +209,8 @@ def test_train_ends_saying_what_to_open_next_and_logs_plain_progress(clip_path, 
     lines = cap.out.splitlines()
     nxt = "\n".join(lines[lines.index("next:"):])
     assert "npm start" in nxt and "http://127.0.0.1:5173" in nxt
-    assert f"drop {out / 'model.onnx'} and {out / 'manifest.json'} onto the page" in nxt
-    assert f"python -m trainer sample {out} --n 5 --out samples/walker" in nxt
+    assert f"drop the files of {out} onto the page" in nxt
+    assert f"npm run trainer -- sample {out} --n 5 --out samples/walker" in nxt
     assert "\r" not in cap.err
     progress = [line for line in cap.err.splitlines() if line.startswith("train ")]
     assert 1 <= len(progress) <= 21 and progress[-1].startswith("train 100% 40/40 steps")
@@ -223,4 +223,4 @@ def test_next_steps_of_a_model_the_site_lists(tmp_path, monkeypatch):
     monkeypatch.setattr(mf, "MODELS_DIR", tmp_path / "models")
     text = next_steps(tmp_path / "models" / "walker", {"name": "walker"})
     assert "npm start" in text and "pick the model 'walker'" in text and "drop" not in text
-    assert f"python -m trainer sample {tmp_path / 'models' / 'walker'} --n 5" in text
+    assert f"npm run trainer -- sample {tmp_path / 'models' / 'walker'} --n 5" in text

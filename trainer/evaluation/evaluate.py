@@ -145,34 +145,12 @@ def model_key(clip: str, cfg: TrainConfig) -> str:
 SCORE_CODE = (PACKAGE / "motion" / "metrics.py", PACKAGE / "evaluation" / "baselines.py",
               PACKAGE / "learn" / "smoothing.py")
 CALIBRATION_CODE = PACKAGE / "learn" / "calibrate.py"
-_LAYER_PATH = re.compile(r"\btrainer([./])(?:motion|learn|evaluation|contract|cli)[./]")
-_RELATIVE_IMPORT = re.compile(r"^(\s*)from (\.+)([\w.]*) import ", re.M)
-
-
-def flat_source(path: Path) -> str:
-    """The module's text as it read when trainer/ was one flat package: each relative import
-    written `from .module import` (`from . import module` for a module of a package), and
-    trainer.<layer>.module / trainer/<layer>/module as trainer.module / trainer/module. So a
-    score key follows the code, not the folder it lives in, and caches from before the layers
-    stay valid."""
-    package = path.resolve().parent
-
-    def flat(m: re.Match) -> str:
-        target = package
-        for _ in range(len(m.group(2)) - 1):
-            target = target.parent
-        target = target.joinpath(*m.group(3).split(".")) if m.group(3) else target
-        name = "" if target.is_dir() else target.name
-        return f"{m.group(1)}from .{name} import "
-
-    text = _RELATIVE_IMPORT.sub(flat, path.read_text())
-    return _LAYER_PATH.sub(lambda m: "trainer" + m.group(1), text)
 
 
 def score_key(s: Settings, steps: int | None, factors: tuple[int, ...]) -> str:
     """Hash of what a score depends on besides the model: samples, lengths, seed, steps, metric code."""
     files = SCORE_CODE + ((CALIBRATION_CODE,) if steps is not None else ())
-    src = "".join(flat_source(f) for f in files)
+    src = "".join(f.read_text() for f in files)
     return _hash({"n": s.n, "factors": list(factors), "seed": s.seed, "steps": steps, "smoothing": "manifest",
                   "code": hashlib.sha256(src.encode()).hexdigest()})
 

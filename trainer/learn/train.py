@@ -436,9 +436,9 @@ def next_steps(out: Path, manifest: dict) -> str:
     if site_path(out) is not None:
         lines.append(f"    and pick the model {name!r} (training listed it in web/public/models/index.json)")
     else:
-        lines += [f"    and drop {out / 'model.onnx'} and {out / 'manifest.json'} onto the page",
+        lines += [f"    and drop the files of {out} onto the page (model.onnx and manifest.json at least)",
                   f"    (or train with --out web/public/models/{name} and the app lists the model)"]
-    lines.append(f"  write variations as BVH files: python -m trainer sample {out} --n 5 --out samples/{name}")
+    lines.append(f"  write variations as BVH files: npm run trainer -- sample {out} --n 5 --out samples/{name}")
     return "\n".join(lines)
 
 
