@@ -108,7 +108,7 @@ function bvhError(text: string): BVHError {
   throw new Error('parseBvh accepted a malformed file');
 }
 
-describe('bvh: malformed files give BVHError naming source:line (the messages of trainer/bvh.py)', () => {
+describe('bvh: malformed files give BVHError naming source:line (the messages of trainer/motion/bvh.py)', () => {
   const cases: [string, string, string][] = [
     ['an empty file', '', "case.bvh:1: expected 'HIERARCHY' at the start of the file, found the end of the file"],
     ['a missing brace', TWO.replace('\tJOINT Leg\n\t{', '\tJOINT Leg\n'), "case.bvh:8: column 3: expected '{' after JOINT 'Leg', found 'OFFSET'"],

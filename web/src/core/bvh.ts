@@ -1,5 +1,5 @@
 /**
- * BVH reading for any skeleton, a port of trainer/bvh.py parse_bvh.
+ * BVH reading for any skeleton, a port of trainer/motion/bvh.py parse_bvh.
  *
  * parseBvh() is pure and throws BVHError (and nothing else) for every malformed input, naming
  * source:line, the column or token, and what was expected, with the same messages as the Python

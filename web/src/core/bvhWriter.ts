@@ -1,5 +1,5 @@
 /**
- * BVH writing, a port of trainer/bvh.py write_bvh: the hierarchy exactly as given (names, order,
+ * BVH writing, a port of trainer/motion/bvh.py write_bvh: the hierarchy exactly as given (names, order,
  * offsets and frame time as the shortest decimals that read back to the same floats, End Sites,
  * channel lists in their order), LF line ends, tab indentation, channel values with 6 decimals
  * rounded like Python's f"{v:.6f}", trailing zeros dropped. writeBvh() takes a pose and writes

@@ -1,6 +1,6 @@
 /**
  * The diffusion schedule and single denoising steps, exactly as shared/DIFFUSION.md defines them
- * (the same names as trainer/diffusion.py). Schedule arrays are Float64Array of length T; t = 0
+ * (the same names as trainer/learn/diffusion.py). Schedule arrays are Float64Array of length T; t = 0
  * is the least noisy step. Step functions work elementwise on flat Float32Arrays of any shape,
  * e.g. (B, C, L) normalized features, and write into `out` (which may be `xt` itself) so a
  * sampling loop allocates nothing per step.
@@ -66,7 +66,7 @@ export function makeDiffusion(d: Manifest['diffusion']): Diffusion {
 }
 
 /** K steps spread over 0..T-1: round(k (T - 1) / (K - 1)) for k = 0..K-1, halves rounded up as
- * trainer/diffusion.py does (floor(v + 0.5)); K = 1: [T - 1]. */
+ * trainer/learn/diffusion.py does (floor(v + 0.5)); K = 1: [T - 1]. */
 export function respaced_timesteps(T: number, K: number): number[] {
   if (!(Number.isInteger(K) && K >= 1 && K <= T)) throw new Error(`steps: is ${K}, expected a whole number from 1 to T = ${T}`);
   if (K === 1) return [T - 1];

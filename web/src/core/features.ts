@@ -1,5 +1,5 @@
 /**
- * Decoding model features back into local joint transforms, a port of trainer/features.py decode.
+ * Decoding model features back into local joint transforms, a port of trainer/motion/features.py decode.
  * The layout comes from manifest.features.slices (see shared/FEATURES.md); nothing here knows
  * channel indices. Slice kinds: root_height (1), root_velocity (2: side, forward per frame),
  * yaw_rate (1, "heading" only, radians per frame), root_rotation (R), rotation (R per joint),

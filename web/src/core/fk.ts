@@ -1,5 +1,5 @@
 /**
- * Forward kinematics on flat arrays, a port of trainer/fk.py.
+ * Forward kinematics on flat arrays, a port of trainer/motion/fk.py.
  *
  * G[j] = G[parent] R[j];  P[j] = P[parent] + G[parent] t[j], with t the local translation. End
  * Sites hang off their joint: P_end = P[j] + G[j] end_offset. Positions are (.., 3), rotations
@@ -70,7 +70,7 @@ export function endSitesFrame(endSites: Skeleton['end_sites'], pos: ArrayLike<nu
   }
 }
 
-/** FK of a whole pose: (F, J, 3), or (F, J + E, 3) with the End Sites appended per frame (trainer/fk.py motion_positions). */
+/** FK of a whole pose: (F, J, 3), or (F, J + E, 3) with the End Sites appended per frame (trainer/motion/fk.py motion_positions). */
 export function posePositions(skeleton: Skeleton, pose: LocalPose, endSites = true): Float64Array {
   const { pos, glob } = fk(skeleton.parents, pose);
   if (!endSites) return pos;

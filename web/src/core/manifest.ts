@@ -2,7 +2,7 @@
  * manifest.json, the contract between the trainer and the web app (shared/manifest.schema.json).
  *
  * parseManifest() checks a parsed JSON value against the schema (ajv) and against the cross-field
- * rules of trainer/manifest.py that the schema cannot express; every problem is one sentence that
+ * rules of trainer/learn/manifest.py that the schema cannot express; every problem is one sentence that
  * names the field and both values. checkModelIO() compares the manifest with what the loaded
  * ONNX model says about its inputs and outputs.
  */
@@ -170,7 +170,7 @@ function schemaProblem(e: ErrorObject, root: unknown): string {
   }
 }
 
-/** The cross-field rules of trainer/manifest.py manifest_problems, for a schema-valid manifest. */
+/** The cross-field rules of trainer/learn/manifest.py manifest_problems, for a schema-valid manifest. */
 function crossFieldProblems(m: Manifest): string[] {
   const problems: string[] = [];
   const sk = m.skeleton, ft = m.features;

@@ -1,5 +1,5 @@
 /**
- * Between BVH channel values and local transforms, a port of trainer/motion.py local_transforms
+ * Between BVH channel values and local transforms, a port of trainer/motion/motion.py local_transforms
  * and from_local_transforms. A joint's local translation is its OFFSET except for the axes it has
  * position channels for; rotation channels give R = R_a0 R_a1 R_a2 in channel order (degrees).
  */
@@ -8,7 +8,7 @@ import { rotationOrder } from './features';
 import type { Skeleton } from './manifest';
 import { euler_to_matrix, matrix_to_euler_continuous } from './rotations';
 
-/** Local translations and rotations from channel values (F, channels), as trainer/motion.py local_transforms. */
+/** Local translations and rotations from channel values (F, channels), as trainer/motion/motion.py local_transforms. */
 export function localPoseFromBvh(skeleton: Skeleton, data: ArrayLike<number>, frames: number): LocalPose {
   const J = skeleton.names.length;
   const nchan = skeleton.channels.reduce((s, c) => s + c.length, 0);
@@ -42,7 +42,7 @@ export function localPoseFromBvh(skeleton: Skeleton, data: ArrayLike<number>, fr
   return { frames, joints: J, trans, rots };
 }
 
-/** Channel values (F, channels) with Euler angles continuous over time, as trainer/motion.py from_local_transforms. */
+/** Channel values (F, channels) with Euler angles continuous over time, as trainer/motion/motion.py from_local_transforms. */
 export function channelsFromPose(skeleton: Skeleton, pose: LocalPose): Float64Array {
   const J = skeleton.names.length, F = pose.frames;
   if (pose.joints !== J) throw new Error(`the pose has ${pose.joints} joints, the skeleton ${J}`);

@@ -1,6 +1,6 @@
 /**
  * Seeded, counter-based noise exactly as shared/DIFFUSION.md "Seeded noise" defines it, so the
- * browser and trainer/rng.py draw the same numbers: uniform() matches Python bit for bit,
+ * browser and trainer/learn/rng.py draw the same numbers: uniform() matches Python bit for bit,
  * gaussian() to the last few ulps of the platform's log/cos/sin.
  *
  * Any element of any stream is computed directly from (seed, n); nothing is stateful.

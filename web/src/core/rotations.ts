@@ -1,5 +1,5 @@
 /**
- * Batched rotation conversions on flat Float64Arrays, a port of trainer/rotations.py.
+ * Batched rotation conversions on flat Float64Arrays, a port of trainer/motion/rotations.py.
  *
  * - Matrices are 3x3, row-major, 9 numbers each, acting on column vectors: v_parent = R v_child.
  * - Euler angles are in degrees. `order` lists the axes in channel order: "ZXY" means

@@ -1,5 +1,5 @@
 /**
- * Temporal smoothing of sampled features: port of trainer/smoothing.py (same weights, same edge
+ * Temporal smoothing of sampled features: port of trainer/learn/smoothing.py (same weights, same edge
  * rule), applied to the sampler's result before decoding.
  *
  * Weights w[i] = exp(-i^2 / (2 sigma^2)) for |i| <= r = ceil(3 sigma), divided by their sum;

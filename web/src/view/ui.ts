@@ -65,6 +65,24 @@ export function releaseFocusAfterClicks(): void {
   });
 }
 
+/** Files dropped anywhere on the page or picked with the #file-input picker go to `open`; the
+ *  #dropzone lights up while files are dragged over the page. */
+export function bindFileDrop(open: (files: File[]) => void): void {
+  $<HTMLInputElement>('file-input').addEventListener('change', (ev) => {
+    const input = ev.target as HTMLInputElement;
+    open([...(input.files ?? [])]);
+    input.value = '';
+  });
+  const zone = $('dropzone');
+  window.addEventListener('dragover', (ev) => { ev.preventDefault(); zone.classList.add('over'); });
+  window.addEventListener('dragleave', () => zone.classList.remove('over'));
+  window.addEventListener('drop', (ev) => {
+    ev.preventDefault();
+    zone.classList.remove('over');
+    open([...(ev.dataTransfer?.files ?? [])]);
+  });
+}
+
 /** Show every uncaught error and unhandled rejection of the page in its error panel. */
 export function showUnexpectedErrors(): void {
   window.addEventListener('error', (ev) => showError('Unexpected error', [ev.message]));

@@ -23,7 +23,7 @@ import { Playback, type Drawable } from '../../view/playback';
 import type { PosedAgent } from '../../view/poser';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
 import { VIEWS, type ViewName } from '../../view/stage';
-import { $, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
+import { $, bindFileDrop, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
 import { Viewer } from '../../view/viewer';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
@@ -535,19 +535,7 @@ export class CrowdPage {
       const path = (ev.target as HTMLSelectElement).value;
       void this.open(() => fetchModel(path), `models/${path}`);
     });
-    $<HTMLInputElement>('file-input').addEventListener('change', (ev) => {
-      const input = ev.target as HTMLInputElement;
-      this.openFiles([...(input.files ?? [])]);
-      input.value = '';
-    });
-    const zone = $('dropzone');
-    window.addEventListener('dragover', (ev) => { ev.preventDefault(); zone.classList.add('over'); });
-    window.addEventListener('dragleave', () => zone.classList.remove('over'));
-    window.addEventListener('drop', (ev) => {
-      ev.preventDefault();
-      zone.classList.remove('over');
-      this.openFiles([...(ev.dataTransfer?.files ?? [])]);
-    });
+    bindFileDrop((files) => this.openFiles(files));
     const closeness = $<HTMLInputElement>('closeness');
     const showCloseness = () => {
       const c = Number(closeness.value) / 100, T = this.manifest?.diffusion.timesteps ?? 1000;

@@ -13,7 +13,7 @@ import { ModelFileError, TRAIN_HINT, fetchIndex, fetchModel, fillModelSelect, re
 import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from '../../runtime/protocol';
 import { Playback } from '../../view/playback';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
-import { $, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
+import { $, bindFileDrop, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
 import type { ViewName } from '../../view/stage';
 import { Viewer, type Actor } from '../../view/viewer';
 
@@ -458,25 +458,12 @@ export class App {
     window.addEventListener('keydown', (ev) => {
       if (ev.code === 'KeyF' && !typingIn(ev.target) && !ev.ctrlKey && !ev.metaKey && !ev.altKey) frameAll();
     });
-    const openFiles = (files: File[]) => {
+    bindFileDrop((files) => {
       if (this.state.status === 'generating') {
         showError('Wait for the generation to finish (or cancel it) before opening another model');
         return;
       }
       void this.open(() => readDroppedFiles(files));
-    };
-    $<HTMLInputElement>('file-input').addEventListener('change', (ev) => {
-      const input = ev.target as HTMLInputElement;
-      openFiles([...(input.files ?? [])]);
-      input.value = '';
-    });
-    const zone = $('dropzone');
-    window.addEventListener('dragover', (ev) => { ev.preventDefault(); zone.classList.add('over'); });
-    window.addEventListener('dragleave', () => zone.classList.remove('over'));
-    window.addEventListener('drop', (ev) => {
-      ev.preventDefault();
-      zone.classList.remove('over');
-      openFiles([...(ev.dataTransfer?.files ?? [])]);
     });
   }
 }
