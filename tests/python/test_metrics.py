@@ -105,6 +105,22 @@ def test_other_poses_cover_nothing():
     assert s["reproduction_score"] < 0.5
 
 
+def test_coverage_is_per_sample_then_averaged_and_the_union_is_its_own_column():
+    """GANimator's evaluate.py: each sample's own coverage, averaged. An input made of a walk then
+    a crouched shuffle, and two samples that each copy one of the halves: each covers one half
+    (coverage about 0.43), together they cover both (union about 0.86; the windows across the
+    seam are in neither)."""
+    walk, shuffle = make_walker(frames=120), make_walker(frames=120, swing=5.0, bend=70.0, seed=3)
+    m = Motion(walk.skeleton, np.concatenate([walk.data, shuffle.data]), walk.frame_time)
+    s = score(m, [walk, shuffle])
+    W, windows = 30, 240 - 30 + 1
+    each = (120 - W + 1) / windows  # a copy of 120 frames holds 91 of the input's 211 windows
+    assert s["coverage"] == pytest.approx(each, abs=2 / windows)
+    assert s["coverage_union"] == pytest.approx(2 * each, abs=3 / windows)
+    assert score(m, [walk])["coverage"] == pytest.approx(each, abs=2 / windows)
+    assert score(m, [walk, walk])["coverage_union"] == pytest.approx(each, abs=2 / windows)
+
+
 def test_recut_is_covered_and_diverse():
     m = make_walker(frames=240)
     s = score(m, recut_baseline(m, 4, seed=1))

@@ -16,8 +16,11 @@ Heading is the yaw about the up axis of the root's local axis that stays most ho
 INPUT (the same axis is used for the samples).
 
 score() returns (all floats):
-- coverage: share of the input's 30-frame windows whose nearest generated 30-frame window (over
-  all samples) is closer than 0.05. 1 = every part of the input shows up somewhere.
+- coverage: GANimator's (evaluate.py), per sample then averaged: for each sample, the share of
+  the input's 30-frame windows whose nearest 30-frame window in that sample is closer than 0.05;
+  the mean over the samples. 1 = every sample shows every part of the input.
+- coverage_union: the same share with the nearest window taken over all samples together (a
+  window counts when any sample reproduces it); >= coverage.
 - local_diversity: mean over the generated 15-frame windows of the distance to the nearest
   input 15-frame window. 0 = every short piece is copied from the input.
 - global_diversity: GANimator's patched nearest neighbour on poses: the cheapest cut of a
@@ -319,7 +322,8 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     """Score generated `samples` against the training clip `input_motion` (same skeleton).
 
     Every motion is resampled to `fps` first. up_axis: 1 (Y-up) or 2 (Z-up); None detects it from
-    the input (trainer.motion.features.detect_up_axis). Returns floats: coverage, global_diversity,
+    the input (trainer.motion.features.detect_up_axis). Returns floats: coverage (per sample,
+    averaged), coverage_union, global_diversity,
     local_diversity, jitter_ratio, skate_ratio, reproduction_score, diversity_score, harmonic_mean, plus the
     raw SinMDM terms (sifid, sifid_reference, inter_diversity, intra_diversity,
     input_intra_diversity). Distances are RMS joint distances in rest sizes.
@@ -346,12 +350,12 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     cov_in = aligned_windows(*t_in, up, coverage_frames)
     loc_in = aligned_windows(*t_in, up, local_frames)
     nearest_cov = np.full(len(cov_in), np.inf)
-    local = []
+    local, per_sample = [], []
     for t in t_gen:
-        d = rms_distances(cov_in, aligned_windows(*t, up, coverage_frames), coverage_frames * K)
-        np.minimum(nearest_cov, d.min(axis=1), out=nearest_cov)
+        nearest = rms_distances(cov_in, aligned_windows(*t, up, coverage_frames), coverage_frames * K).min(axis=1)
+        per_sample.append(float(np.mean(nearest < coverage_threshold)))
+        np.minimum(nearest_cov, nearest, out=nearest_cov)
         local.append(rms_distances(aligned_windows(*t, up, local_frames), loc_in, local_frames * K).min(axis=1))
-    coverage = float(np.mean(nearest_cov < coverage_threshold))
     local_diversity = float(np.concatenate(local).mean())
 
     # global diversity: patched nearest neighbour on heading-free poses
@@ -359,7 +363,8 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     global_div = [patched_nn(rms_distances(heading_free_poses(*t, up), poses_in, K), patch_frames) for t in t_gen]
 
     out = {
-        "coverage": coverage,
+        "coverage": float(np.mean(per_sample)),
+        "coverage_union": float(np.mean(nearest_cov < coverage_threshold)),
         "global_diversity": float(np.mean(global_div)),
         "local_diversity": local_diversity,
         "jitter_ratio": jitter_ratio(t_in[0], [t[0] for t in t_gen]),
