@@ -226,3 +226,68 @@ def test_an_automatic_drop_path_is_keyed_as_the_value_it_resolves_to(clip):
     assert ev.model_key(clip, cfg) == ev.model_key(clip, dataclasses.replace(cfg, drop_path=0.69))
     assert ev.model_key(clip, cfg) != ev.model_key(clip, dataclasses.replace(cfg, drop_path=0.0))
     assert ev.model_key(clip, TrainConfig()) == ev.model_key(clip, TrainConfig(drop_path=0.0))  # 90 / 13 < 7
+
+
+def test_the_peer_is_scored_like_herd_and_the_goal_is_judged_per_clip(clip, tmp_path, counted, monkeypatch):
+    """GenMM's outputs (here: copies of the clip itself, 1x and 2x) get score rows of their own,
+    the document puts them beside Herd's row with the goal's verdict, and a figure per length."""
+    from trainer.evaluation import corpus
+    from trainer.motion.bvh import read_bvh
+
+    peers = tmp_path / "peers"
+    m = read_bvh(clip)
+    for folder, motion in (("genmm", m), ("genmm-2x", m.__class__(m.skeleton, np.concatenate([m.data, m.data]), m.frame_time))):
+        (peers / folder / "walker").mkdir(parents=True)
+        for k in range(2):
+            save_bvh(motion, peers / folder / "walker" / f"seed{k}.bvh")
+    monkeypatch.setattr(corpus, "PEERS", peers)
+    argv = ["evaluate", "--clips", clip, "--quick", "--minutes", "1", "--cache", str(tmp_path / "cache"),
+            "--out", str(tmp_path / "out"), "--threads", "1"]
+    assert main(argv) == 0
+    report = json.loads((tmp_path / "out" / "evaluation" / "results.json").read_text())
+    peer = next(r for r in report["results"] if r["job"]["group"] == "peer")
+    assert [(row["name"], row["length"], row["frames"]) for row in peer["rows"]] == [("GenMM", "1x", 90), ("GenMM", "2x", 180)]
+    assert peer["rows"][0]["coverage"] == 1.0 and peer["rows"][0]["global_diversity"] < 1e-6  # a copy
+    doc = (tmp_path / "out" / "evaluation.md").read_text()
+    assert "## Herd against GenMM" in doc and "clips meet the goal" in doc
+    ours = next(r for r in report["results"] if r["job"]["group"] == "main")["rows"][0]
+    verdict = "met" if ours["coverage"] >= 0.95 and ours["jitter_ratio"] <= 1.2 else "coverage"
+    assert f"| walker | 1x | {next(r for r in report['results'] if r['job']['group'] == 'main')['train']['steps']} | " \
+           f"{ours['coverage']:.3f} | 1.000 |" in doc and verdict in doc
+    for length in ("1x", "2x"):
+        assert (tmp_path / "out" / "evaluation" / f"against_genmm_{length}.png").read_bytes()[:4] == b"\x89PNG"
+    # new peer files rescore the peer; the model is not retrained
+    counted.clear()
+    save_bvh(m, peers / "genmm" / "walker" / "seed2.bvh")
+    assert main(argv) == 0 and counted == []
+    again = json.loads((tmp_path / "out" / "evaluation" / "results.json").read_text())
+    assert next(r for r in again["results"] if r["job"]["group"] == "peer")["folder"] == peer["folder"]
+
+
+def test_goal_misses_names_each_part_with_both_numbers():
+    from trainer.evaluation.scoring import goal_misses
+
+    peer = {"coverage": 0.6, "global_diversity": 0.04, "jitter_ratio": 0.9}
+    assert goal_misses({"coverage": 0.6, "global_diversity": 0.04, "jitter_ratio": 1.2}, peer) == []
+    assert goal_misses({"coverage": 0.5, "global_diversity": 0.03, "jitter_ratio": 1.3}, peer) == [
+        "coverage 0.500 < 0.600", "gdiv 0.0300 < 0.0400", "jitter 1.30 > 1.2"]
+    # coverage asks for at most 0.95, however much the peer covers
+    assert goal_misses({"coverage": 0.95, "global_diversity": 0.1, "jitter_ratio": 1.0}, dict(peer, coverage=1.0)) == []
+
+
+def test_the_broad_set_is_every_trainable_clip_and_says_why_the_others_are_left_out(tmp_path):
+    from trainer.evaluation.corpus import survey
+
+    walk = small_motion(90)
+    save_bvh(walk, tmp_path / "walk.bvh")
+    save_bvh(walk.__class__(walk.skeleton, walk.data[:20], walk.frame_time), tmp_path / "short.bvh")
+    still = walk.data.copy()
+    still[:] = still[0]
+    still[:, 4] += 0.001 * np.sin(np.arange(90))  # a thousandth of a degree: the trainer takes it, it does not move
+    save_bvh(walk.__class__(walk.skeleton, still, walk.frame_time), tmp_path / "still.bvh")
+    save_bvh(walk.__class__(walk.skeleton, walk.data, 1.0), tmp_path / "one_fps.bvh")
+    checks = {Path(c.path).name: c for c in survey(tmp_path)}
+    assert checks["walk.bvh"].trainable and "3.00 s at 30 fps" in checks["walk.bvh"].why
+    assert not checks["short.bvh"].trainable and "shorter than" in checks["short.bvh"].why
+    assert not checks["still.bvh"].trainable and "does not move" in checks["still.bvh"].why
+    assert not checks["one_fps.bvh"].trainable and "not a real animation rate" in checks["one_fps.bvh"].why

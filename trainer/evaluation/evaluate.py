@@ -4,7 +4,8 @@ the thesis' ablation, and write docs/evaluation.md (issue 6).
     python -m trainer evaluate [--clips FILE...] [--minutes M] [--out docs] [--ablation]
                                [--ablation-minutes m] [--quick] [--workers N] [--time-limit MIN]
 
-For every clip: train TrainConfig() for M minutes (in-process, trainer.learn.train.Trainer), generate
+The clips: by default every trainable clip of ../shared/bvh (trainer.evaluation.corpus.broad_set).
+For every clip: score GenMM's outputs for it (../shared/peers, the peer baseline) and train TrainConfig() for M minutes (in-process, trainer.learn.train.Trainer), generate
 5 samples at 1x and at 2x the clip's length (50 DDIM steps, seed 0) and score them with
 trainer.motion.metrics.score against the clip at the training frame rate; score the copy and re-cut
 baselines (trainer.evaluation.baselines) the same way. --ablation adds, at m minutes per model: cosine vs
@@ -46,7 +47,8 @@ from ..io_utils import atomic_write_json
 
 PACKAGE = Path(__file__).resolve().parents[1]  # trainer/
 
-DEFAULT_CLIPS = [
+# The four clips the defaults were first tuned on (issue 3); the default set is the broad one.
+TUNED_CLIPS = [
     "../shared/bvh/ganimator/Crab-dance-long.bvh",
     "../shared/bvh/Anytop/Chicken_IdlePecking.bvh",
     "../shared/bvh/ganimator/normal.bvh",
@@ -97,7 +99,7 @@ class Job:
     """Train (or find) one model and score it with `steps` sampling steps; kind "baselines"
     scores the copy and re-cut baselines of the clip instead."""
 
-    group: str  # "main" | "ablation" | "steps" | "baselines"
+    group: str  # "main" | "ablation" | "steps" | "baselines" | "peer"
     clip: str
     config: str = "default"
     overrides: dict = field(default_factory=dict)
@@ -157,9 +159,9 @@ def score_key(s: Settings, steps: int | None, factors: tuple[int, ...]) -> str:
 
 def job_dir(s: Settings, job: Job) -> Path:
     stem = Path(job.clip).stem
-    if job.group == "baselines":  # they depend on the clip and its training frame rate only
+    if job.group in ("baselines", "peer"):  # they depend on the clip and its training frame rate only
         clip = {"clip": os.path.normpath(job.clip), "sha256": file_sha256(job.clip), "fps": job.train_config().fps}
-        return s.cache / f"baselines-{stem}-{_hash(clip)}"
+        return s.cache / f"{job.group}-{stem}-{_hash(clip)}"
     return s.cache / f"{stem}-{model_key(job.clip, job.train_config())}"
 
 
@@ -274,16 +276,26 @@ def run_job(s: Settings, job: Job) -> dict:
     Raises Busy when another process holds the model this job needs."""
     from .scoring import evaluate
 
+    from .corpus import peer_key, peer_samples
+    from ..motion.metrics import score
+
     folder = job_dir(s, job)
-    steps = None if job.group == "baselines" else job.steps
+    steps = None if job.group in ("baselines", "peer") else job.steps
     factors = tuple(job.factors or s.factors)
-    out = folder / f"scores-{steps or 'baselines'}-{score_key(s, steps, factors)}.json"
+    key = score_key(s, steps, factors) + (f"-{peer_key(job.clip, factors)}" if job.group == "peer" else "")
+    out = folder / f"scores-{steps or job.group}-{key}.json"
     if out.is_file():
         return json.loads(out.read_text())
     cfg = job.train_config()
     motion = input_motion(job.clip, cfg.fps)
     result = {"job": dataclasses.asdict(job)}
-    if job.group == "baselines":
+    if job.group == "peer":
+        rows = []
+        for f in factors:
+            samples = peer_samples(job.clip, f)
+            rows.append({"name": job.config, "length": f"{f}x", "frames": samples[0].num_frames, **score(motion, samples)})
+        result["rows"] = rows
+    elif job.group == "baselines":
         result["rows"] = evaluate(motion, None, s.n, seed=s.seed, baselines=True, factors=factors,
                                   progress=s.progress)
     else:
@@ -329,13 +341,13 @@ def run_jobs(s: Settings, jobs: list[Job], poll: float = 5.0) -> tuple[list[dict
         for i in pending:
             job = jobs[i]
             folder = job_dir(s, job)
-            with Lock(folder / f"job-{job.steps if job.group != 'baselines' else 'baselines'}.lock") as ok:
+            with Lock(folder / f"job-{job.steps if job.group not in ('baselines', 'peer') else job.group}.lock") as ok:
                 if not ok:
                     waiting.append(i)
                     continue
                 if s.progress:
                     print(f"[{len(done) + len(failed) + 1}/{len(jobs)}] {job.group}: {Path(job.clip).name}, "
-                          f"{job.config}" + ("" if job.group == "baselines" else
+                          f"{job.config}" + ("" if job.group in ("baselines", "peer") else
                                              f", {job.minutes:g} min, {job.steps} steps"), flush=True)
                 try:
                     done[i] = run_job(s, job)
@@ -358,8 +370,11 @@ def plan(clips: list[str], base: TrainConfig, minutes: float, ablation_minutes: 
     """Baselines and main models first, then the step counts on the main models, then the
     ablation one config at a time over all clips (so a run stopped by --time-limit has whole
     rows); the step counts and the ablation are scored at 1x only."""
+    from .corpus import peer_files
+
     b = base.to_json()
-    jobs = [Job("baselines", c, config="copy / re-cut", base=b) for c in clips]
+    jobs = [Job("peer", c, config="GenMM", base=b) for c in clips if peer_files(c, 1) and peer_files(c, 2)]
+    jobs += [Job("baselines", c, config="copy / re-cut", base=b) for c in clips]
     jobs += [Job("main", c, minutes=minutes, steps=steps, base=b) for c in clips]
     if ablation_minutes is not None:
         jobs += [Job("steps", c, minutes=minutes, steps=k, base=b, factors=(1,)) for k in ABLATION_STEPS for c in clips]
@@ -382,7 +397,7 @@ def machine() -> dict:
 
 # --------------------------------------------------------------------------- command
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--clips", nargs="+", metavar="FILE", help="BVH clips (default: the four of issue 3, in ../shared/bvh)")
+    p.add_argument("--clips", nargs="+", metavar="FILE", help="BVH clips (default: every trainable clip of ../shared/bvh)")
     p.add_argument("--minutes", type=float, help="training budget per main model (default 10; --quick 0.2)")
     p.add_argument("--ablation", action="store_true", help="also run the ablation")
     p.add_argument("--ablation-minutes", type=float, help="training budget per ablation model (default minutes / 5)")
@@ -414,7 +429,15 @@ def command_line(a: argparse.Namespace) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     started = time.time()
-    args.clips = args.clips or (DEFAULT_CLIPS[1:2] if args.quick else DEFAULT_CLIPS)
+    args.left_out = []
+    if not args.clips and args.quick:
+        args.clips = TUNED_CLIPS[1:2]
+    elif not args.clips:
+        from .corpus import survey
+
+        checks = survey()
+        args.clips = [c.path for c in checks if c.trainable]
+        args.left_out = [[c.path, c.why] for c in checks if not c.trainable]
     args.minutes = args.minutes if args.minutes is not None else (0.2 if args.quick else 10.0)
     if args.ablation and args.ablation_minutes is None:
         args.ablation_minutes = args.minutes / 5
@@ -462,7 +485,7 @@ def _run(args: argparse.Namespace, s: Settings, base: TrainConfig, started: floa
     report = {"command": "python -m trainer evaluate " + " ".join(command_line(args)),
               "machine": dict(info, load_average_end=[round(x, 2) for x in os.getloadavg()]), "started": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime(started)),
               "wall_minutes": round((time.time() - started) / 60, 1),
-              "settings": {"clips": args.clips, "minutes": args.minutes, "ablation_minutes": args.ablation_minutes,
+              "settings": {"clips": args.clips, "left_out": args.left_out, "minutes": args.minutes, "ablation_minutes": args.ablation_minutes,
                            "n": s.n, "factors": list(s.factors), "seed": s.seed, "steps": s.steps,
                            "workers": args.workers, "threads": s.threads, "base_config": base.to_json(),
                            "ablation": [[n, what, o(base)] for n, what, o in ABLATION] if args.ablation else [],

@@ -21,9 +21,11 @@ rate. A *window* is a run of w frames moved on the ground so that its first fram
 the origin facing forward; the distance of two windows (or poses) is the RMS joint distance in
 rest sizes.
 
-- **coverage** (cov, higher = more of the input reproduced): the share of the input's 30-frame
-  windows whose nearest generated 30-frame window (over all samples) is closer than 0.05 rest
-  sizes. 1 means every part of the input shows up somewhere in the samples.
+- **coverage** (cov, higher = more of the input reproduced; GANimator's `evaluate.py`): for each
+  sample, the share of the input's 30-frame windows whose nearest 30-frame window in that sample
+  is closer than 0.05 rest sizes; the mean over the samples. 1 means every sample shows every
+  part of the input. **cov∪** is the same share with the nearest window taken over all samples
+  together (a window counts when any sample reproduces it), the coverage of earlier tables.
 - **global diversity** (gdiv, higher = less copying of long pieces): GANimator's patched nearest
   neighbour: the cheapest cut of each sample into segments of at least 30 frames, each matched
   to a contiguous piece of the input, as cost (pose distance) per frame; mean over samples.
@@ -120,7 +122,9 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
          f"{st['workers']} worker process(es) with {st['threads']} torch thread(s) each. Load average (1, 5, 15 min) at the start "
          f"{', '.join(str(x) for x in m['load_average'])}, at the end {', '.join(str(x) for x in m['load_average_end'])}. Training budgets are wall-clock, so on a "
          "shared or slower machine a model gets fewer steps in the same minutes: the step counts are in the tables.",
-         "", "## Metrics", "", METRICS_TEXT]
+         "", "## Clips", "", _clips_text(st), "", "## Metrics", "", METRICS_TEXT]
+
+    L += _peer_section(res, st, figs)
 
     # main table
     main = _rows(res, "main")
@@ -183,6 +187,71 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     from ..io_utils import atomic_write_text
 
     atomic_write_text(out / "evaluation.md", "\n".join(L))
+
+
+def _clips_text(st: dict) -> str:
+    """Which clips were scored, and those of the corpus left out with the reason."""
+    from .corpus import MIN_SECONDS
+
+    text = f"{len(st['clips'])} clips: " + ", ".join(f"`{Path(c).name}`" for c in st["clips"]) + "."
+    if st.get("left_out"):
+        text += (f" Every clip of `../shared/bvh` that a user could train on (the trainer loads it, two joints or more, at "
+                 f"least {MIN_SECONDS:g} s, a real frame rate, and it moves: `trainer/evaluation/corpus.py`); left out: " +
+                 "; ".join(f"`{Path(p).name}` ({why})" for p, why in st["left_out"]) + ".")
+    return text
+
+
+def _peer_rows(res: list[dict]) -> dict[tuple[str, str], dict]:
+    """{(clip, length): the peer's score row}."""
+    return {(_clip(r), row["length"]): row for r, row in _rows(res, "peer")}
+
+
+def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
+    """Herd's main models against GenMM's outputs, clip by clip, with the goal and a figure per length."""
+    from . import plots
+    from .scoring import COVERAGE_CAP, MAX_JITTER, goal_misses
+
+    peer = _peer_rows(res)
+    if not peer:
+        return []
+    L = ["## Herd against GenMM", "",
+         f"GenMM (the peer, `../shared/peers/`: its default config, 5 seeds at 1x and 2x the clip's length) is scored "
+         f"exactly like Herd's samples. The goal on each clip and length: coverage >= min({COVERAGE_CAP:g}, GenMM's), "
+         f"global diversity >= GenMM's, jitter ratio <= {MAX_JITTER:g}. Herd: {st['minutes']:g} minutes of training with "
+         f"the defaults, {st['n']} samples, {st['steps']} DDIM steps.", ""]
+    summary, body = [], []
+    for length in [f"{f}x" for f in st["factors"]]:
+        met, missed, pairs = [], [], []
+        for r, row in _rows(res, "main"):
+            g = peer.get((_clip(r), row["length"]))
+            if row["length"] != length or g is None:
+                continue
+            misses = goal_misses(row, g)
+            (missed if misses else met).append((_clip(r), misses))
+            pairs.append((_clip(r), (row["global_diversity"], row["coverage"]), (g["global_diversity"], g["coverage"])))
+            body.append([_clip(r), length, str(r["train"]["steps"]), f"{row['coverage']:.3f}", f"{g['coverage']:.3f}",
+                         f"{row['global_diversity']:.4f}", f"{g['global_diversity']:.4f}", f"{row['jitter_ratio']:.2f}",
+                         f"{g['jitter_ratio']:.2f}", f"{row['skate_ratio']:.2f}", f"{g['skate_ratio']:.2f}",
+                         "met" if not misses else "; ".join(misses)])
+        if not pairs:
+            continue
+        n = len(met) + len(missed)
+        summary.append(f"- **{length}: {len(met)} of {n} clips meet the goal**" +
+                       (f" ({', '.join(c for c, _ in met)})" if met else "") +
+                       (f"; {len(missed)} miss it: " + "; ".join(f"{c} ({', '.join(m)})" for c, m in missed) if missed else "") + ".")
+        name = f"against_genmm_{length}.png"
+        plots.against_peer(pairs, figs / name, f"{length} the clip's length: Herd (dot) and GenMM (cross) per clip")
+        summary.append(f"  ![Herd against GenMM at {length}](evaluation/{name})")
+    L += summary + [""]
+    L += _table(["clip", "len", "train steps", "cov", "GenMM cov", "gdiv", "GenMM gdiv", "jitter", "GenMM jitter",
+                 "skate", "GenMM skate", "goal"], body) + [""]
+    rows = [(r, row) for r, row in _rows(res, "peer")]
+    L += ["GenMM's samples on every metric:", ""]
+    body = [[_clip(r), row["length"], str(row["frames"])] + _cells(row) for r, row in rows]
+    for length, mean in _per_length_means(rows).items():
+        body.append(["**average**", length, ""] + _cells(mean))
+    L += _table(["clip", "len", "frames"] + _head(), body) + [""]
+    return L
 
 
 def _smoothing(r: dict) -> str:

@@ -31,6 +31,28 @@ def _save(plt, fig, path: Path) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def against_peer(pairs: list[tuple[str, tuple[float, float], tuple[float, float]]], path: Path, title: str = "") -> None:
+    """Coverage (y) against global diversity (x) per clip, Herd and the peer: pairs are (clip,
+    (Herd's gdiv, cov), (the peer's gdiv, cov)); a grey line joins a clip's two points, a dot is
+    Herd, a cross the peer. Up and to the right of its cross, Herd beats the peer on both."""
+    plt, (fig, ax) = _figure(figsize=(8, 5.5))
+    cmap = plt.get_cmap("tab20")
+    for i, (clip, (hx, hy), (gx, gy)) in enumerate(pairs):
+        c = cmap(i % cmap.N)
+        ax.plot([gx, hx], [gy, hy], color="0.7", linewidth=0.8, zorder=1)
+        ax.scatter([hx], [hy], color=c, marker="o", s=50, edgecolor="black", linewidth=0.4, zorder=2, label=clip)
+        ax.scatter([gx], [gy], color=c, marker="x", s=50, linewidth=1.6, zorder=2)
+    ax.scatter([], [], color="white", edgecolor="black", marker="o", label="Herd (dot)")
+    ax.scatter([], [], color="black", marker="x", label="GenMM (cross)")
+    ax.set_xlabel("global diversity (patched nearest neighbour cost per frame, rest sizes)")
+    ax.set_ylabel("coverage (per sample, averaged)")
+    ax.set_ylim(-0.03, 1.03)
+    ax.grid(alpha=0.3)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    _save(plt, fig, path)
+
+
 def coverage_vs_diversity(points: list[tuple[str, str, float, float]], path: Path, title: str = "") -> None:
     """Scatter of coverage (y) against global diversity (x). points: (config, clip, global_diversity,
     coverage); one colour per config, one marker per clip."""

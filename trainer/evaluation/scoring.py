@@ -22,9 +22,29 @@ COLUMNS = [
     ("reproduction_score", "repro", "{:.3f}"),
     ("diversity_score", "div", "{:.3f}"),
     ("harmonic_mean", "HM", "{:.3f}"),
+    ("coverage_union", "cov∪", "{:.3f}"),
 ]
 
 Generator = Callable[[int, int], list[Motion]]  # (n, frames) -> n motions
+
+# The quality goal against the peer (issue 14): per-sample coverage at least min(COVERAGE_CAP, the
+# peer's), global diversity at least the peer's, jitter ratio at most MAX_JITTER.
+COVERAGE_CAP = 0.95
+MAX_JITTER = 1.2
+
+
+def goal_misses(ours: dict, peer: dict) -> list[str]:
+    """The parts of the goal a score row misses against the peer's row on the same clip and
+    length ([] = the goal is met), each as a short phrase with both numbers."""
+    out = []
+    need = min(COVERAGE_CAP, peer["coverage"])
+    if ours["coverage"] < need:
+        out.append(f"coverage {ours['coverage']:.3f} < {need:.3f}")
+    if ours["global_diversity"] < peer["global_diversity"]:
+        out.append(f"gdiv {ours['global_diversity']:.4f} < {peer['global_diversity']:.4f}")
+    if ours["jitter_ratio"] > MAX_JITTER:
+        out.append(f"jitter {ours['jitter_ratio']:.2f} > {MAX_JITTER:g}")
+    return out
 
 
 def evaluate(motion: Motion, generate: Generator | None, n: int, seed: int = 0, baselines: bool = False,
