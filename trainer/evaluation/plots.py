@@ -44,13 +44,7 @@ def against_peer(pairs: list[tuple[str, tuple[float, float], tuple[float, float]
         ax.scatter([gx], [gy], color=c, marker="x", s=50, linewidth=1.6, zorder=2)
     ax.scatter([], [], color="white", edgecolor="black", marker="o", label="Herd (dot)")
     ax.scatter([], [], color="black", marker="x", label="GenMM (cross)")
-    ax.set_xlabel("global diversity (patched nearest neighbour cost per frame, rest sizes)")
-    ax.set_ylabel("coverage (per sample, averaged)")
-    ax.set_ylim(-0.03, 1.03)
-    ax.grid(alpha=0.3)
-    ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
-    _save(plt, fig, path)
+    _finish_coverage_axes(plt, fig, ax, path, title)
 
 
 def coverage_vs_diversity(points: list[tuple[str, str, float, float]], path: Path, title: str = "") -> None:
@@ -71,8 +65,13 @@ def coverage_vs_diversity(points: list[tuple[str, str, float, float]], path: Pat
         ax.scatter([], [], color=cmap(i % cmap.N), marker="s", label=cfg)
     for j, clip in enumerate(clips):
         ax.scatter([], [], color="white", edgecolor="black", marker=MARKERS[j % len(MARKERS)], label=clip)
+    _finish_coverage_axes(plt, fig, ax, path, title)
+
+
+def _finish_coverage_axes(plt, fig, ax, path: Path, title: str) -> None:
+    """Labels, limits, grid, title and legend of a coverage-against-global-diversity plot; saves it."""
     ax.set_xlabel("global diversity (patched nearest neighbour cost per frame, rest sizes)")
-    ax.set_ylabel("coverage")
+    ax.set_ylabel("coverage (per sample, averaged)")
     ax.set_ylim(-0.03, 1.03)
     ax.grid(alpha=0.3)
     ax.set_title(title, fontsize=10)
