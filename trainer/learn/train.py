@@ -6,18 +6,25 @@
 Steps: read the BVH; resample to cfg.fps when the clip is faster; features (trainer.motion.features);
 normalise per channel; train the x0-predicting Denoiser on random temporal crops (Adam, warm-up
 then cosine decay, EMA, gradient clipping) until the time budget or cfg.max_steps; export the
-EMA weights. DIR/checkpoint.pt is written atomically every cfg.checkpoint_minutes, at the end and
-on Ctrl-C (which then exports what it has). --resume continues from it; --minutes is the total
-budget across runs. The same seed and max_steps give the same weights; a run bounded only by
+EMA weights. The run's checkpoint.pt is written atomically every cfg.checkpoint_minutes, at the
+end and on Ctrl-C, SIGTERM or SIGHUP (which then export what they have), into the sibling folder
+.DIR.training, where the new model is written too before that folder replaces DIR as a whole: a
+kill at any moment leaves DIR with the old model and its checkpoint or the new ones. A lock file
+.DIR.lock keeps a second training out of DIR. --resume continues from the checkpoint (an
+unfinished run's first) after checking it is this clip's; --minutes is the total budget across runs. The same seed and max_steps give the same weights; a run bounded only by
 --minutes is not bit-reproducible, because its learning-rate schedule follows the clock.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import hashlib
 import io
 import math
 import os
+import secrets
+import signal
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +38,7 @@ from ..motion.motion import Motion
 from .smoothing import DEFAULT_SMOOTHING
 
 CHECKPOINT = "checkpoint.pt"
+MODEL_FILES = ("model.onnx", "manifest.json", "clip.bvh", "clip.f32")  # written together by write_model_dir
 
 
 # --------------------------------------------------------------------------- data
@@ -49,6 +57,10 @@ class Clip:
     std: np.ndarray
     start: dict
     repetition: float  # trainer.motion.repetition.repetition of the motion: picks the automatic receptive field
+
+    def fingerprint(self) -> str:
+        """Names these exact features: a checkpoint records it, and --resume refuses another clip's."""
+        return f"{self.z.shape[0]}x{self.z.shape[1]}:" + hashlib.sha256(self.z.tobytes()).hexdigest()[:16]
 
 
 def normalization(x: np.ndarray, spec: FeatureSpec, floor: float) -> tuple[np.ndarray, np.ndarray]:
@@ -267,6 +279,7 @@ class Trainer:
             self.start_weights = torch.tensor(segment_start_weights(lengths, self.L, cfg.crop_sampling == "even"))
         self.losses = Losses(cfg, clip, device)
         self.step_count, self.elapsed, self.last_loss = 0, 0.0, float("nan")
+        self.run_id = secrets.token_hex(8)  # the checkpoint and the manifest of one run both carry it
 
     def lr_at(self, progress: float) -> float:
         """Linear warm-up over cfg.warmup_steps, then cosine from lr to lr * lr_final as progress
@@ -318,7 +331,8 @@ class Trainer:
     def state_dict(self) -> dict:
         return {"config": self.cfg.to_json(), "model": self.net.state_dict(), "ema": self.ema.state_dict(),
                 "optimizer": self.opt.state_dict(), "step": self.step_count, "elapsed": self.elapsed,
-                "last_loss": self.last_loss, "generator": self.gen.get_state()}
+                "last_loss": self.last_loss, "generator": self.gen.get_state(), "run": self.run_id,
+                "clip": self.clip.fingerprint(), "clip_name": os.path.basename(self.clip.source)}
 
     def load_state_dict(self, s: dict) -> None:
         self.net.load_state_dict(s["model"])
@@ -326,6 +340,7 @@ class Trainer:
         self.opt.load_state_dict(s["optimizer"])
         self.step_count, self.elapsed, self.last_loss = s["step"], s["elapsed"], s["last_loss"]
         self.gen.set_state(s["generator"])
+        self.run_id = s.get("run", self.run_id)
 
     def save_checkpoint(self, path: Path) -> None:
         import torch
@@ -374,14 +389,22 @@ class Trainer:
 
 
 # --------------------------------------------------------------------------- model folder
+def staging_dir(out: Path) -> Path:
+    """The sibling folder a run writes its checkpoints and its new model into, before it replaces `out`."""
+    return out.parent / f".{out.name}.training"
+
+
 def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict:
-    """Export the EMA network and write model.onnx, manifest.json, clip.bvh, clip.f32 into `out`
-    (each atomically), then register the folder in web/public/models/index.json when it is there.
+    """Export the EMA network and replace the folder `out` as a whole with model.onnx, manifest.json,
+    clip.bvh and clip.f32: they are written into staging_dir(out) (beside the run's checkpoint.pt,
+    when it is there), every other entry of `out` is linked in, and the staging folder is swapped
+    in for `out` (trainer.io_utils.swap_in), so a kill at any moment leaves either the old model
+    or the new one. Then the folder is registered in web/public/models/index.json when it is there.
     calibrate: choose sampling.smoothing for this model and clip (trainer.learn.calibrate; a few
     seconds of sampling); False writes DEFAULT_SMOOTHING."""
     from ..motion.bvh import save_bvh
     from .export import export_onnx
-    from ..io_utils import atomic_write_bytes, atomic_write_json
+    from ..io_utils import atomic_write_bytes, atomic_write_json, carry_over, swap_in
     from .manifest import build_manifest, register_model
 
     clip, cfg = trainer.clip, trainer.cfg
@@ -394,17 +417,22 @@ def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict
         training={"source_file": os.path.basename(clip.source), "clip_frames": int(F), "config": cfg.to_json(),
                   "steps": int(trainer.step_count), "seconds": round(float(trainer.elapsed), 3),
                   "final_loss": float(trainer.last_loss) if math.isfinite(trainer.last_loss) else 0.0,
-                  "crop_frames": int(trainer.L), "repetition": round(float(clip.repetition), 4)},
+                  "crop_frames": int(trainer.L), "repetition": round(float(clip.repetition), 4),
+                  "run": trainer.run_id},
         sampling={"steps": 50, "eta": 0.0, "smoothing": DEFAULT_SMOOTHING}, clip={"bvh": "clip.bvh", "features": "clip.f32"})
     if calibrate:
         from .calibrate import calibrate_manifest
         from .sample import OnnxNet
 
         calibrate_manifest(manifest, OnnxNet(onnx_bytes), clip.motion)
-    atomic_write_bytes(out / "model.onnx", onnx_bytes)
-    atomic_write_bytes(out / "clip.f32", np.ascontiguousarray(clip.z, dtype="<f4").tobytes())
-    save_bvh(clip.motion, out / "clip.bvh")
-    atomic_write_json(out / "manifest.json", manifest)
+    staging = staging_dir(out)
+    staging.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(staging / "model.onnx", onnx_bytes)
+    atomic_write_bytes(staging / "clip.f32", np.ascontiguousarray(clip.z, dtype="<f4").tobytes())
+    save_bvh(clip.motion, staging / "clip.bvh")
+    atomic_write_json(staging / "manifest.json", manifest)
+    carry_over(out, staging, skip=set(MODEL_FILES))  # a checkpoint.pt of the run in staging stays the run's
+    swap_in(staging, out)
     register_model(out, manifest)
     return manifest
 
@@ -442,22 +470,118 @@ def next_steps(out: Path, manifest: dict) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:
+AUTO_VALUES = {"kernel": 0, "rf_fraction": 0.0, "drop_path": -1.0}  # flags whose value means "choose for the clip"
+
+
+@contextlib.contextmanager
+def signals_as_interrupt():
+    """SIGTERM (timeout, a job scheduler, kill) and SIGHUP (a closed terminal) raise
+    KeyboardInterrupt as Ctrl-C does, so they too end with a checkpoint, an export and status 130."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+def claim_out(out: Path):
+    """Check, before any work, that `out` can be written and take its lock (a FolderLock beside
+    it); UserError naming the problem, or the process that trains into it already."""
+    from ..io_utils import FolderLock
+
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: is a file, expected a model folder")
+    lock = FolderLock(out.parent / f".{out.name}.lock")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        owner = lock.acquire()
+        if owner is None and out.is_dir() and not os.access(out, os.W_OK | os.X_OK):
+            lock.release()
+            raise PermissionError(13, "Permission denied")
+    except OSError as e:
+        raise UserError(f"{out}: cannot write this model folder ({e.strerror or e})") from None
+    if owner is not None:
+        raise UserError(f"{out}: another training is writing into this folder ({owner}); wait for it or stop it")
+    try:
+        staging_dir(out).mkdir(exist_ok=True)
+    except OSError as e:
+        lock.release()
+        raise UserError(f"{staging_dir(out)}: cannot write beside the model folder ({e.strerror or e})") from None
+    return lock
+
+
+def load_checkpoint(path: Path) -> dict:
     import torch
 
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:  # a truncated or foreign file: pickle, zip and torch errors alike
+        raise UserError(f"{path}: not a readable checkpoint ({type(e).__name__}: {str(e).splitlines()[0][:120]})") from None
+    if not isinstance(state, dict) or "config" not in state or "ema" not in state:
+        raise UserError(f"{path}: not a checkpoint of this trainer")
+    return state
+
+
+def resumed_config(args: argparse.Namespace, state: dict, path: Path) -> TrainConfig:
+    """The checkpoint's config with RESUME_OVERRIDES from the flags; UserError when another flag
+    asks for a value the checkpoint was not trained with."""
+    saved = TrainConfig.from_json(state["config"])
+    for f in dataclasses.fields(TrainConfig):
+        v = getattr(args, f.name, None)
+        if v is None or f.name in RESUME_OVERRIDES or AUTO_VALUES.get(f.name) == v or v == getattr(saved, f.name):
+            continue
+        flag = "--" + f.name.replace("_", "-")
+        raise UserError(f"{path}: this checkpoint was trained with {flag} {getattr(saved, f.name)}, not {v} "
+                        f"(drop the flag to resume, or train again without --resume)")
+    over = {k: getattr(args, k) for k in RESUME_OVERRIDES if getattr(args, k, None) is not None}
+    return dataclasses.replace(saved, **over)
+
+
+def resume_into(trainer: Trainer, state: dict, path: Path) -> None:
+    """Load the checkpoint's weights; UserError when it belongs to another clip or network."""
+    clip = trainer.clip
+    if state.get("clip", clip.fingerprint()) != clip.fingerprint():
+        raise UserError(f"{path}: this checkpoint was trained on another clip ({state.get('clip_name')}, "
+                        f"{state['clip'].split(':')[0]} channels x frames), not {os.path.basename(clip.source)} "
+                        f"({clip.fingerprint().split(':')[0]}); train without --resume or resume with its clip")
+    try:
+        trainer.load_state_dict(state)
+    except (RuntimeError, KeyError, ValueError) as e:
+        raise UserError(f"{path}: this checkpoint does not fit the network for this clip "
+                        f"({str(e).splitlines()[0][:120]}); train without --resume") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    lock = claim_out(out)
+    staging = staging_dir(out)
+    try:
+        with signals_as_interrupt():
+            return _train(args, out, staging)
+    finally:
+        with contextlib.suppress(OSError):
+            staging.rmdir()  # only when empty: nothing was trained
+        lock.release()
+
+
+def _train(args: argparse.Namespace, out: Path, staging: Path) -> int:
     from .model import count_parameters, receptive_field
 
-    out = Path(args.out)
-    ckpt_path = out / CHECKPOINT
+    ckpt_path = staging / CHECKPOINT  # a run's checkpoints stay beside its model until the two replace `out`
     cfg = config_from_args(args)
     state = None
     if args.resume:
-        if not ckpt_path.is_file():
-            raise UserError(f"{ckpt_path}: --resume needs a checkpoint, there is none")
-        state = torch.load(ckpt_path, map_location="cpu", weights_only=False)
-        saved = TrainConfig.from_json(state["config"])
-        over = {k: getattr(args, k) for k in RESUME_OVERRIDES if getattr(args, k, None) is not None}
-        cfg = dataclasses.replace(saved, **over)
+        src = ckpt_path if ckpt_path.is_file() else out / CHECKPOINT  # an unfinished run's first
+        if not src.is_file():
+            raise UserError(f"{out / CHECKPOINT}: --resume needs a checkpoint, there is none")
+        state = load_checkpoint(src)
+        cfg = resumed_config(args, state, src)
+    elif ckpt_path.is_file():
+        print(f"starting afresh: the checkpoint of an unfinished run in {staging} is replaced (--resume continues it)")
     cfg.validate()
     auto_drop = cfg.drop_path < 0
     device = pick_device(cfg.device)
@@ -465,7 +589,7 @@ def run(args: argparse.Namespace) -> int:
     trainer = Trainer(cfg, clip, device)
     cfg = trainer.cfg
     if state is not None:
-        trainer.load_state_dict(state)
+        resume_into(trainer, state, src)
     C, F = clip.z.shape
     drop = f"drop path {cfg.drop_path:g}"
     if auto_drop:
@@ -473,13 +597,14 @@ def run(args: argparse.Namespace) -> int:
     print(f"clip {os.path.basename(args.input)}: {F} frames at {clip.motion.fps:.4g} fps, {C} feature channels; "
           f"network {count_parameters(trainer.net):,} parameters, receptive field {receptive_field(cfg)} frames "
           f"({receptive_field(cfg) / F:.2f} of the clip, which repeats itself {clip.repetition:.2f}), crops of {trainer.L} frames, "
-          f"{drop}, device {device}")
+          f"{drop}, device {device}", flush=True)
     interrupted = False
     try:
         trainer.fit(ckpt_path, progress=not args.quiet)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as e:
         interrupted = True
-        print(f"\ninterrupted at step {trainer.step_count}: saving a checkpoint and exporting what it has")
+        why = f" ({e.args[0]})" if e.args else ""
+        print(f"\ninterrupted{why} at step {trainer.step_count}: saving a checkpoint and exporting what it has", flush=True)
     trainer.save_checkpoint(ckpt_path)
     manifest = write_model_dir(out, trainer)  # calibrated: the record is there
     from .calibrate import describe

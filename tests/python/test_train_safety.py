@@ -1,0 +1,153 @@
+"""The train command's model folder survives kills, signals, a second training and a foreign
+checkpoint: the kill cases run the real command in a subprocess and send it a real signal."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from trainer.__main__ import main
+from trainer.io_utils import FolderLock
+from trainer.motion.bvh import save_bvh
+from trainer.contract.vectors import small_motion
+
+REPO = Path(__file__).resolve().parents[2]
+TINY = ["--width", "16", "--depth", "2", "--kernel", "3", "--time-dim", "16", "--batch", "8", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory) -> tuple[Path, Path]:
+    d = tmp_path_factory.mktemp("clips")
+    a, b = d / "walker.bvh", d / "longer.bvh"
+    save_bvh(small_motion(60), a)
+    save_bvh(small_motion(80), b)
+    return a, b
+
+
+def _refused(args, capsys) -> str:
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err
+    return err
+
+
+def _consistent(out: Path) -> dict:
+    """The folder holds one run's whole model: its manifest, features and checkpoint agree."""
+    m = json.loads((out / "manifest.json").read_text())
+    C, F = m["features"]["num_channels"], m["training"]["clip_frames"]
+    assert (out / "clip.f32").stat().st_size == 4 * C * F
+    import onnx
+    dims = onnx.load(str(out / "model.onnx")).graph.input[0].type.tensor_type.shape.dim
+    assert dims[1].dim_value == C
+    state = torch.load(out / "checkpoint.pt", weights_only=False)
+    assert state["run"] == m["training"]["run"] and state["step"] == m["training"]["steps"]
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no temporary file left
+    return m
+
+
+def _start(clip: Path, out: Path, *extra: str) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    return subprocess.Popen([sys.executable, "-m", "trainer", "train", str(clip), "--out", str(out), "--minutes", "5",
+                             *TINY, *extra], cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def _wait_for(proc: subprocess.Popen, text: str) -> None:
+    for line in proc.stdout:
+        if text in line:
+            return
+    raise AssertionError(f"the training ended before printing {text!r}: {proc.stderr.read()}")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_checkpoint_and_export_like_ctrl_c(clips, tmp_path, sig):
+    out = tmp_path / "m"
+    proc = _start(clips[0], out)
+    try:
+        _wait_for(proc, "network")
+        time.sleep(1.5)
+        proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    assert f"interrupted ({sig.name})" in stdout and "Traceback" not in stderr
+    m = _consistent(out)
+    assert m["training"]["steps"] > 0 and not (tmp_path / ".m.training").exists()
+    assert not (tmp_path / ".m.lock").exists()
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.8])
+def test_a_kill_during_export_leaves_the_old_model_or_the_new_one_whole(clips, tmp_path, delay):
+    out = tmp_path / "m"
+    assert main(["train", str(clips[1]), "--out", str(out), "--max-steps", "3", *TINY]) == 0
+    (out / "notes.txt").write_text("mine")
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    proc = _start(clips[0], out)
+    try:
+        _wait_for(proc, "network")
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        _wait_for(proc, "interrupted")  # now it writes the checkpoint and exports
+        time.sleep(delay)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        proc.kill()
+    m = _consistent(out)
+    assert (out / "notes.txt").read_text() == "mine"
+    if m["training"]["clip_frames"] == 80:  # killed before the swap: the old model, byte for byte
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+        staged = tmp_path / ".m.training" / "checkpoint.pt"  # the new run's checkpoint waits beside it
+        assert not staged.exists() or torch.load(staged, weights_only=False)["clip_name"] == "walker.bvh"
+
+
+def test_a_second_training_into_the_same_folder_is_refused_naming_the_first(clips, tmp_path, capsys):
+    out = tmp_path / "m"
+    lock = FolderLock(tmp_path / ".m.lock")
+    assert lock.acquire() is None
+    try:
+        err = _refused(["train", str(clips[0]), "--out", str(out), "--max-steps", "2", *TINY], capsys)
+    finally:
+        lock.release()
+    assert f"pid {os.getpid()}" in err and "another training" in err and not out.exists()
+
+
+def test_an_unwritable_out_is_refused_before_training(clips, tmp_path, capsys):
+    file = tmp_path / "a_file"
+    file.write_text("x")
+    for bad in (file, Path("/proc/herd-test/m")):
+        t0 = time.monotonic()
+        err = _refused(["train", str(clips[0]), "--out", str(bad), "--minutes", "5", *TINY], capsys)
+        assert time.monotonic() - t0 < 20 and str(bad) in err
+    assert file.read_text() == "x"
+
+
+def test_retraining_keeps_the_folders_other_files_and_replaces_its_checkpoint(clips, tmp_path):
+    out = tmp_path / "m"
+    assert main(["train", str(clips[1]), "--out", str(out), "--max-steps", "3", *TINY]) == 0
+    (out / "source.bvh").write_bytes(clips[1].read_bytes())
+    assert main(["train", str(clips[0]), "--out", str(out), "--max-steps", "2", *TINY]) == 0
+    m = _consistent(out)
+    assert m["training"]["clip_frames"] == 60 and (out / "source.bvh").read_bytes() == clips[1].read_bytes()
+
+
+def test_resume_refuses_another_clips_or_configs_checkpoint_in_one_line(clips, tmp_path, capsys):
+    out = tmp_path / "m"
+    assert main(["train", str(clips[0]), "--out", str(out), "--max-steps", "2", *TINY]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    err = _refused(["train", str(clips[1]), "--out", str(out), "--resume", "--max-steps", "4", "--quiet"], capsys)
+    assert "another clip (walker.bvh" in err
+    err = _refused(["train", str(clips[0]), "--out", str(out), "--resume", "--width", "32", "--quiet"], capsys)
+    assert "--width 16, not 32" in err
+    (out / "checkpoint.pt").write_bytes(b"garbage")
+    err = _refused(["train", str(clips[0]), "--out", str(out), "--resume", "--quiet"], capsys)
+    assert "not a readable checkpoint" in err
+    before["checkpoint.pt"] = b"garbage"
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
