@@ -151,3 +151,44 @@ def test_resume_refuses_another_clips_or_configs_checkpoint_in_one_line(clips, t
     before["checkpoint.pt"] = b"garbage"
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_minutes_bounds_the_whole_run_and_calibration_yields_when_no_time_is_left(clips, tmp_path, capsys):
+    t0 = time.monotonic()
+    assert main(["train", str(clips[0]), "--out", str(tmp_path / "a"), "--minutes", "0.15", *TINY]) == 0
+    took = time.monotonic() - t0
+    out = capsys.readouterr().out
+    assert "budget 0.15 min for the whole run: loading took" in out and took < 0.15 * 60 + 3
+    assert main(["train", str(clips[0]), "--out", str(tmp_path / "b"), "--minutes", "0.0001", *TINY]) == 0
+    out = capsys.readouterr().out
+    assert "not calibrated: --minutes left 0 s" in out
+    m = json.loads((tmp_path / "b" / "manifest.json").read_text())
+    from trainer.learn.smoothing import DEFAULT_SMOOTHING
+    assert m["sampling"]["smoothing"] == DEFAULT_SMOOTHING and "smoothing_calibration" not in m["training"]
+
+
+def _star_bvh(joints: int, frames: int, frame_time: float = 1 / 30) -> str:
+    """A root with joints - 1 children, every channel a sine: a skeleton of any size."""
+    lines = ["HIERARCHY", "ROOT Hips", "{", "OFFSET 0 0 0",
+             "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for j in range(1, joints):
+        lines += [f"JOINT j{j}", "{", f"OFFSET {np.cos(j):.3f} 1 0", "CHANNELS 3 Zrotation Xrotation Yrotation", "}"]
+    t = np.arange(frames)[:, None] / 30
+    data = 20 * np.sin(t * (1 + np.arange(3 * joints + 3) % 7))
+    lines += ["}", "MOTION", f"Frames: {frames}", f"Frame Time: {frame_time!r}"]
+    return "\n".join(lines + [" ".join(f"{v:.2f}" for v in row) for row in data]) + "\n"
+
+
+@pytest.mark.parametrize("joints,frames,frame_time,expected", [
+    (3, 40, 1000000.0, "Frame Time is 1e+06 s; at most 10 s per frame"),
+    (1001, 10, 1 / 30, "the skeleton has 1001 joints; at most 1000"),
+    (3, 2001, 1 / 30, "the clip is 2001 frames at 30 fps; at most 2000"),
+    (3, 8200, 1 / 120, "the clip is 2051 frames at 30 fps; at most 2000"),  # counted after resampling
+])
+def test_clips_beyond_the_caps_are_refused_in_one_line_before_any_work(tmp_path, capsys, joints, frames,
+                                                                        frame_time, expected):
+    clip = tmp_path / "big.bvh"
+    clip.write_text(_star_bvh(joints, frames, frame_time))
+    err = _refused(["train", str(clip), "--out", str(tmp_path / "m"), *TINY], capsys)
+    assert expected in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.bvh"]

@@ -87,7 +87,8 @@ class TrainConfig:
     contact_loss: float = _training(0.0, "weight of foot sliding while the contact channel says on the ground "
                                          "(needs --contacts; 0 = off)")
     # --- run ---
-    minutes: float = _run(10.0, "wall-clock budget of the training loop, in total across --resume")
+    minutes: float = _run(10.0, "wall-clock budget of the whole run (loading, training, calibration, export); "
+                                "the training in total across --resume")
     max_steps: int = _run(0, "stop after this many steps (0 = only the time budget)")
     seed: int = _run(0, "seeds crops, noise, timesteps and initial weights")
     device: str = _run("auto", "auto (CUDA when available), cpu or cuda")

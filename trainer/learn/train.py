@@ -38,7 +38,14 @@ from ..motion.motion import Motion
 from .smoothing import DEFAULT_SMOOTHING
 
 CHECKPOINT = "checkpoint.pt"
+CALIBRATION_STEPS = 50  # the DDIM steps trainer.learn.calibrate samples with
 MODEL_FILES = ("model.onnx", "manifest.json", "clip.bvh", "clip.f32")  # written together by write_model_dir
+# What one run trains on at most (docs/reliability.md, measured): a step of the default network costs
+# about 1 s on a CPU core at either cap, so 10 minutes still make some 600 steps; beyond them a run
+# is hours, not minutes, and the clip is refused in one line before any work.
+MAX_CLIP_FRAMES = 2000  # at the training frame rate (after resampling down to --fps)
+MAX_JOINTS = 1000
+MAX_FRAME_TIME = 10.0  # seconds per frame (0.1 fps): the manifest schema's maximum of frame_time
 
 
 # --------------------------------------------------------------------------- data
@@ -87,6 +94,7 @@ def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Cli
         raise UserError(f"{path}: no such file")
     motion = read_bvh(path)
     source_ft = motion.frame_time
+    check_size(path, motion, cfg.fps)
     if motion.fps > cfg.fps * 1.01:  # 30.0003 fps (Frame Time 0.033333) is 30
         from ..motion.resample import resample
 
@@ -105,6 +113,22 @@ def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Cli
     mean, std = normalization(x, spec, cfg.std_floor)
     z = ((x - mean[:, None]) / std[:, None]).astype(np.float32)
     return Clip(path, motion, source_ft, spec, x, z, mean, std, start, rep)
+
+
+def check_size(path: str, motion: Motion, fps: float) -> None:
+    """UserError, before any resampling or encoding, for a clip beyond MAX_FRAME_TIME, MAX_JOINTS or
+    (at the training frame rate) MAX_CLIP_FRAMES."""
+    ft, J = motion.frame_time, motion.skeleton.num_joints
+    if ft > MAX_FRAME_TIME:
+        raise UserError(f"{path}: Frame Time is {ft:g} s; at most {MAX_FRAME_TIME:g} s per frame "
+                        f"({1 / MAX_FRAME_TIME:g} fps) is an animation to train on")
+    if J > MAX_JOINTS:
+        raise UserError(f"{path}: the skeleton has {J} joints; at most {MAX_JOINTS} are trained on "
+                        f"(docs/reliability.md)")
+    frames = motion.num_frames if motion.fps <= fps * 1.01 else round((motion.num_frames - 1) * ft * fps) + 1
+    if frames > MAX_CLIP_FRAMES:
+        raise UserError(f"{path}: the clip is {frames} frames at {min(fps, motion.fps):.4g} fps; at most "
+                        f"{MAX_CLIP_FRAMES} are trained on (docs/reliability.md): cut the clip or lower --fps")
 
 
 def crop_length(cfg: TrainConfig, clip_frames: int) -> int:
@@ -280,6 +304,7 @@ class Trainer:
         self.losses = Losses(cfg, clip, device)
         self.step_count, self.elapsed, self.last_loss = 0, 0.0, float("nan")
         self.run_id = secrets.token_hex(8)  # the checkpoint and the manifest of one run both carry it
+        self.budget_s: float | None = None  # seconds of training in all; None: cfg.minutes (run() sets the rest of the run's)
 
     def lr_at(self, progress: float) -> float:
         """Linear warm-up over cfg.warmup_steps, then cosine from lr to lr * lr_final as progress
@@ -351,15 +376,34 @@ class Trainer:
         torch.save(self.state_dict(), buf)
         atomic_write_bytes(path, buf.getvalue())
 
+    def budget(self) -> float:
+        """Seconds of training in all (across --resume): budget_s, or cfg.minutes."""
+        return self.cfg.minutes * 60 if self.budget_s is None else self.budget_s
+
     def progress(self) -> float:
         c = self.cfg
         if c.max_steps:
             return self.step_count / c.max_steps
-        return self.elapsed / max(1e-9, c.minutes * 60)
+        return self.elapsed / max(1e-9, self.budget())
 
     def done(self) -> bool:
         c = self.cfg
-        return (c.max_steps and self.step_count >= c.max_steps) or self.elapsed >= c.minutes * 60
+        return (c.max_steps and self.step_count >= c.max_steps) or self.elapsed >= self.budget()
+
+    def calibration_seconds(self) -> float:
+        """About how long calibrating this model's smoothing takes: the network once on the
+        calibration's batch at the clip's length, timed, times its sampler steps."""
+        import torch
+
+        from .calibrate import SAMPLES
+
+        C, F = self.clip.z.shape
+        x = torch.zeros(SAMPLES, C, F, device=self.device)
+        t = torch.zeros(SAMPLES, device=self.device)
+        t0 = time.monotonic()
+        with torch.no_grad():
+            self.ema.eval()(x, t)
+        return CALIBRATION_STEPS * (time.monotonic() - t0)
 
     def fit(self, checkpoint: Path | None = None, progress: bool = True) -> None:
         """Train until cfg.max_steps or the time budget; checkpoint every cfg.checkpoint_minutes."""
@@ -367,7 +411,7 @@ class Trainer:
 
         c = self.cfg
         by_steps = bool(c.max_steps)
-        total = c.max_steps if by_steps else int(round(c.minutes * 60))
+        total = c.max_steps if by_steps else int(round(self.budget()))
         bar = Progress(total, initial=self.step_count if by_steps else int(self.elapsed),
                        unit="step" if by_steps else "s", enabled=progress)
         t_last, last_ckpt, s0, e0 = time.monotonic(), self.elapsed, self.step_count, self.elapsed
@@ -556,19 +600,32 @@ def resume_into(trainer: Trainer, state: dict, path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    started = time.monotonic()  # --minutes bounds the whole run from here: loading, training and export
     out = Path(args.out)
     lock = claim_out(out)
     staging = staging_dir(out)
     try:
         with signals_as_interrupt():
-            return _train(args, out, staging)
+            return _train(args, out, staging, started)
     finally:
         with contextlib.suppress(OSError):
             staging.rmdir()  # only when empty: nothing was trained
         lock.release()
 
 
-def _train(args: argparse.Namespace, out: Path, staging: Path) -> int:
+def share_budget(trainer: Trainer, started: float) -> tuple[float, str]:
+    """Set the trainer's budget to what --minutes leaves once the time spent so far (loading) and
+    the calibration's estimate are taken off; (that estimate, one line saying so)."""
+    calib = trainer.calibration_seconds()
+    spent = time.monotonic() - started
+    total = trainer.cfg.minutes * 60
+    train = max(0.0, total - trainer.elapsed - spent - calib)
+    trainer.budget_s = trainer.elapsed + train
+    return calib, (f"budget {total / 60:g} min for the whole run: loading took {spent:.0f} s, about {calib:.0f} s are "
+                   f"kept for calibrating the export, {train / 60:.1f} min are left for training")
+
+
+def _train(args: argparse.Namespace, out: Path, staging: Path, started: float) -> int:
     from .model import count_parameters, receptive_field
 
     ckpt_path = staging / CHECKPOINT  # a run's checkpoints stay beside its model until the two replace `out`
@@ -590,6 +647,7 @@ def _train(args: argparse.Namespace, out: Path, staging: Path) -> int:
     cfg = trainer.cfg
     if state is not None:
         resume_into(trainer, state, src)
+    elapsed_before = trainer.elapsed
     C, F = clip.z.shape
     drop = f"drop path {cfg.drop_path:g}"
     if auto_drop:
@@ -598,6 +656,8 @@ def _train(args: argparse.Namespace, out: Path, staging: Path) -> int:
           f"network {count_parameters(trainer.net):,} parameters, receptive field {receptive_field(cfg)} frames "
           f"({receptive_field(cfg) / F:.2f} of the clip, which repeats itself {clip.repetition:.2f}), crops of {trainer.L} frames, "
           f"{drop}, device {device}", flush=True)
+    calib, line = share_budget(trainer, started)
+    print(line, flush=True)
     interrupted = False
     try:
         trainer.fit(ckpt_path, progress=not args.quiet)
@@ -606,10 +666,16 @@ def _train(args: argparse.Namespace, out: Path, staging: Path) -> int:
         why = f" ({e.args[0]})" if e.args else ""
         print(f"\ninterrupted{why} at step {trainer.step_count}: saving a checkpoint and exporting what it has", flush=True)
     trainer.save_checkpoint(ckpt_path)
-    manifest = write_model_dir(out, trainer)  # calibrated: the record is there
+    left = cfg.minutes * 60 - elapsed_before - (time.monotonic() - started)
+    calibrate = left >= calib
+    manifest = write_model_dir(out, trainer, calibrate)
     from .calibrate import describe
 
-    print(describe(manifest["training"]["smoothing_calibration"]))
+    if calibrate:
+        print(describe(manifest["training"]["smoothing_calibration"]))
+    else:
+        print(f"output smoothing: the default sigma {DEFAULT_SMOOTHING:g}, not calibrated: --minutes left "
+              f"{max(0.0, left):.0f} s of the {calib:.0f} s it takes (python -m trainer calibrate {out} does it later)")
     print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
           f"({trainer.elapsed / 60:.1f} min), final loss {trainer.last_loss:.4f}")
     print(next_steps(out, manifest))
