@@ -28,8 +28,8 @@ def linear_betas(T: int) -> np.ndarray:
 
 def respaced_timesteps(T: int, K: int) -> list[int]:
     """The K steps DDIM visits (from the last entry to the first): round(k (T-1) / (K-1))."""
-    if K < 1:
-        raise ValueError(f"steps must be >= 1, got {K}")
+    if not 1 <= K <= T:  # more than T would visit steps twice; the web refuses them too
+        raise ValueError(f"steps: is {K}, expected a whole number from 1 to T = {T}")
     if K == 1:
         return [T - 1]
     # Python's round() is half-to-even; the spec means half away from zero (Math.round for >= 0).

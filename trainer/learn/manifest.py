@@ -14,11 +14,15 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UserError
-from ..motion.features import FeatureSpec
+from ..motion.features import REPRESENTATION_SIZE, FeatureSpec
 from ..motion.motion import Skeleton
 
 ROOT = Path(__file__).resolve().parents[2]  # the repository
 SCHEMA_PATH = ROOT / "shared" / "manifest.schema.json"
+LIMITS = json.loads((ROOT / "shared" / "limits.json").read_text())
+MAX_VALUES = int(LIMITS["max_values"])  # batch x frames x channels of one generation, as the web caps it
+SLICE_SIZES = {"root_height": 1, "root_velocity": 2, "yaw_rate": 1, "position": 3, "contact": 1}  # rotations: the representation's
+ROOT_KINDS = ("root_height", "root_velocity", "yaw_rate", "root_rotation")
 MODELS_DIR = ROOT / "web" / "public" / "models"
 
 
@@ -84,6 +88,17 @@ def manifest_problems(m: dict) -> list[str]:
         off = s["offset"] + s["size"]
         if s["joint"] is not None and s["joint"] >= J:
             problems.append(f"features/slices/{i} ({s['name']}): joint is {s['joint']}, the skeleton has {J} joints")
+        elif s["kind"] not in ROOT_KINDS and not (s["joint"] or 0) >= 1:
+            problems.append(f"features/slices/{i} ({s['name']}): joint is {s['joint']}, a {s['kind']} slice "
+                            f"needs a joint from 1 to {J - 1}")
+        size = SLICE_SIZES.get(s["kind"], REPRESENTATION_SIZE[ft["representation"]])
+        if s["size"] != size:
+            problems.append(f"features/slices/{i} ({s['name']}): size is {s['size']}, a {s['kind']} slice of "
+                            f"representation {ft['representation']} has {size}")
+    for i, (j, a, _v) in enumerate(ft["static_positions"]):
+        if not (float(j).is_integer() and 1 <= j < J and a in (0, 1, 2)):
+            problems.append(f"features/static_positions/{i}: is joint {j}, axis {a}; expected a joint from 1 to "
+                            f"{J - 1} and an axis 0, 1 or 2")
     if off != C:
         problems.append(f"features/num_channels: is {C}, the slices add up to {off}")
     for key in ("mean", "std"):
@@ -94,11 +109,49 @@ def manifest_problems(m: dict) -> list[str]:
         shape = io["shape"]
         if len(shape) != 3 or shape[1] != C:
             problems.append(f"model/{io['name']}: shape is {shape}, expected [\"B\", {C}, \"T\"] for {C} feature channels")
+    for key in ("mean", "std"):
+        bad = [k for k, v in enumerate(m["normalization"][key]) if not np.isfinite(v) or (key == "std" and v <= 0)]
+        if bad:
+            problems.append(f"normalization/{key}/{bad[0]}: is {m['normalization'][key][bad[0]]}, expected a finite "
+                            f"number{' > 0' if key == 'std' else ''} ({len(bad)} such values)")
     needed = ["root_height", "root_velocity", "root_rotation"] + (["yaw_rate"] if ft["root_encoding"] == "heading" else [])
     for kind in needed:
         if not any(s["kind"] == kind for s in ft["slices"]):
             problems.append(f"features/slices: has no {kind} slice, which root_encoding \"{ft['root_encoding']}\" needs to decode")
     return problems
+
+
+def model_io_problems(m: dict, input_names: list[str], output_names: list[str],
+                      input_shapes: list[list] | None = None) -> list[str]:
+    """Mismatches between the ONNX model's own inputs and outputs and the manifest's, as sentences
+    (empty when they agree): web/src/core/manifest.ts checkModelIO, word for word. input_shapes: per
+    model input its dims, numbers or symbolic names (onnxruntime gives None or a name for a free one)."""
+    out = []
+    want, want_out = [t["name"] for t in m["model"]["inputs"]], [t["name"] for t in m["model"]["outputs"]]
+    show = lambda a: ", ".join(a) if a else "(none)"  # noqa: E731
+    if want != list(input_names):
+        out.append(f"the manifest names the model inputs {show(want)}, the model's are {show(input_names)}")
+    if want_out != list(output_names):
+        out.append(f"the manifest names the model outputs {show(want_out)}, the model's are {show(output_names)}")
+    if input_shapes is None:
+        return out
+    C = m["features"]["num_channels"]
+    is_num = lambda d: isinstance(d, int) and not isinstance(d, bool)  # noqa: E731
+    for n, t in enumerate(m["model"]["inputs"]):
+        if t["name"] not in input_names or input_shapes[list(input_names).index(t["name"])] is None:
+            continue
+        shape = input_shapes[list(input_names).index(t["name"])]
+        if len(shape) != len(t["shape"]):
+            out.append(f"the manifest says input {t['name']} has {len(t['shape'])} dimensions "
+                       f"{json.dumps(t['shape'], separators=(',', ':'))}, the model's has {len(shape)} "
+                       f"{json.dumps(shape, separators=(',', ':'))}")
+            continue
+        if n == 0 and is_num(shape[1]) and shape[1] != C:
+            out.append(f"the manifest says {C} feature channels, the model's input {t['name']} has {shape[1]}")
+        for k, d in enumerate(t["shape"]):
+            if not (n == 0 and k == 1) and is_num(d) and is_num(shape[k]) and d != shape[k]:
+                out.append(f"the manifest says dimension {k} of input {t['name']} is {d}, the model's is {shape[k]}")
+    return out
 
 
 def validate_manifest(m: dict, source: str = "manifest.json") -> None:

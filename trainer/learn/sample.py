@@ -105,7 +105,9 @@ def run(args: argparse.Namespace) -> int:
 
     if args.n < 1 or args.steps < 1:
         raise UserError("--n and --steps must be at least 1")
-    manifest, _ = load_model_dir(args.model_dir)
+    from .sample_checks import check_request
+
+    manifest = check_request(args)  # every option, the model and --out, before any work
     frames = None
     if args.seconds is not None:
         frames = max(1, int(round(args.seconds / manifest["frame_time"])))
