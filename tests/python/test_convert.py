@@ -74,3 +74,16 @@ def test_help():
     assert r.returncode == 0
     for flag in ("IN.bvh", "OUT.bvh", "--fps", "--up", "--representation", "--root-encoding"):
         assert flag in r.stdout
+
+
+def test_an_output_that_is_the_input_is_refused_and_the_input_kept(tmp_path):
+    from trainer.contract.vectors import small_motion
+    from trainer.motion.bvh import save_bvh
+
+    clip = tmp_path / "clip.bvh"
+    save_bvh(small_motion(20), clip)
+    before = clip.read_bytes()
+    (tmp_path / "link.bvh").symlink_to(clip)
+    for same in (clip, tmp_path / "." / "clip.bvh", tmp_path / "link.bvh"):
+        assert "is the input file" in one_error_line(convert(clip, same))
+    assert clip.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["clip.bvh", "link.bvh"]

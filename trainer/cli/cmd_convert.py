@@ -3,7 +3,8 @@
 Runs exactly parse -> (resample to --fps) -> make_spec -> encode -> decode -> write (atomic), so
 the output shows what the model's feature space keeps of a clip. Prints one line: frames, fps and
 the round trip's largest FK error (every joint and End Site, as a fraction of the rest size).
-A bad input exits with status 1 and one line naming the problem; no output file is written.
+A bad input, or an output that is the input itself (a link or another spelling of it included),
+exits with status 1 and one line naming the problem; no output file is written.
 """
 from __future__ import annotations
 
@@ -37,6 +38,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{args.input}: no such file")
     if os.path.isdir(args.output):
         raise UserError(f"{args.output}: is a folder, expected an output file name")
+    if os.path.exists(args.output) and os.path.samefile(args.input, args.output):
+        raise UserError(f"{args.output}: is the input file; convert writes the round trip to another file "
+                        f"and never replaces its input")
     motion = read_bvh(args.input)
     if args.fps is not None:
         from ..motion.resample import resample
