@@ -64,3 +64,35 @@ def test_register_model_only_under_the_site(tmp_path, manifest, monkeypatch):
     index = json.loads(idx.read_text())
     assert sorted(e["path"] for e in index["models"]) == ["a", "b"]
     assert index["default"] == "a"
+
+
+HOSTILE = json.loads((Path(__file__).resolve().parents[1] / "hostile-manifests.json").read_text())["cases"]
+
+
+def apply_edits(m: dict, edits: list) -> dict:
+    """tests/hostile-manifests.json's edits: the value set at each path ("-" appends)."""
+    for path, value in edits:
+        *keys, last = path.split("/")
+        node = m
+        for k in keys:
+            node = node[int(k)] if isinstance(node, list) else node[k]
+        if last == "-":
+            node.append(value)
+        elif isinstance(node, list):
+            node[int(last)] = value
+        else:
+            node[last] = value
+    return m
+
+
+@pytest.mark.parametrize("case", HOSTILE, ids=[c["name"] for c in HOSTILE])
+def test_hostile_manifests_are_refused_naming_the_field(manifest, case):
+    problems = mf.manifest_problems(apply_edits(copy.deepcopy(manifest), case["edits"]))
+    assert any(p.startswith(case["field"]) for p in problems), problems
+
+
+def test_the_trainers_caps_are_the_schemas():
+    from trainer.learn import train
+
+    assert (train.MAX_CLIP_FRAMES, train.MAX_JOINTS, train.MAX_FRAME_TIME, train.MAX_RECEPTIVE_FIELD) == (2000, 1000, 10, 4096)
+    assert mf.schema_limit("diffusion", "timesteps", "maximum") == 10000 and mf.MAX_VALUES == 8_000_000

@@ -1,6 +1,8 @@
 import { describe, expect, it } from 'vitest';
-import { checkModelIO, ManifestError, parseManifest, type Manifest } from '../../web/src/core';
-import { goldenSuite } from './util';
+import { readFileSync } from 'node:fs';
+import { resolve } from 'node:path';
+import { MAX_VALUES, checkModelIO, ManifestError, manifestProblems, parseManifest, sizeProblem, type Manifest } from '../../web/src/core';
+import { ROOT, goldenSuite } from './util';
 
 /** A small valid manifest: a root and one joint, 6D heading features, C = 16. */
 function baseManifest(): any {
@@ -130,5 +132,45 @@ describe('manifest: checkModelIO', () => {
 goldenSuite('tiny/manifest.json', (doc) => {
   it('the trainer-written manifest passes every check', () => {
     expect(() => parseManifest(doc, 'shared/vectors/tiny/manifest.json')).not.toThrow();
+  });
+});
+
+/** tests/hostile-manifests.json: the edits tests/python/test_manifest.py applies too. */
+const HOSTILE: { name: string; edits: [string, unknown][]; field: string }[] =
+  JSON.parse(readFileSync(resolve(ROOT, 'tests', 'hostile-manifests.json'), 'utf8')).cases;
+
+function applyEdits(m: any, edits: [string, unknown][]): any {
+  for (const [path, value] of edits) {
+    const keys = path.split('/');
+    const last = keys.pop()!;
+    let node = m;
+    for (const k of keys) node = node[k];
+    if (last === '-') node.push(value);
+    else node[last] = value;
+  }
+  return m;
+}
+
+goldenSuite('tiny/manifest.json', (doc) => {
+  describe('hostile manifests are refused naming the field, as in Python', () => {
+    for (const c of HOSTILE) {
+      it(c.name, () => {
+        const problems = manifestProblems(applyEdits(structuredClone(doc), c.edits));
+        expect(problems.some((p) => p.startsWith(c.field)), problems.join('\n')).toBe(true);
+      });
+    }
+  });
+});
+
+describe('manifest: the size cap', () => {
+  it('is shared/limits.json, the trainer\'s too', () => {
+    const limits = JSON.parse(readFileSync(resolve(ROOT, 'shared', 'limits.json'), 'utf8'));
+    expect(MAX_VALUES).toBe(limits.max_values);
+    expect(MAX_VALUES).toBe(8e6);
+  });
+  it('sizeProblem names the call and its sizes past the cap, null within it', () => {
+    expect(sizeProblem('a generation', 10, 1000, 800)).toBeNull();
+    expect(sizeProblem('a generation', 10, 1000 + 2 * 2048, 800))
+      .toBe('a generation: 10 x 5096 frames x 800 channels = 40.8 million values, more than the 8 million the app works with');
   });
 });

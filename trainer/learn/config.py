@@ -135,7 +135,9 @@ class TrainConfig:
     def validate(self) -> None:
         """UserError naming the field when a value is out of range."""
         from ..errors import UserError
+        from .manifest import schema_limit
 
+        most_t = schema_limit("diffusion", "timesteps", "maximum")
         checks = [
             (self.representation in ("6d", "quaternion", "euler"), "representation", "6d, quaternion or euler"),
             (self.root_encoding in ("heading", "world"), "root_encoding", "heading or world"),
@@ -152,7 +154,8 @@ class TrainConfig:
             (self.depth >= 1 and self.width >= 4 and self.width % 4 == 0, "depth/width", "depth >= 1, width a multiple of 4"),
             (self.batch >= 1 and self.lr > 0, "batch/lr", "batch >= 1 and lr > 0"),
             (0 <= self.ema_decay < 1, "ema_decay", "in [0, 1)"),
-            (self.fps > 0 and self.timesteps >= 2, "fps/timesteps", "fps > 0, timesteps >= 2"),
+            (self.fps > 0 and 2 <= self.timesteps <= most_t, "fps/timesteps",
+             f"fps > 0, timesteps from 2 to {most_t} (the manifest schema's maximum)"),
             (self.device in ("auto", "cpu", "cuda"), "device", "auto, cpu or cuda"),
             (self.contact_loss == 0 or self.contacts, "contact_loss", "used only with --contacts"),
         ]

@@ -19,10 +19,20 @@ from ..motion.motion import Skeleton
 
 ROOT = Path(__file__).resolve().parents[2]  # the repository
 SCHEMA_PATH = ROOT / "shared" / "manifest.schema.json"
+SCHEMA = json.loads(SCHEMA_PATH.read_text())
 LIMITS = json.loads((ROOT / "shared" / "limits.json").read_text())
 MAX_VALUES = int(LIMITS["max_values"])  # batch x frames x channels of one generation, as the web caps it
 SLICE_SIZES = {"root_height": 1, "root_velocity": 2, "yaw_rate": 1, "position": 3, "contact": 1}  # rotations: the representation's
 ROOT_KINDS = ("root_height", "root_velocity", "yaw_rate", "root_rotation")
+
+
+def schema_limit(*path: str) -> float:
+    """A bound the schema sets, e.g. schema_limit("frame_time", "maximum"): the trainer refuses to
+    make a model beyond it. Path steps are property names, "$defs/NAME" as one step for a definition."""
+    node = SCHEMA
+    for key in path[:-1]:
+        node = SCHEMA["$defs"][key[6:]] if key.startswith("$defs/") else node["properties"][key]
+    return node[path[-1]]
 MODELS_DIR = ROOT / "web" / "public" / "models"
 
 
@@ -114,6 +124,10 @@ def manifest_problems(m: dict) -> list[str]:
         if bad:
             problems.append(f"normalization/{key}/{bad[0]}: is {m['normalization'][key][bad[0]]}, expected a finite "
                             f"number{' > 0' if key == 'std' else ''} ({len(bad)} such values)")
+    steps = m.get("sampling", {}).get("steps")
+    if steps is not None and steps > m["diffusion"]["timesteps"]:
+        problems.append(f"sampling/steps: is {steps}, diffusion/timesteps is {m['diffusion']['timesteps']}; "
+                        f"DDIM takes at most T steps")
     needed = ["root_height", "root_velocity", "root_rotation"] + (["yaw_rate"] if ft["root_encoding"] == "heading" else [])
     for kind in needed:
         if not any(s["kind"] == kind for s in ft["slices"]):

@@ -35,6 +35,7 @@ from .config import TrainConfig, add_config_arguments, config_from_args
 from ..errors import UserError
 from ..motion.features import FORWARD0, FeatureSpec, encode, make_spec
 from ..motion.motion import Motion
+from .manifest import schema_limit
 from .smoothing import DEFAULT_SMOOTHING
 
 CHECKPOINT = "checkpoint.pt"
@@ -43,9 +44,11 @@ MODEL_FILES = ("model.onnx", "manifest.json", "clip.bvh", "clip.f32")  # written
 # What one run trains on at most (docs/reliability.md, measured): a step of the default network costs
 # about 1 s on a CPU core at either cap, so 10 minutes still make some 600 steps; beyond them a run
 # is hours, not minutes, and the clip is refused in one line before any work.
-MAX_CLIP_FRAMES = 2000  # at the training frame rate (after resampling down to --fps)
-MAX_JOINTS = 1000
-MAX_FRAME_TIME = 10.0  # seconds per frame (0.1 fps): the manifest schema's maximum of frame_time
+# The values are the manifest schema's maximums, so that every model the trainer writes passes it.
+MAX_CLIP_FRAMES = schema_limit("training", "clip_frames", "maximum")  # 2000, at the training frame rate
+MAX_JOINTS = schema_limit("$defs/skeleton", "names", "maxItems")  # 1000
+MAX_FRAME_TIME = schema_limit("frame_time", "maximum")  # 10 s per frame (0.1 fps)
+MAX_RECEPTIVE_FIELD = schema_limit("model", "receptive_field", "maximum")  # 4096 frames
 
 
 # --------------------------------------------------------------------------- data
@@ -102,7 +105,13 @@ def load_clip(path: str, cfg: TrainConfig, min_frames: int | None = None) -> Cli
     F = motion.num_frames
     rep = repetition(motion, cfg.up_axis) if F >= 2 else 0.0
     if min_frames is None:
-        min_frames = net_min_frames(cfg.resolved(F, rep))
+        from .model import receptive_field
+
+        resolved = cfg.resolved(F, rep)
+        if receptive_field(resolved) > MAX_RECEPTIVE_FIELD:
+            raise UserError(f"the network's receptive field is {receptive_field(resolved)} frames; at most "
+                            f"{MAX_RECEPTIVE_FIELD} (manifest schema): use a smaller --kernel, --depth or --rf-scale")
+        min_frames = net_min_frames(resolved)
     if F < min_frames:
         raise UserError(f"{path}: the clip has {F} frames at {motion.fps:.4g} fps; this network needs at least "
                         f"{min_frames} (use a smaller --depth or --kernel)")

@@ -8,6 +8,24 @@
  */
 import Ajv2020, { type ErrorObject } from 'ajv/dist/2020';
 import schema from '../../../shared/manifest.schema.json';
+import limits from '../../../shared/limits.json';
+
+/** Largest batch x frames x channels one network call may take (shared/limits.json, as the trainer's
+ *  sample command caps it): the sampler keeps a few float32 copies, ONNX Runtime its activations. */
+export const MAX_VALUES: number = limits.max_values;
+
+/** Why a network call of B x L frames x C channels is too large for MAX_VALUES, or null when it fits. */
+export function sizeProblem(what: string, B: number, L: number, C: number): string | null {
+  const values = B * L * C;
+  if (values <= MAX_VALUES) return null;
+  return `${what}: ${B} x ${L} frames x ${C} channels = ${(values / 1e6).toFixed(1)} million values, ` +
+    `more than the ${MAX_VALUES / 1e6} million the app works with`;
+}
+
+/** Feature channels per slice kind; rotations take the representation's (trainer.motion.features). */
+const SLICE_SIZES: Record<string, number> = { root_height: 1, root_velocity: 2, yaw_rate: 1, position: 3, contact: 1 };
+const REPRESENTATION_SIZE: Record<string, number> = { '6d': 6, quaternion: 4, euler: 3 };
+const ROOT_KINDS = ['root_height', 'root_velocity', 'yaw_rate', 'root_rotation'];
 
 export type Vec3 = [number, number, number];
 export type ChannelName = 'Xposition' | 'Yposition' | 'Zposition' | 'Xrotation' | 'Yrotation' | 'Zrotation';
@@ -192,6 +210,18 @@ function crossFieldProblems(m: Manifest): string[] {
     if (s.offset !== off) problems.push(`features/slices/${i} (${s.name}): offset is ${s.offset}, the slices before it end at ${off}`);
     off = s.offset + s.size;
     if (s.joint !== null && s.joint >= J) problems.push(`features/slices/${i} (${s.name}): joint is ${s.joint}, the skeleton has ${J} joints`);
+    else if (!ROOT_KINDS.includes(s.kind) && !((s.joint ?? 0) >= 1)) {
+      problems.push(`features/slices/${i} (${s.name}): joint is ${s.joint}, a ${s.kind} slice needs a joint from 1 to ${J - 1}`);
+    }
+    const size = SLICE_SIZES[s.kind] ?? REPRESENTATION_SIZE[ft.representation];
+    if (s.size !== size) {
+      problems.push(`features/slices/${i} (${s.name}): size is ${s.size}, a ${s.kind} slice of representation ${ft.representation} has ${size}`);
+    }
+  });
+  ft.static_positions.forEach(([j, a], i) => {
+    if (!(Number.isInteger(j) && j >= 1 && j < J && [0, 1, 2].includes(a))) {
+      problems.push(`features/static_positions/${i}: is joint ${j}, axis ${a}; expected a joint from 1 to ${J - 1} and an axis 0, 1 or 2`);
+    }
   });
   if (off !== C) problems.push(`features/num_channels: is ${C}, the slices add up to ${off}`);
   for (const key of ['mean', 'std'] as const) {
@@ -202,6 +232,17 @@ function crossFieldProblems(m: Manifest): string[] {
     if (io.shape.length !== 3 || io.shape[1] !== C) {
       problems.push(`model/${io.name}: shape is ${JSON.stringify(io.shape)}, expected ["B", ${C}, "T"] for ${C} feature channels`);
     }
+  }
+  for (const key of ['mean', 'std'] as const) {
+    const values = m.normalization[key];
+    const bad = values.flatMap((v, k) => (Number.isFinite(v) && (key === 'mean' || v > 0) ? [] : [k]));
+    if (bad.length) {
+      problems.push(`normalization/${key}/${bad[0]}: is ${values[bad[0]]}, expected a finite number${key === 'std' ? ' > 0' : ''} (${bad.length} such values)`);
+    }
+  }
+  const steps = m.sampling?.steps;
+  if (steps !== undefined && steps > m.diffusion.timesteps) {
+    problems.push(`sampling/steps: is ${steps}, diffusion/timesteps is ${m.diffusion.timesteps}; DDIM takes at most T steps`);
   }
   const needed: SliceKind[] = ['root_height', 'root_velocity', 'root_rotation'];
   if (ft.root_encoding === 'heading') needed.push('yaw_rate');

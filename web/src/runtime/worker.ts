@@ -13,7 +13,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, sample, smoothTime } from '../core/index';
+import { MAX_VALUES, decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, sample, sizeProblem, smoothTime } from '../core/index';
 import type { Diffusion, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
@@ -59,6 +59,8 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   }
   const m = manifest, s = session, rt = ort, loop = p.loop ?? false;
   const C = m.features.num_channels, B = p.batch, L = p.frames;
+  const tooLarge = sizeProblem('a generation', B, L + (loop ? 2 * loopPad(m) : 0), C); // the loop's padding included
+  if (tooLarge) throw new Error(tooLarge);
   const abort = new AbortController();
   const run = { id, abort, done: 0, total: 0, requestedAt: -1 };
   running = run;
@@ -114,7 +116,10 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
  */
 async function warmUp(budgetMs: number): Promise<void> {
   if (!session || !manifest || !ort || budgetMs <= 0) return;
-  const m = manifest, C = m.features.num_channels, L = Math.max(m.model.min_frames, Math.round(10 / m.frame_time));
+  const m = manifest, C = m.features.num_channels;
+  // 10 s of motion, within the size cap of a generation (a wide skeleton gets a shorter warm-up, or none)
+  const L = Math.min(Math.max(m.model.min_frames, Math.round(10 / m.frame_time)), Math.floor(MAX_VALUES / C));
+  if (L < m.model.min_frames) return;
   const { net } = sessionNet(ort, session, m, new AbortController().signal);
   const x = new Float32Array(C * L), t = new Float32Array([m.diffusion.timesteps - 1]);
   const t0 = performance.now();

@@ -4,7 +4,7 @@
  * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { BVHError, ManifestError, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest } from '../../core/index';
+import { BVHError, MAX_VALUES, ManifestError, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { bvhFileName, bvhText, saveBytes, saveText } from '../../export/download';
 import { zipFiles } from '../../export/zip';
@@ -18,9 +18,6 @@ import type { ViewName } from '../../view/stage';
 import { Viewer, type Actor } from '../../view/viewer';
 
 const CLIP_COLOR = '#b0b6c2';
-/** Largest batch x frames x channels one generation may ask for (the sampler keeps a few float32
- *  copies, ONNX Runtime its activations: about 100 bytes per value in all). */
-const MAX_VALUES = 8e6;
 
 /** ONNX Runtime WASM threads: ?threads=N in the page URL, else one per core but one (left to the
  *  page and the browser), up to 4. On 2 cores 1 thread samples faster than 2 (docs/benchmarks.md). */
