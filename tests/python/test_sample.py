@@ -97,3 +97,33 @@ def test_sampling_never_imports_torch(model_dir):
             "assert 'torch' not in sys.modules, 'torch was imported'")
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def test_variety_zero_stays_near_the_clip_and_one_is_the_plain_sampler(model_dir, tmp_path):
+    """--variety 1 is the usual start from noise; 0 starts from the clip's windows noised to 1 % of
+    T (seen through a net that returns its input); out-of-range values are refused in one line."""
+    from trainer.learn.sample import clip_features
+
+    manifest, _ = load_model_dir(model_dir)
+    clip = clip_features(model_dir, manifest)
+    assert clip is not None and clip.shape == (manifest["features"]["num_channels"], manifest["training"]["clip_frames"])
+    plain = generate(model_dir, 2, 40, 8, 3, progress=False, smoothing=0)
+    same = generate(model_dir, 2, 40, 8, 3, progress=False, smoothing=0, variety=1.0)
+    assert all(np.array_equal(a.data, b.data) for a, b in zip(plain, same))
+    # A stand-in net that calls the noisy motion clean: the result is where sampling started from.
+    manifest, _ = load_model_dir(model_dir)
+    identity = lambda x, t: x.astype(np.float32)  # noqa: E731
+    z_near = sample_features(manifest, identity, 2, 40, 8, 3, variety=0.0, clip=clip)
+    z_plain = sample_features(manifest, identity, 2, 40, 8, 3)
+
+    def nearest(z):  # mean distance of each frame's normalized features to the nearest clip frame
+        d = ((z.transpose(0, 2, 1)[:, :, None, :] - clip.T[None, None]) ** 2).sum(-1)
+        return float(np.sqrt(d.min(axis=2)).mean())
+
+    assert nearest(z_near) < 0.1 * nearest(z_plain)
+    out = tmp_path / "v"
+    assert main(["sample", str(model_dir), "--n", "1", "--steps", "5", "--variety", "0.3", "--out", str(out)]) == 0
+    assert (out / "sample_00.bvh").is_file()
+    r = subprocess.run([sys.executable, "-m", "trainer", "sample", str(model_dir), "--variety", "1.5", "--out", str(tmp_path / "w")],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert r.returncode == 1 and "--variety is 1.5, expected a number from 0 to 1" in r.stderr and "Traceback" not in r.stderr

@@ -5,7 +5,9 @@ Denoiser with depth 2, width 8, its weights drawn from numpy's seeded generator,
 the bytes depend on nothing but this code) and out_dir/sampler.json with: schedule checks,
 respaced steps, the first rng values, and for seed 7, B = 2, 16 frames: the initial noise, the
 first 3 DDIM and ancestral steps (net output x0 and the next state), and a whole 5-step DDIM run
-denormalised, decoded (root translations, local rotations as 6D) and put through FK.
+denormalised, decoded (root translations, local rotations as 6D) and put through FK; and
+out_dir/sdedit.json: the variety rules (trainer/learn/sdedit.py) and a whole 5-step DDIM run of the
+tiny net started from its clip noised to the step of variety 0.5.
 
 The reference net runs in float64 torch on the float32-rounded state, so the numbers are the
 same on every machine to ~1e-15 and survive rounding to 7 significant digits; onnxruntime
@@ -66,6 +68,27 @@ def _rng_checks() -> dict:
                        "gaussian": [float(f"{v:.15g}") for v in rng.gaussian(s, 0, 16)],
                        "sample_seed": [rng.sample_seed(s, b) for b in range(4)]}
     return out
+
+
+def sdedit_vectors(diff: Diffusion, ref, clip: np.ndarray, C: int) -> dict:
+    """The variety rules on a few values, and a tiny-net SDEdit run (seed 7, B = 2, 16 frames of a
+    48-frame clip, variety 0.5, 5 DDIM steps) with its start windows, t0 and final x0."""
+    from ..learn.sdedit import clip_offset, clip_window, start_windows, variety_step
+
+    varieties = [0.0, 0.001, 0.25, 0.5, 0.9, 0.999, 1.0]
+    steps = {str(T): [variety_step(v, T) for v in varieties] for T in (1000, 100, 7)}
+    offsets = [[s, F, clip_offset(s, F)] for s in (0, 1, 123456789, 4294967295) for F in (1, 48, 1000)]
+    t0 = variety_step(0.5, diff.T)
+    windows = start_windows(clip, SEED, BATCH, FRAMES)
+    noise_fn = lambda k: rng.batch_noise(SEED, k, BATCH, C, FRAMES)  # noqa: E731
+    x_start = diff.q_sample(windows, np.full(BATCH, t0), noise_fn(0))
+    z = diff.ddim_sample(ref, noise_fn, steps=STEPS, eta=0.0, x_start=x_start, t_start=t0)
+    return {"about": "trainer/learn/sdedit.py and the SDEdit start of shared/DIFFUSION.md; net = tiny/model.onnx",
+            "varieties": varieties, "variety_step": steps, "clip_offset": offsets,
+            "wrap": {"clip": _r(clip[:2, :5]), "frames": 7, "offset": 3, "window": _r(clip_window(clip[:2, :5], 7, 3))},
+            "run": {"seed": SEED, "batch": BATCH, "frames": FRAMES, "channels": C, "ddim_steps": STEPS, "variety": 0.5,
+                    "t0": t0, "clip": _r(clip), "offsets": [clip_offset(rng.sample_seed(SEED, b), clip.shape[1]) for b in range(BATCH)],
+                    "x_start": _r(x_start), "final": _r(z)}}
 
 
 def write(out_dir: Path) -> list[Path]:
@@ -142,8 +165,10 @@ def write(out_dir: Path) -> list[Path]:
                 "ddim_first_steps": trace["ddim"], "ancestral_first_steps": trace["ancestral"],
                 "final": finals, "fk_order": "joints then End Sites (Skeleton.end_site_list order)"},
     }
+    clip = (x - mean[:, None]) / std[:, None]  # the tiny model's training clip, normalized (C, 48)
+    atomic_write_json(out_dir / "sdedit.json", sdedit_vectors(diff, ref, clip, C))
     tiny = out_dir / "tiny"
     atomic_write_bytes(tiny / "model.onnx", onnx_bytes)
     atomic_write_json(tiny / "manifest.json", manifest)
     atomic_write_json(out_dir / "sampler.json", doc)
-    return [tiny / "model.onnx", tiny / "manifest.json", out_dir / "sampler.json"]
+    return [tiny / "model.onnx", tiny / "manifest.json", out_dir / "sampler.json", out_dir / "sdedit.json"]

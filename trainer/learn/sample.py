@@ -1,6 +1,6 @@
 """The sample command and generate(): exported model folder -> new BVH motions.
 
-    python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E]
+    python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E] [--variety V]
                                  [--mode ddim|ancestral] [--at-clip-start] --out OUTDIR
 
 numpy + onnxruntime only (no torch), so it is exactly what the browser does: noise from
@@ -21,6 +21,7 @@ from ..motion.features import FeatureSpec, decode
 from .manifest import load_model_dir
 from ..motion.motion import Motion, Skeleton, from_local_transforms
 from .rng import batch_noise
+from .sdedit import start_windows, variety_step
 from .smoothing import smooth_time
 
 
@@ -44,8 +45,11 @@ class OnnxNet:
 
 
 def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
-                    mode: str = "ddim", progress: bool = False, callback=None) -> np.ndarray:
-    """Normalised features (n, C, frames) float64 of samples 0..n-1 of `seed`."""
+                    mode: str = "ddim", progress: bool = False, callback=None, variety: float = 1.0,
+                    clip: np.ndarray | None = None) -> np.ndarray:
+    """Normalised features (n, C, frames) float64 of samples 0..n-1 of `seed`. variety below 1:
+    start from the normalized clip features `clip` (C, clip_frames) noised to the variety's step
+    (trainer/learn/sdedit.py); ddim mode only."""
     C = manifest["features"]["num_channels"]
     lo = manifest["model"]["min_frames"]
     if frames < lo:
@@ -54,9 +58,32 @@ def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, s
         raise UserError(f"--mode: expected ddim or ancestral, got {mode!r}")
     diff = Diffusion.from_json(manifest["diffusion"])
     noise_fn = lambda k: batch_noise(seed, k, n, C, frames)  # noqa: E731
+    t0 = variety_step(variety, diff.T)
+    if t0 is not None and mode != "ddim":
+        raise UserError("--variety below 1 needs --mode ddim")
     if mode == "ancestral":
         return diff.p_sample_loop(net, noise_fn, progress=progress, callback=callback)
-    return diff.ddim_sample(net, noise_fn, steps=steps, eta=eta, progress=progress, callback=callback)
+    x_start = None
+    if t0 is not None:
+        if clip is None or clip.shape[0] != C:
+            raise UserError("--variety below 1 starts from the training clip's features (manifest clip.features, "
+                            "clip.f32), which this model folder lacks")
+        x_start = diff.q_sample(start_windows(clip, seed, n, frames), np.full(n, t0), noise_fn(0))
+    return diff.ddim_sample(net, noise_fn, steps=steps, eta=eta, progress=progress, callback=callback,
+                            x_start=x_start, t_start=t0)
+
+
+def clip_features(model_dir, manifest: dict) -> np.ndarray | None:
+    """The model folder's normalized clip features (C, clip_frames) float64, or None without clip.f32."""
+    name = manifest.get("clip", {}).get("features")
+    path = Path(model_dir) / name if name else None
+    if path is None or not path.is_file():
+        return None
+    C, F = manifest["features"]["num_channels"], manifest["training"]["clip_frames"]
+    z = np.fromfile(path, dtype="<f4")
+    if z.size != C * F:
+        raise UserError(f"{path}: {z.size} float32 values, the manifest says {C} channels x {F} frames = {C * F}")
+    return z.reshape(C, F).astype(np.float64)
 
 
 def to_motion(manifest: dict, z: np.ndarray, start: dict | None = None) -> Motion:
@@ -72,13 +99,16 @@ def to_motion(manifest: dict, z: np.ndarray, start: dict | None = None) -> Motio
 
 def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed: int = 0, eta: float = 0.0,
              mode: str = "ddim", progress: bool = True, start: dict | None = None,
-             smoothing: float | None = None) -> list[Motion]:
+             smoothing: float | None = None, variety: float = 1.0) -> list[Motion]:
     """n new motions from the model folder; frames defaults to the training clip's length.
     smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
-    sampling.smoothing (0 when it has none)."""
+    sampling.smoothing (0 when it has none). variety: 1 = from pure noise, below 1 = from the
+    noised clip (trainer/learn/sdedit.py)."""
     manifest, onnx_path = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
-    z = sample_features(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress)
+    clip = clip_features(model_dir, manifest) if variety < 1 else None
+    z = sample_features(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress,
+                        variety=variety, clip=clip)
     if smoothing is None:
         smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
     z = smooth_time(z, smoothing)
@@ -92,6 +122,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=50, help="DDIM steps (ddim mode)")
     p.add_argument("--seed", type=int, default=0, help="noise seed; the same seed gives the same motions")
     p.add_argument("--eta", type=float, default=0.0, help="DDIM eta: 0 deterministic, 1 ancestral-like")
+    p.add_argument("--variety", type=float, default=1.0,
+                   help="1: fully new motions from noise; lower: start from the training clip noised less, "
+                        "0 = as close to the clip as the model goes (needs clip.f32 in the folder, ddim mode)")
     p.add_argument("--mode", choices=["ddim", "ancestral"], default="ddim",
                    help="ddim: respaced over --steps; ancestral: all T posterior steps")
     p.add_argument("--smoothing", type=float, default=None,
@@ -114,8 +147,10 @@ def run(args: argparse.Namespace) -> int:
     start = manifest["start"] if args.at_clip_start else None
     if args.smoothing is not None and args.smoothing < 0:
         raise UserError("--smoothing must be at least 0")
+    if not (0.0 <= args.variety <= 1.0):
+        raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
     motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start,
-                       args.smoothing)
+                       args.smoothing, args.variety)
     out = Path(args.out)
     for b, m in enumerate(motions):
         save_bvh(m, out / f"sample_{b:02d}.bvh")

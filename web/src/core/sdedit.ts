@@ -1,5 +1,6 @@
 /**
- * "Closeness to the original" (SDEdit, shared/DIFFUSION.md "SDEdit start"): instead of pure
+ * Variety, and the crowd's "closeness to the original" = 1 - variety (SDEdit, shared/DIFFUSION.md
+ * "SDEdit start"; trainer/learn/sdedit.py is the Python twin): instead of pure
  * noise, start from the training clip noised to step t0 and denoise from there. Closeness 0 is
  * "fully new" (the usual start from x_T, no clip involved); closeness 1 is "almost the original"
  * (t0 = 1% of T: only a little noise, so the result stays close to the clip). In between t0
@@ -10,12 +11,19 @@
  */
 import { mix32, uniform } from './rng';
 
+/** The SDEdit start step for a variety in [0, 1] (1 - closeness), or undefined for variety 1 (pure
+ *  noise): from 1 % of T at variety 0 up to T - 1, linearly (trainer/learn/sdedit.py variety_step). */
+export function varietyStep(variety: number, T: number): number | undefined {
+  if (!(variety >= 0 && variety <= 1)) throw new Error(`variety is ${variety}, expected a number from 0 to 1`);
+  if (variety === 1) return undefined;
+  const tMin = Math.max(1, Math.round(0.01 * T));
+  return Math.round(tMin + (T - 1 - tMin) * variety);
+}
+
 /** The SDEdit start step for a closeness in [0, 1], or undefined for closeness 0 (pure noise). */
 export function closenessStep(closeness: number, T: number): number | undefined {
   if (!(closeness >= 0 && closeness <= 1)) throw new Error(`closeness is ${closeness}, expected a number from 0 to 1`);
-  if (closeness === 0) return undefined;
-  const tMin = Math.max(1, Math.round(0.01 * T));
-  return Math.round(tMin + (T - 1 - tMin) * (1 - closeness));
+  return varietyStep(1 - closeness, T);
 }
 
 /** Where an agent's clip window starts: a frame 0..clipFrames-1 drawn from the agent's sample seed. */
