@@ -192,3 +192,21 @@ def test_clips_beyond_the_caps_are_refused_in_one_line_before_any_work(tmp_path,
     err = _refused(["train", str(clip), "--out", str(tmp_path / "m"), *TINY], capsys)
     assert expected in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["big.bvh"]
+
+
+@pytest.mark.parametrize("exchange", [True, False])
+def test_swap_in_replaces_a_folder_whole_with_or_without_an_atomic_exchange(tmp_path, monkeypatch, exchange):
+    from trainer import io_utils
+
+    if not exchange:  # a file system without renameat2's exchange: two renames
+        monkeypatch.setattr(io_utils, "_exchange", lambda a, b: False)
+    old, new = tmp_path / "m", tmp_path / ".m.training"
+    old.mkdir()
+    (old / "model.onnx").write_text("old")
+    (old / "notes.txt").write_text("kept")
+    new.mkdir()
+    (new / "model.onnx").write_text("new")
+    io_utils.carry_over(old, new, skip={"model.onnx"})
+    io_utils.swap_in(new, old)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m"]
+    assert (old / "model.onnx").read_text() == "new" and (old / "notes.txt").read_text() == "kept"
