@@ -1,7 +1,7 @@
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
 import { resolve } from 'node:path';
-import { MAX_VALUES, checkModelIO, ManifestError, manifestProblems, parseManifest, sizeProblem, type Manifest } from '../../web/src/core';
+import { MAX_VALUES, checkModelIO, ManifestError, manifestProblems, parseManifest, sizeProblem, warmUpFrames, type Manifest } from '../../web/src/core';
 import { ROOT, goldenSuite } from './util';
 
 /** A small valid manifest: a root and one joint, 6D heading features, C = 16. */
@@ -172,5 +172,18 @@ describe('manifest: the size cap', () => {
     expect(sizeProblem('a generation', 10, 1000, 800)).toBeNull();
     expect(sizeProblem('a generation', 10, 1000 + 2 * 2048, 800))
       .toBe('a generation: 10 x 5096 frames x 800 channels = 40.8 million values, more than the 8 million the app works with');
+  });
+});
+
+describe('manifest: the warm-up goes through the size cap', () => {
+  const m = (C: number, min: number, ft = 1 / 30) => ({ frame_time: ft, model: { min_frames: min }, features: { num_channels: C } } as any);
+  it('10 s of motion when it fits, min_frames at least', () => {
+    expect(warmUpFrames(m(16, 4))).toBe(300);
+    expect(warmUpFrames(m(16, 400))).toBe(400);
+    expect(warmUpFrames(m(16, 4, 10))).toBe(4); // 0.1 fps: 1 frame of 10 s, raised to min_frames
+  });
+  it('shorter for a wide skeleton, none when min_frames do not fit', () => {
+    expect(warmUpFrames(m(60000, 7))).toBe(133); // floor(8e6 / 60000), not 300
+    expect(warmUpFrames(m(6004, 4096))).toBe(0);
   });
 });

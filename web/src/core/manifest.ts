@@ -22,6 +22,13 @@ export function sizeProblem(what: string, B: number, L: number, C: number): stri
     `more than the ${MAX_VALUES / 1e6} million the app works with`;
 }
 
+/** Frames of the warm-up after loading: 10 s of motion, at least min_frames, within the size cap
+ *  for one variation; 0 (no warm-up) when not even min_frames fit. */
+export function warmUpFrames(m: Pick<Manifest, 'frame_time' | 'model' | 'features'>): number {
+  const L = Math.min(Math.max(m.model.min_frames, Math.round(10 / m.frame_time)), Math.floor(MAX_VALUES / m.features.num_channels));
+  return L >= m.model.min_frames ? L : 0;
+}
+
 /** Feature channels per slice kind; rotations take the representation's (trainer.motion.features). */
 const SLICE_SIZES: Record<string, number> = { root_height: 1, root_velocity: 2, yaw_rate: 1, position: 3, contact: 1 };
 const REPRESENTATION_SIZE: Record<string, number> = { '6d': 6, quaternion: 4, euler: 3 };

@@ -13,7 +13,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { MAX_VALUES, decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, sample, sizeProblem, smoothTime } from '../core/index';
+import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
 import type { Diffusion, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
@@ -116,10 +116,8 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
  */
 async function warmUp(budgetMs: number): Promise<void> {
   if (!session || !manifest || !ort || budgetMs <= 0) return;
-  const m = manifest, C = m.features.num_channels;
-  // 10 s of motion, within the size cap of a generation (a wide skeleton gets a shorter warm-up, or none)
-  const L = Math.min(Math.max(m.model.min_frames, Math.round(10 / m.frame_time)), Math.floor(MAX_VALUES / C));
-  if (L < m.model.min_frames) return;
+  const m = manifest, C = m.features.num_channels, L = warmUpFrames(m); // within the size cap, or 0
+  if (!L) return;
   const { net } = sessionNet(ort, session, m, new AbortController().signal);
   const x = new Float32Array(C * L), t = new Float32Array([m.diffusion.timesteps - 1]);
   const t0 = performance.now();
