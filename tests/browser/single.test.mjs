@@ -189,4 +189,53 @@ export const tests = [
       assert.equal(await state(page, () => window.__herd.model), manifest.name, 'the model stays loaded');
     },
   },
+  {
+    name: 'Variety: 0 starts from the clip (its frames come back), 100 from noise; the steps below the start step run',
+    async run(ctx) {
+      const page = await ctx.openApp();
+      assert.equal(await page.isDisabled('#variety'), false, 'the bundled model has clip.f32: Variety is available');
+      // Each frame's pose as its joints' distances to the root (blind to where the body stands and
+      // faces); the mean distance, frame by frame, of a variation to the best-aligned window of the clip.
+      const nearestToClip = async () => page.evaluate(() => {
+        const h = window.__herd, P = h.points;
+        const shape = (pos) => {
+          const out = [];
+          for (let f = 0; f < pos.length / (P * 3); f++) {
+            const row = [];
+            for (let k = 1; k < P; k++) {
+              row.push(Math.hypot(...[0, 1, 2].map((a) => pos[(f * P + k) * 3 + a] - pos[f * P * 3 + a])));
+            }
+            out.push(row);
+          }
+          return out;
+        };
+        const clip = shape(h.positions(0)), v = shape(h.positions(1)), G = clip.length;
+        let best = Infinity; // the best-aligned window of the clip (wrapping), as a sequence
+        for (let o = 0; o < G; o++) {
+          let sum = 0;
+          v.forEach((row, f) => { const c = clip[(o + f) % G]; sum += Math.sqrt(row.reduce((d, x, k) => d + (x - c[k]) ** 2, 0) / row.length); });
+          best = Math.min(best, sum / v.length);
+        }
+        return best;
+      });
+      await page.locator('#variety').fill('0');
+      assert.match(await page.innerText('#variety-text'), /from the clip noised to step 10 of 1000/);
+      const near = await generate(page, { n: 1, seconds: 3, steps: 50, seed: 4 });
+      assert.equal(near.netCalls, 2, 'variety 0 starts at step 10: the respaced steps below it are just 0');
+      assert.equal(near.params.startStep, 10);
+      const dNear = await nearestToClip();
+      await page.locator('#variety').fill('100');
+      assert.match(await page.innerText('#variety-text'), /fully new/);
+      const far = await generate(page, { n: 1, seconds: 3, steps: 50, seed: 4 });
+      assert.equal(far.netCalls, 50);
+      assert.equal(far.params.startStep, undefined);
+      const dFar = await nearestToClip();
+      assert.ok(dNear < 0.5 * dFar, `at variety 0 the poses are not nearer the clip's: ${dNear} vs ${dFar} at 100`);
+      await page.locator('#variety').fill('50');
+      const mid = await generate(page, { n: 1, seconds: 3, steps: 50, seed: 4 });
+      const respaced = Array.from({ length: 50 }, (_, k) => Math.floor(k * 999 / 49 + 0.5));
+      assert.equal(mid.netCalls, 1 + respaced.filter((t) => t < 505).length, 'variety 0.5 starts at step 505');
+      assert.deepEqual(page.problems, []);
+    },
+  },
 ];

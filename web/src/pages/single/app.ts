@@ -4,7 +4,7 @@
  * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { BVHError, MAX_VALUES, ManifestError, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest } from '../../core/index';
+import { BVHError, MAX_VALUES, ManifestError, clipOffset, clipWindow, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest, sampleSeed, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { bvhFileName, bvhText, saveBytes, saveText } from '../../export/download';
 import { zipFiles } from '../../export/zip';
@@ -39,6 +39,8 @@ interface Loaded {
   rig: Rig;
   info: RuntimeInfo;
   clip: Actor | null;
+  /** The normalized training clip (C, clip_frames) that a variety below 1 starts from, or null. */
+  clipFeatures: Float32Array | null;
 }
 
 interface Variation {
@@ -54,7 +56,7 @@ export interface AppState {
   status: 'starting' | 'loading' | 'ready' | 'generating' | 'error';
   model: string | null;
   info: RuntimeInfo | null;
-  lastTimings: (GenerateTimings & { params: GenerateParams; wallMs: number }) | null;
+  lastTimings: (GenerateTimings & { params: Omit<GenerateParams, 'startX0'>; wallMs: number }) | null;
   /** Steps done and in all of the running (or last) generation. */
   progress: { done: number; total: number };
   /** The last cancelled generation, as the worker saw it. */
@@ -152,7 +154,10 @@ export class App {
       const rig = makeRig(manifest);
       const clip = this.clipActor(manifest, rig, files);
       const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName);
-      this.model = { manifest, rig, info, clip };
+      const C = manifest.features.num_channels;
+      const clipFeatures = files.clipFeatures?.length === C * manifest.training.clip_frames ? files.clipFeatures : null;
+      this.model = { manifest, rig, info, clip, clipFeatures };
+      this.setVarietyAvailable(clipFeatures !== null);
       this.variations = [];
       this.hidden.clear();
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
@@ -221,6 +226,31 @@ export class App {
 
   // ---- generation ----------------------------------------------------------------------------
 
+  /** The Variety slider works only with the clip's features (clip.f32) to start from. */
+  private setVarietyAvailable(on: boolean): void {
+    const v = $<HTMLInputElement>('variety');
+    if (!on) v.value = '100';
+    v.disabled = !on;
+    v.title = on ? '' : 'This model folder has no clip.f32 (the training clip\'s features) to start from';
+    this.showVariety();
+  }
+
+  private showVariety(): void {
+    const v = Number($<HTMLInputElement>('variety').value) / 100;
+    const T = this.model?.manifest.diffusion.timesteps ?? 1000, t0 = varietyStep(v, T);
+    $('variety-text').textContent = t0 === undefined ? 'fully new (from noise)' : `from the clip noised to step ${t0} of ${T}`;
+  }
+
+  /** The SDEdit start of a request: every variation's clip window (B, C, L) from its seeded offset. */
+  private varietyStart(m: Manifest, clip: Float32Array, variety: number, seed: number, batch: number, frames: number):
+    Pick<GenerateParams, 'startStep' | 'startX0'> {
+    const startStep = varietyStep(variety, m.diffusion.timesteps);
+    if (startStep === undefined) return {};
+    const C = m.features.num_channels, F = m.training.clip_frames, x0 = new Float32Array(batch * C * frames);
+    for (let b = 0; b < batch; b++) clipWindow(clip, C, F, frames, clipOffset(sampleSeed(seed, b), F), x0, b * C * frames);
+    return { startStep, startX0: x0 };
+  }
+
   private readParams(m: Manifest): GenerateParams {
     const problems: string[] = [];
     const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
@@ -243,7 +273,10 @@ export class App {
         `more than the ${MAX_VALUES / 1e6} million this page works with: ask for at most ${most} variations of this length, or shorter ones`]);
     }
     const loop = $<HTMLInputElement>('seamless').checked;
-    return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop };
+    const variety = Number($<HTMLInputElement>('variety').value) / 100;
+    const clip = this.model?.clipFeatures ?? null;
+    const start = clip && variety < 1 ? this.varietyStart(m, clip, variety, seed, batch, frames) : {};
+    return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop, ...start };
   }
 
   async generate(): Promise<void> {
@@ -283,7 +316,8 @@ export class App {
           positions: rigPositions(model.rig, pose), frames: pose.frames,
         },
       }));
-      this.state.lastTimings = { ...timings, params, wallMs };
+      const { startX0: _sent, ...shown } = params; // startX0 went to the worker (its buffer is detached)
+      this.state.lastTimings = { ...timings, params: shown, wallMs };
       $('gen-info').textContent =
         `${params.batch} variation${params.batch > 1 ? 's' : ''} of ${seconds.toFixed(1)} s, ${timings.netCalls} steps (${params.mode}) ` +
         `in ${(wallMs / 1000).toFixed(2)} s (${(timings.sampleMs / params.batch).toFixed(0)} ms of sampling per variation).`;
@@ -439,6 +473,7 @@ export class App {
     });
     $<HTMLInputElement>('show-clip').addEventListener('change', () => this.model && this.showMotions(false));
     $('download-all').addEventListener('click', () => this.downloadAll());
+    $('variety').addEventListener('input', () => this.showVariety());
     const frameAll = () => {
       this.viewer.frameAll(this.playback.time);
       this.playback.invalidate();
