@@ -291,3 +291,19 @@ def test_the_broad_set_is_every_trainable_clip_and_says_why_the_others_are_left_
     assert not checks["short.bvh"].trainable and "shorter than" in checks["short.bvh"].why
     assert not checks["still.bvh"].trainable and "does not move" in checks["still.bvh"].why
     assert not checks["one_fps.bvh"].trainable and "not a real animation rate" in checks["one_fps.bvh"].why
+
+
+def test_a_variety_sweep_scores_the_main_model_from_the_noised_clip_without_retraining(clip, tmp_path, counted):
+    argv = ["evaluate", "--clips", clip, "--quick", "--minutes", "1", "--cache", str(tmp_path / "cache"),
+            "--out", str(tmp_path / "out"), "--threads", "1", "--variety-sweep"]
+    assert main(argv) == 0
+    assert len(counted) == 1  # one model, sampled at every variety
+    report = json.loads((tmp_path / "out" / "evaluation" / "results.json").read_text())
+    sweep = [r for r in report["results"] if r["job"]["group"] == "variety"]
+    assert [r["job"]["variety"] for r in sweep] == list(ev.VARIETIES)
+    assert all([row["length"] for row in r["rows"]] == ["1x"] and r["rows"][0]["variety"] == r["job"]["variety"] for r in sweep)
+    main_row = next(r for r in report["results"] if r["job"]["group"] == "main")["rows"][0]
+    assert len({r["rows"][0]["coverage"] for r in sweep} | {main_row["coverage"]}) > 1 or \
+        len({r["rows"][0]["global_diversity"] for r in sweep}) > 1  # the start changes the samples
+    doc = (tmp_path / "out" / "evaluation.md").read_text()
+    assert "## Variety at sampling time" in doc and "variety 0.5" in doc

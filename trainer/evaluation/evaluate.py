@@ -99,7 +99,7 @@ class Job:
     """Train (or find) one model and score it with `steps` sampling steps; kind "baselines"
     scores the copy and re-cut baselines of the clip instead."""
 
-    group: str  # "main" | "ablation" | "steps" | "baselines" | "peer"
+    group: str  # "main" | "ablation" | "steps" | "variety" | "baselines" | "peer"
     clip: str
     config: str = "default"
     overrides: dict = field(default_factory=dict)
@@ -107,6 +107,7 @@ class Job:
     steps: int = 50
     base: dict = field(default_factory=dict)  # the config the overrides apply to (TrainConfig fields)
     factors: tuple[int, ...] | None = None  # sample lengths in clip lengths (None: Settings.factors)
+    variety: float = 1.0  # sampling's variety (trainer/learn/sdedit.py): 1 = from pure noise
 
     def train_config(self) -> TrainConfig:
         cfg = dataclasses.replace(TrainConfig.from_json(self.base), **self.overrides)
@@ -253,18 +254,22 @@ def input_motion(clip: str, fps: float):
     return load_clip(clip, TrainConfig(fps=fps), 2).motion
 
 
-def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool):
-    """generate(n, frames) -> n Motions from the model folder (trainer.learn.sample, onnxruntime)."""
+def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool, variety: float = 1.0):
+    """generate(n, frames) -> n Motions from the model folder (trainer.learn.sample, onnxruntime);
+    variety below 1 starts from the noised clip (trainer/learn/sdedit.py)."""
     from ..learn.manifest import load_model_dir
-    from ..learn.sample import OnnxNet, sample_features, to_motion
+    from ..learn.sample import OnnxNet, clip_features, sample_features, to_motion
     from ..learn.smoothing import smooth_time
 
     manifest, onnx_path = load_model_dir(model)
     net = OnnxNet(onnx_path, threads)
     sigma = float(manifest.get("sampling", {}).get("smoothing", 0.0))  # as the app and `sample` apply it
 
+    clip = clip_features(model, manifest) if variety < 1 else None
+
     def generate(n: int, frames: int):
-        z = smooth_time(sample_features(manifest, net, n, frames, steps, seed, progress=progress), sigma)
+        z = smooth_time(sample_features(manifest, net, n, frames, steps, seed, progress=progress, variety=variety,
+                                        clip=clip), sigma)
         return [to_motion(manifest, z[b]) for b in range(n)]
 
     return generate
@@ -282,7 +287,8 @@ def run_job(s: Settings, job: Job) -> dict:
     folder = job_dir(s, job)
     steps = None if job.group in ("baselines", "peer") else job.steps
     factors = tuple(job.factors or s.factors)
-    key = score_key(s, steps, factors) + (f"-{peer_key(job.clip, factors)}" if job.group == "peer" else "")
+    key = score_key(s, steps, factors) + (f"-{peer_key(job.clip, factors)}" if job.group == "peer" else "") \
+        + (f"-variety{job.variety:g}" if job.variety < 1 else "")
     out = folder / f"scores-{steps or job.group}-{key}.json"
     if out.is_file():
         return json.loads(out.read_text())
@@ -311,8 +317,8 @@ def run_job(s: Settings, job: Job) -> dict:
                     cfg.threads = s.threads
                     train_model(job.clip, cfg, folder, s.progress)
         ensure_calibrated(folder / "model")
-        gen = sampler(folder / "model", job.steps, s.seed, s.threads, s.progress)
-        result["rows"] = [dict(r, steps=job.steps) for r in
+        gen = sampler(folder / "model", job.steps, s.seed, s.threads, s.progress, job.variety)
+        result["rows"] = [dict(r, steps=job.steps, variety=job.variety) for r in
                           evaluate(motion, gen, s.n, seed=s.seed, factors=factors, progress=s.progress)]
         result["train"] = json.loads((folder / "train.json").read_text())
         losses = folder / "losses.json"
@@ -365,17 +371,23 @@ def run_jobs(s: Settings, jobs: list[Job], poll: float = 5.0) -> tuple[list[dict
 
 
 # --------------------------------------------------------------------------- the plan
+VARIETIES = (0.9, 0.8, 0.7, 0.6, 0.5)  # --variety-sweep: the main models sampled from the noised clip
+
+
 def plan(clips: list[str], base: TrainConfig, minutes: float, ablation_minutes: float | None,
-         steps: int = 50) -> list[Job]:
-    """Baselines and main models first, then the step counts on the main models, then the
-    ablation one config at a time over all clips (so a run stopped by --time-limit has whole
-    rows); the step counts and the ablation are scored at 1x only."""
+         steps: int = 50, varieties: tuple[float, ...] = ()) -> list[Job]:
+    """The peer, baselines and main models first, then the main models at each variety below 1,
+    then the step counts on the main models, then the ablation one config at a time over all
+    clips (so a run stopped by --time-limit has whole rows); the varieties, the step counts and
+    the ablation are scored at 1x only."""
     from .corpus import peer_files
 
     b = base.to_json()
     jobs = [Job("peer", c, config="GenMM", base=b) for c in clips if peer_files(c, 1) and peer_files(c, 2)]
     jobs += [Job("baselines", c, config="copy / re-cut", base=b) for c in clips]
     jobs += [Job("main", c, minutes=minutes, steps=steps, base=b) for c in clips]
+    jobs += [Job("variety", c, f"variety {v:g}", minutes=minutes, steps=steps, base=b, factors=(1,), variety=v)
+             for v in varieties for c in clips]
     if ablation_minutes is not None:
         jobs += [Job("steps", c, minutes=minutes, steps=k, base=b, factors=(1,)) for k in ABLATION_STEPS for c in clips]
         for name, _, overrides in ABLATION:
@@ -400,6 +412,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--clips", nargs="+", metavar="FILE", help="BVH clips (default: every trainable clip of ../shared/bvh)")
     p.add_argument("--minutes", type=float, help="training budget per main model (default 10; --quick 0.2)")
     p.add_argument("--ablation", action="store_true", help="also run the ablation")
+    p.add_argument("--variety-sweep", action="store_true",
+                   help=f"also sample the main models at variety {', '.join(f'{v:g}' for v in VARIETIES)} (from the noised clip)")
     p.add_argument("--ablation-minutes", type=float, help="training budget per ablation model (default minutes / 5)")
     p.add_argument("--quick", action="store_true", help="1 clip, 2 samples, a small network (to try the command)")
     p.add_argument("--out", help="folder for evaluation.md and evaluation/ (default docs; --quick runs/evaluate/quick)")
@@ -415,6 +429,8 @@ def command_line(a: argparse.Namespace) -> list[str]:
     out = ["--clips", *a.clips, "--minutes", f"{a.minutes:g}"]
     if a.ablation:
         out += ["--ablation", "--ablation-minutes", f"{a.ablation_minutes:g}"]
+    if a.variety_sweep:
+        out.append("--variety-sweep")
     if a.quick:
         out.append("--quick")
     out += ["--cache", a.cache]
@@ -463,7 +479,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace, s: Settings, base: TrainConfig, started: float) -> int:
     info = machine()  # the load average before this run adds to it
-    jobs = plan(args.clips, base, args.minutes, args.ablation_minutes if args.ablation else None, s.steps)
+    jobs = plan(args.clips, base, args.minutes, args.ablation_minutes if args.ablation else None, s.steps,
+                VARIETIES if args.variety_sweep else ())
     helpers = []
     if not args.worker:
         opts = command_line(args)
@@ -489,7 +506,8 @@ def _run(args: argparse.Namespace, s: Settings, base: TrainConfig, started: floa
                            "n": s.n, "factors": list(s.factors), "seed": s.seed, "steps": s.steps,
                            "workers": args.workers, "threads": s.threads, "base_config": base.to_json(),
                            "ablation": [[n, what, o(base)] for n, what, o in ABLATION] if args.ablation else [],
-                           "ablation_steps": list(ABLATION_STEPS) if args.ablation else []},
+                           "ablation_steps": list(ABLATION_STEPS) if args.ablation else [],
+                           "varieties": list(VARIETIES) if args.variety_sweep else []},
               "results": results, "failures": failures}
     from .evaluate_doc import write_document
 

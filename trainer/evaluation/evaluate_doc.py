@@ -125,6 +125,7 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
          "", "## Clips", "", _clips_text(st), "", "## Metrics", "", METRICS_TEXT]
 
     L += _peer_section(res, st, figs)
+    L += _variety_section(res, st)
 
     # main table
     main = _rows(res, "main")
@@ -251,6 +252,48 @@ def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
     for length, mean in _per_length_means(rows).items():
         body.append(["**average**", length, ""] + _cells(mean))
     L += _table(["clip", "len", "frames"] + _head(), body) + [""]
+    return L
+
+
+def _variety_section(res: list[dict], st: dict) -> list[str]:
+    """The main models sampled at each variety (1x), the goal against GenMM at each, and per clip
+    the highest variety that meets it."""
+    from .scoring import goal_misses
+
+    if not st.get("varieties"):
+        return []
+    peer = _peer_rows(res)
+    by_clip: dict[str, dict[float, dict]] = {}
+    for r, row in _rows(res, "main") + _rows(res, "variety"):
+        if row["length"] == "1x":
+            by_clip.setdefault(_clip(r), {})[float(r["job"].get("variety", 1.0))] = row
+    levels = [1.0] + sorted(st["varieties"], reverse=True)
+    L = ["## Variety at sampling time", "",
+         "The same main models, sampled from the training clip noised to the variety's step (SDEdit, "
+         "`trainer/learn/sdedit.py`; variety 1 is the usual start from noise) instead of from pure noise, at 1x. "
+         "Each cell is cov / gdiv / jitter, bold where the goal against GenMM is met; the last column is the highest "
+         "variety (the most novel) that meets it. No retraining: this is a knob the user (the Variety slider) and a "
+         "calibration can set per model.", ""]
+    body, needs = [], {}
+    for clip, rows in by_clip.items():
+        cells = []
+        for v in levels:
+            row = rows.get(v)
+            if row is None:
+                cells.append("")
+                continue
+            g = peer.get((clip, "1x"))
+            ok = g is not None and not goal_misses(row, g)
+            text = f"{row['coverage']:.3f} / {row['global_diversity']:.4f} / {row['jitter_ratio']:.2f}"
+            cells.append(f"**{text}**" if ok else text)
+            if ok and clip not in needs:
+                needs[clip] = v
+        body.append([clip] + cells + [f"{needs[clip]:g}" if clip in needs else "none"])
+    L += _table(["clip"] + [f"variety {v:g}" for v in levels] + ["highest meeting the goal"], body) + [""]
+    n = len(by_clip)
+    L += [f"With the best variety per clip, {len(needs)} of {n} clips meet the goal at 1x"
+          + (f"; none of the varieties tried does it on {', '.join(c for c in by_clip if c not in needs)}" if len(needs) < n else "")
+          + ".", ""]
     return L
 
 
