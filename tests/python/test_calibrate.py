@@ -5,7 +5,7 @@ import pytest
 from test_sample import CFG, model_dir  # noqa: F401  (the tiny trained model fixture)
 from trainer.learn.calibrate import SAMPLES, SEED, SIGMAS, calibrate_smoothing, describe, is_current
 from trainer.learn.manifest import load_model_dir
-from trainer.learn.train import load_clip
+from trainer.learn.clip import load_clip
 
 
 def clip_net(manifest, model_dir, noise: float):

@@ -25,7 +25,8 @@ def test_a_crop_as_long_as_the_clip_has_one_start_and_a_longer_one_is_refused():
 def test_the_trainer_draws_its_crops_with_these_weights(tmp_path):
     from trainer.motion.bvh import save_bvh
     from trainer.learn.config import TrainConfig
-    from trainer.learn.train import Trainer, load_clip
+    from trainer.learn.clip import load_clip
+    from trainer.learn.train import Trainer
     from trainer.contract.vectors import small_motion
 
     save_bvh(small_motion(120), tmp_path / "w.bvh")

@@ -90,6 +90,7 @@ def test_the_check_sees_imports_inside_functions_and_relative_ones(tmp_path):
     assert not allowed("trainer.errors", "trainer.motion.bvh")
     assert allowed("trainer.evaluation.evaluate", "trainer.learn.train")
     assert allowed("trainer.learn.train", "trainer.errors")
-    found = dict((t, n) for n, t in imported_modules(TRAINER / "learn" / "train.py"))
+    found = dict((t, n) for n, t in imported_modules(TRAINER / "learn" / "clip.py"))
     assert "trainer.motion.bvh" in found  # imported inside load_clip
+    found = dict((t, n) for n, t in imported_modules(TRAINER / "learn" / "model_folder.py"))
     assert "trainer.learn.calibrate" in found  # relative, inside write_model_dir

@@ -92,7 +92,7 @@ def test_hostile_manifests_are_refused_naming_the_field(manifest, case):
 
 
 def test_the_trainers_caps_are_the_schemas():
-    from trainer.learn import train
+    from trainer.learn import clip
 
-    assert (train.MAX_CLIP_FRAMES, train.MAX_JOINTS, train.MAX_FRAME_TIME, train.MAX_RECEPTIVE_FIELD) == (2000, 1000, 10, 4096)
+    assert (clip.MAX_CLIP_FRAMES, clip.MAX_JOINTS, clip.MAX_FRAME_TIME, clip.MAX_RECEPTIVE_FIELD) == (2000, 1000, 10, 4096)
     assert mf.schema_limit("diffusion", "timesteps", "maximum") == 10000 and mf.MAX_VALUES == 8_000_000

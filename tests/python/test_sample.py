@@ -15,7 +15,9 @@ from trainer.errors import UserError
 from trainer.learn.manifest import load_model_dir
 from trainer.learn.rng import batch_noise
 from trainer.learn.sample import generate, sample_features
-from trainer.learn.train import Trainer, load_clip, write_model_dir
+from trainer.learn.clip import load_clip
+from trainer.learn.model_folder import write_model_dir
+from trainer.learn.train import Trainer
 from trainer.contract.vectors import small_motion
 
 ROOT = Path(__file__).resolve().parents[2]

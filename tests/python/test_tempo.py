@@ -25,7 +25,8 @@ def test_a_faster_version_is_shorter_and_keeps_the_poses_and_the_path():
 def test_each_speed_is_encoded_with_the_clips_spec_and_speed_one_is_the_clip(tmp_path):
     from trainer.motion.bvh import save_bvh
     from trainer.learn.config import TrainConfig
-    from trainer.learn.train import Trainer, load_clip, tempo_versions
+    from trainer.learn.clip import load_clip, tempo_versions
+    from trainer.learn.train import Trainer
 
     save_bvh(small_motion(120), tmp_path / "w.bvh")
     cfg = TrainConfig(width=8, depth=1, kernel=3, time_dim=8, batch=32, crop_frames=40, tempo=0.5)

@@ -1,4 +1,4 @@
-"""trainer/learn/train.py with tiny configs on a short clip: outputs, determinism, resume, refusals."""
+"""trainer/learn/train.py and the train command (trainer/cli/cmd_train.py) with tiny configs on a short clip: outputs, determinism, resume, refusals."""
 import dataclasses
 import json
 from pathlib import Path
@@ -15,7 +15,8 @@ from trainer.motion.features import decode
 from trainer.motion.fk import fk
 from trainer.learn.manifest import validate_manifest
 from trainer.motion.rotations import sixd_to_matrix
-from trainer.learn.train import Losses, Trainer, load_clip, normalization
+from trainer.learn.clip import load_clip, normalization
+from trainer.learn.train import Losses, Trainer
 from trainer.contract.vectors import small_motion
 
 TINY = ["--width", "16", "--depth", "2", "--kernel", "3", "--time-dim", "16", "--batch", "8", "--quiet"]
@@ -218,7 +219,7 @@ def test_train_ends_saying_what_to_open_next_and_logs_plain_progress(clip_path, 
 
 def test_next_steps_of_a_model_the_site_lists(tmp_path, monkeypatch):
     from trainer.learn import manifest as mf
-    from trainer.learn.train import next_steps
+    from trainer.cli.cmd_train import next_steps
 
     monkeypatch.setattr(mf, "MODELS_DIR", tmp_path / "models")
     text = next_steps(tmp_path / "models" / "walker", {"name": "walker"})

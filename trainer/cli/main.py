@@ -14,7 +14,7 @@ import sys
 COMMANDS = {
     "convert": ("trainer.cli.cmd_convert", "BVH -> features -> BVH round trip, optionally resampled (--fps)"),
     "demo-motion": ("trainer.motion.demo_motion", "write the project's own procedural spider animation"),
-    "train": ("trainer.learn.train", "train a denoiser on one BVH clip and export model.onnx + manifest.json"),
+    "train": ("trainer.cli.cmd_train", "train a denoiser on one BVH clip and export model.onnx + manifest.json"),
     "sample": ("trainer.learn.sample", "generate BVH variations from an exported model with onnxruntime"),
     "calibrate": ("trainer.learn.calibrate", "choose a model folder's output smoothing again (manifest.sampling.smoothing)"),
     "eval": ("trainer.cli.cmd_eval", "sample a model and score the samples against the training clip"),

@@ -97,7 +97,7 @@ def write(out_dir: Path) -> list[Path]:
 
     from ..learn.export import export_onnx
     from ..learn.manifest import build_manifest
-    from ..learn.train import normalization
+    from ..learn.clip import normalization
     from .vectors import small_motion
 
     out_dir = Path(out_dir)

@@ -53,7 +53,8 @@ def bench_training(clip_path: str, seconds: float, threads: int) -> tuple[float,
 
     from ..learn.config import TrainConfig
     from ..learn.model import count_parameters
-    from ..learn.train import Trainer, load_clip
+    from ..learn.clip import load_clip
+    from ..learn.train import Trainer
 
     cfg = dataclasses.replace(TrainConfig(), threads=threads, max_steps=10**9)
     clip = load_clip(clip_path, cfg)

@@ -44,7 +44,7 @@ class ClipCheck:
 
 def check_clip(path: Path, cfg: TrainConfig | None = None) -> ClipCheck:
     """Whether the clip at `path` belongs in the broad set, and why (see the module comment)."""
-    from ..learn.train import load_clip
+    from ..learn.clip import load_clip
     from ..motion.metrics import metric_positions
 
     cfg = cfg or TrainConfig()

@@ -128,7 +128,7 @@ def _hash(obj) -> str:
 @functools.lru_cache(maxsize=None)
 def clip_facts(clip: str, fps: float, up_axis: int | None) -> tuple[int, float]:
     """(frames at the training rate, repetition) of a clip: what cfg.resolved needs from it."""
-    from ..learn.train import load_clip
+    from ..learn.clip import load_clip
 
     c = load_clip(clip, dataclasses.replace(TrainConfig(), fps=fps, up_axis=up_axis))
     return c.z.shape[1], c.repetition
@@ -218,7 +218,9 @@ def train_model(clip: str, cfg: TrainConfig, folder: Path, progress: bool = True
     import torch
 
     from ..learn.model import count_parameters, receptive_field
-    from ..learn.train import CHECKPOINT, Trainer, load_clip, pick_device, write_model_dir
+    from ..learn.clip import load_clip
+    from ..learn.model_folder import write_model_dir
+    from ..learn.train import CHECKPOINT, Trainer, pick_device
 
     cfg.validate()
     model = folder / "model"
@@ -249,7 +251,7 @@ def ensure_calibrated(model: Path) -> None:
 
 def input_motion(clip: str, fps: float):
     """The clip as the trainer sees it: read and resampled down to `fps` when it is faster."""
-    from ..learn.train import load_clip
+    from ..learn.clip import load_clip
 
     return load_clip(clip, TrainConfig(fps=fps), 2).motion
 
