@@ -127,6 +127,9 @@ for a in pl['agents']:
     p = [xyz.get('X', 0.0), xyz.get('Y', 0.0), xyz.get('Z', 0.0)]
     if abs(p[ia] - a['position'][ia]) < 1e-3 and abs(p[ib] - a['position'][ib]) < 1e-3:
         out['root_on_placement'] += 1
+infos = z.infolist()
+out['deflated'] = all(i.compress_type == zipfile.ZIP_DEFLATED for i in infos)
+out['ratio'] = round(sum(i.file_size for i in infos) / max(1, sum(i.compress_size for i in infos)), 2)
 print(json.dumps(out))
 `;
 
@@ -188,7 +191,10 @@ export const tests = [
       const mPath = join(ctx.tmp, 'crowd-manifest.json');
       writeFileSync(mPath, JSON.stringify(manifest));
       const res = JSON.parse(ctx.python(['-c', PY_CHECK, zipPath, mPath, ctx.tmp]));
-      assert.deepEqual(res, { files: 51, bvh: 50, same_skeleton: 50, root_on_placement: 50, agents: 50 });
+      const { ratio, ...counts } = res;
+      assert.deepEqual(counts, { files: 51, bvh: 50, same_skeleton: 50, root_on_placement: 50, agents: 50, deflated: true });
+      assert.ok(ratio > 1.5, `the crowd zip is not compressed: ${ratio}x`);
+      if (process.env.HERD_DEBUG) console.log('crowd zip: uncompressed / compressed', ratio);
       assert.deepEqual(page.problems, []);
     },
   },
