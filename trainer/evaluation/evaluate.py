@@ -373,7 +373,7 @@ def run_jobs(s: Settings, jobs: list[Job], poll: float = 5.0) -> tuple[list[dict
 
 
 # --------------------------------------------------------------------------- the plan
-VARIETIES = (0.9, 0.8, 0.7, 0.6, 0.5)  # --variety-sweep: the main models sampled from the noised clip
+VARIETIES = (0.99, 0.98, 0.97, 0.95, 0.9, 0.8, 0.5)  # --variety-sweep: the main models sampled from the noised clip
 
 
 def plan(clips: list[str], base: TrainConfig, minutes: float, ablation_minutes: float | None,
