@@ -307,3 +307,15 @@ def test_a_variety_sweep_scores_the_main_model_from_the_noised_clip_without_retr
         len({r["rows"][0]["global_diversity"] for r in sweep}) > 1  # the start changes the samples
     doc = (tmp_path / "out" / "evaluation.md").read_text()
     assert "## Variety at sampling time" in doc and "variety 0.5" in doc
+
+
+def test_the_sampling_seed_is_an_option_and_changes_the_samples_not_the_model(clip, tmp_path, counted):
+    base = ["evaluate", "--clips", clip, "--quick", "--minutes", "1", "--cache", str(tmp_path / "cache"), "--threads", "1"]
+    assert main(base + ["--out", str(tmp_path / "a")]) == 0
+    assert main(base + ["--out", str(tmp_path / "b"), "--seed", "3"]) == 0
+    assert len(counted) == 1  # one model, scored with two seeds
+    a, b = (json.loads((tmp_path / d / "evaluation" / "results.json").read_text()) for d in "ab")
+    assert (a["settings"]["seed"], b["settings"]["seed"]) == (0, 3) and "--seed 3" in b["command"]
+    row = lambda rep: next(r for r in rep["results"] if r["job"]["group"] == "main")["rows"][0]  # noqa: E731
+    assert row(a)["global_diversity"] != row(b)["global_diversity"]
+    assert "(seed 3)" in (tmp_path / "b" / "evaluation.md").read_text()

@@ -422,6 +422,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cache", default="runs/evaluate", help="cache folder")
     p.add_argument("--workers", type=int, default=1, help="processes sharing the jobs")
     p.add_argument("--threads", type=int, default=0, help="torch/onnxruntime threads per worker (default: cores / workers)")
+    p.add_argument("--seed", type=int, default=0, help="sampling seed of every score (the models are the same)")
     p.add_argument("--time-limit", type=float, help="start no training after this many minutes; the document lists what was left (default: no limit)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # a helper process of --workers
 
@@ -442,6 +443,8 @@ def command_line(a: argparse.Namespace) -> list[str]:
         out += ["--threads", str(a.threads)]
     if a.time_limit is not None:
         out += ["--time-limit", f"{a.time_limit:g}"]
+    if a.seed:
+        out += ["--seed", str(a.seed)]
     return out
 
 
@@ -465,7 +468,7 @@ def run(args: argparse.Namespace) -> int:
         if not os.path.isfile(c):
             raise UserError(f"{c}: no such file")
     base = TrainConfig(**QUICK) if args.quick else TrainConfig()
-    s = Settings(cache=Path(args.cache), n=2 if args.quick else 5,
+    s = Settings(cache=Path(args.cache), n=2 if args.quick else 5, seed=args.seed,
                  threads=args.threads or max(1, (os.cpu_count() or 1) // args.workers))
     if args.time_limit is not None:
         s.deadline = started + 60 * args.time_limit
