@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from trainer.evaluation import cache
 from trainer.evaluation import evaluate as ev
 from trainer.evaluation import plots
 from trainer.__main__ import main
@@ -93,18 +94,18 @@ def test_evaluate_runs_end_to_end_and_a_rerun_reuses_the_cache(clip, tmp_path, c
 
 def test_cache_key_follows_clip_bytes_config_and_budget_but_not_threads(clip, tmp_path):
     cfg = TrainConfig(**TINY)
-    key = ev.model_key(clip, cfg)
-    assert ev.model_key(clip, dataclasses.replace(cfg, threads=1, device="cpu")) == key
-    assert ev.model_key(clip, dataclasses.replace(cfg, minutes=3.0)) != key
-    assert ev.model_key(clip, dataclasses.replace(cfg, schedule="linear")) != key
+    key = cache.model_key(clip, cfg)
+    assert cache.model_key(clip, dataclasses.replace(cfg, threads=1, device="cpu")) == key
+    assert cache.model_key(clip, dataclasses.replace(cfg, minutes=3.0)) != key
+    assert cache.model_key(clip, dataclasses.replace(cfg, schedule="linear")) != key
     other = tmp_path / "walker.bvh"
     shutil.copy(clip, other)
-    moved = ev.model_key(str(other), cfg)
+    moved = cache.model_key(str(other), cfg)
     assert moved != key  # another path
     other.write_text(other.read_text() + "\n")
-    assert ev.model_key(str(other), cfg) != moved  # the same path, other bytes
-    s = ev.Settings(cache=tmp_path)
-    assert ev.score_key(s, 50, (1, 2)) != ev.score_key(s, 100, (1, 2)) != ev.score_key(s, 100, (1,))
+    assert cache.model_key(str(other), cfg) != moved  # the same path, other bytes
+    s = cache.Settings(cache=tmp_path)
+    assert cache.score_key(s, 50, (1, 2)) != cache.score_key(s, 100, (1, 2)) != cache.score_key(s, 100, (1,))
 
 
 @pytest.fixture
@@ -133,15 +134,15 @@ def test_an_interrupted_training_resumes_from_its_checkpoint(clip, tmp_path, one
 
 def _jobs(clip):
     base = TrainConfig(**TINY).to_json()
-    return [ev.Job("main", clip, minutes=1, base=base), ev.Job("baselines", clip, config="copy / re-cut", base=base)]
+    return [cache.Job("main", clip, minutes=1, base=base), cache.Job("baselines", clip, config="copy / re-cut", base=base)]
 
 
 def test_jobs_another_process_holds_wait_until_it_lets_go(clip, tmp_path, monkeypatch):
-    s = ev.Settings(cache=tmp_path, progress=False)
+    s = cache.Settings(cache=tmp_path, progress=False)
     jobs = _jobs(clip)
-    held = ev.Lock(ev.job_dir(s, jobs[0]) / "job-50.lock")
+    held = cache.Lock(cache.job_dir(s, jobs[0]) / "job-50.lock")
     assert held.__enter__()
-    assert not ev.Lock(ev.job_dir(s, jobs[0]) / "job-50.lock").__enter__()  # flock excludes a second holder
+    assert not cache.Lock(cache.job_dir(s, jobs[0]) / "job-50.lock").__enter__()  # flock excludes a second holder
     order = []
 
     def run_job(s, job):
@@ -157,7 +158,7 @@ def test_jobs_another_process_holds_wait_until_it_lets_go(clip, tmp_path, monkey
 
 
 def test_a_failing_job_is_reported_and_the_others_still_run(clip, tmp_path):
-    s = ev.Settings(cache=tmp_path, progress=False, n=2, deadline=0.0)  # past --time-limit: no training
+    s = cache.Settings(cache=tmp_path, progress=False, n=2, deadline=0.0)  # past --time-limit: no training
     results, failures = ev.run_jobs(s, _jobs(clip))
     assert len(failures) == 1 and "time-limit" in failures[0]["error"] and failures[0]["job"]["group"] == "main"
     assert [r["job"]["group"] for r in results] == ["baselines"]
@@ -214,18 +215,18 @@ def test_filmstrip_poses_are_root_centred_in_the_heading_frame(tmp_path):
 
 def test_a_field_at_its_neutral_value_leaves_the_cache_key_alone(clip):
     cfg = TrainConfig()
-    legacy = {k: v for k, v in cfg.to_json().items() if k not in ev.RUN_FIELDS and k not in ev.NEUTRAL_FIELDS}
-    want = ev._hash({"clip": os.path.normpath(clip), "sha256": ev.file_sha256(clip), "config": legacy})
-    assert ev.model_key(clip, cfg) == want  # what a cache made before the field existed holds
-    assert ev.model_key(clip, dataclasses.replace(cfg, temporal_blocks=2)) != want
+    legacy = {k: v for k, v in cfg.to_json().items() if k not in cache.RUN_FIELDS and k not in cache.NEUTRAL_FIELDS}
+    want = cache._hash({"clip": os.path.normpath(clip), "sha256": cache.file_sha256(clip), "config": legacy})
+    assert cache.model_key(clip, cfg) == want  # what a cache made before the field existed holds
+    assert cache.model_key(clip, dataclasses.replace(cfg, temporal_blocks=2)) != want
 
 
 def test_an_automatic_drop_path_is_keyed_as_the_value_it_resolves_to(clip):
     cfg = TrainConfig(depth=1, kernel=3)  # receptive field 3: the 90-frame clip is 30 of them long
     assert cfg.drop_path == -1
-    assert ev.model_key(clip, cfg) == ev.model_key(clip, dataclasses.replace(cfg, drop_path=0.69))
-    assert ev.model_key(clip, cfg) != ev.model_key(clip, dataclasses.replace(cfg, drop_path=0.0))
-    assert ev.model_key(clip, TrainConfig()) == ev.model_key(clip, TrainConfig(drop_path=0.0))  # 90 / 13 < 7
+    assert cache.model_key(clip, cfg) == cache.model_key(clip, dataclasses.replace(cfg, drop_path=0.69))
+    assert cache.model_key(clip, cfg) != cache.model_key(clip, dataclasses.replace(cfg, drop_path=0.0))
+    assert cache.model_key(clip, TrainConfig()) == cache.model_key(clip, TrainConfig(drop_path=0.0))  # 90 / 13 < 7
 
 
 def test_the_peer_is_scored_like_herd_and_the_goal_is_judged_per_clip(clip, tmp_path, counted, monkeypatch):

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 
 from ..learn.config import TrainConfig
-from .evaluate import ABLATION, RUN_FIELDS, Settings, input_motion, sampler
+from .cache import RUN_FIELDS, Settings
+from .evaluate import ABLATION, input_motion, sampler
 from ..io_utils import atomic_write_json
 
 METRICS_TEXT = """\
