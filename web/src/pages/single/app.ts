@@ -4,7 +4,7 @@
  * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { BVHError, MAX_VALUES, ManifestError, clipOffset, clipWindow, decode, denormalize, localPoseFromBvh, parseBvh, parseManifest, sampleSeed, varietyStep } from '../../core/index';
+import { ManifestError, parseManifest, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { bvhFileName, bvhText, saveBytes, saveText } from '../../export/download';
 import { zipFiles } from '../../export/zip';
@@ -13,11 +13,12 @@ import { ModelFileError, TRAIN_HINT, fetchIndex, fetchModel, fillModelSelect, re
 import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from '../../runtime/protocol';
 import { Playback } from '../../view/playback';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
-import { $, bindFileDrop, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
+import { $, bindFileDrop, clearError, formatSeconds, showError, typingIn } from '../../view/ui';
 import type { ViewName } from '../../view/stage';
 import { Viewer, type Actor } from '../../view/viewer';
+import { clipActor } from './clip';
+import { readSettings } from './settings';
 
-const CLIP_COLOR = '#b0b6c2';
 
 /** ONNX Runtime WASM threads: ?threads=N in the page URL, else one per core but one (left to the
  *  page and the browser), up to 4. On 2 cores 1 thread samples faster than 2 (docs/benchmarks.md). */
@@ -152,7 +153,7 @@ export class App {
       const manifest = parseManifest(files.manifest, files.source);
       // Everything that can fail on the page's side before the worker swaps its session.
       const rig = makeRig(manifest);
-      const clip = this.clipActor(manifest, rig, files);
+      const clip = clipActor(manifest, rig, files);
       const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName);
       const C = manifest.features.num_channels;
       const clipFeatures = files.clipFeatures?.length === C * manifest.training.clip_frames ? files.clipFeatures : null;
@@ -184,38 +185,6 @@ export class App {
     }
   }
 
-  /** The training clip as an actor: its normalized features (clip.f32) decoded at the clip's
-   *  start, or else its BVH (clip.bvh), which must have the manifest's hierarchy. */
-  private clipActor(m: Manifest, rig: Rig, files: ModelFiles): Actor | null {
-    const label = `training clip (${m.training.source_file})`;
-    const z = files.clipFeatures;
-    if (z) {
-      const C = m.features.num_channels, L = m.training.clip_frames;
-      if (z.length !== C * L) {
-        throw new ModelFileError('the training clip features do not fit the manifest', [
-          `${m.clip?.features ?? 'clip.f32'}: has ${z.length} float32 values, the manifest says ${C} channels x ${L} frames = ${C * L}`]);
-      }
-      const pose = decode(m, denormalize(m, z, 1, L), L, m.start);
-      return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: L };
-    }
-    if (files.clipBvh === null) return null;
-    const source = files.clipBvhName ?? m.clip?.bvh ?? 'clip.bvh';
-    let bvh;
-    try {
-      bvh = parseBvh(files.clipBvh, source);
-    } catch (e) {
-      if (e instanceof BVHError) throw new ModelFileError(`${source} is not a valid BVH file`, [e.message]);
-      throw e;
-    }
-    const a = bvh.skeleton.names, b = m.skeleton.names;
-    if (a.length !== b.length || a.some((n, j) => n !== b[j])) {
-      throw new ModelFileError(`${source} is not the manifest's skeleton`, [
-        `${source}: has ${a.length} joints (${a.slice(0, 3).join(', ')}…), the manifest's skeleton has ${b.length} (${b.slice(0, 3).join(', ')}…)`]);
-    }
-    const pose = localPoseFromBvh(m.skeleton, bvh.data, bvh.frames);
-    return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: bvh.frames };
-  }
-
   private applyDefaults(m: Manifest): void {
     const steps = m.sampling?.steps;
     if (steps) $<HTMLInputElement>('steps').value = String(steps);
@@ -241,51 +210,13 @@ export class App {
     $('variety-text').textContent = t0 === undefined ? 'fully new (from noise)' : `from the clip noised to step ${t0} of ${T}`;
   }
 
-  /** The SDEdit start of a request: every variation's clip window (B, C, L) from its seeded offset. */
-  private varietyStart(m: Manifest, clip: Float32Array, variety: number, seed: number, batch: number, frames: number):
-    Pick<GenerateParams, 'startStep' | 'startX0'> {
-    const startStep = varietyStep(variety, m.diffusion.timesteps);
-    if (startStep === undefined) return {};
-    const C = m.features.num_channels, F = m.training.clip_frames, x0 = new Float32Array(batch * C * frames);
-    for (let b = 0; b < batch; b++) clipWindow(clip, C, F, frames, clipOffset(sampleSeed(seed, b), F), x0, b * C * frames);
-    return { startStep, startX0: x0 };
-  }
-
-  private readParams(m: Manifest): GenerateParams {
-    const problems: string[] = [];
-    const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
-      const v = readNumber(id, label, min, max, integer);
-      if (typeof v === 'string') { problems.push(v); return NaN; }
-      return v;
-    };
-    const batch = get('n-variations', 'Variations', 1, 64, true);
-    const seconds = get('length', 'Length', m.model.min_frames * m.frame_time, 600, false);
-    const mode = $<HTMLSelectElement>('mode').value as GenerateParams['mode'];
-    const steps = mode === 'ancestral' ? m.diffusion.timesteps : get('steps', 'Steps', 1, m.diffusion.timesteps, true);
-    const seed = get('seed', 'Seed', 0, 2 ** 32 - 1, true);
-    if (problems.length) throw new ModelFileError('', problems);
-    const frames = Math.max(m.model.min_frames, Math.round(seconds / m.frame_time));
-    const values = batch * frames * m.features.num_channels;
-    if (values > MAX_VALUES) {
-      const most = Math.floor(MAX_VALUES / (frames * m.features.num_channels));
-      throw new ModelFileError('', [
-        `${batch} variations x ${frames} frames x ${m.features.num_channels} channels = ${(values / 1e6).toFixed(1)} million values per step, ` +
-        `more than the ${MAX_VALUES / 1e6} million this page works with: ask for at most ${most} variations of this length, or shorter ones`]);
-    }
-    const loop = $<HTMLInputElement>('seamless').checked;
-    const variety = Number($<HTMLInputElement>('variety').value) / 100;
-    const clip = this.model?.clipFeatures ?? null;
-    const start = clip && variety < 1 ? this.varietyStart(m, clip, variety, seed, batch, frames) : {};
-    return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop, ...start };
-  }
-
   async generate(): Promise<void> {
     const model = this.model;
     if (!model || this.state.status === 'generating') return;
     clearError();
     let params: GenerateParams;
     try {
-      params = this.readParams(model.manifest);
+      params = readSettings(model.manifest, model.clipFeatures);
     } catch (e) {
       // A refused run leaves no trace of the previous one's status behind.
       $('progress').hidden = true;
