@@ -320,3 +320,12 @@ def test_the_sampling_seed_is_an_option_and_changes_the_samples_not_the_model(cl
     row = lambda rep: next(r for r in rep["results"] if r["job"]["group"] == "main")["rows"][0]  # noqa: E731
     assert row(a)["global_diversity"] != row(b)["global_diversity"]
     assert "(seed 3)" in (tmp_path / "b" / "evaluation.md").read_text()
+
+
+def test_an_undefined_score_is_a_dash_in_tables_and_null_in_results_json():
+    from trainer.evaluation.scoring import cell, finite
+
+    assert cell(float("nan"), "{:.2f}") == "-" and cell(None, "{:.2f}") == "-" and cell(1.234, "{:.2f}") == "1.23"
+    report = finite({"rows": [{"skate_ratio": float("nan"), "coverage": 0.5, "x": [float("inf"), 1.0]}]})
+    text = json.dumps(report, allow_nan=False)  # strict JSON: would raise on nan
+    assert json.loads(text) == {"rows": [{"skate_ratio": None, "coverage": 0.5, "x": [None, 1.0]}]}

@@ -62,15 +62,15 @@ def _table(head: list[str], body: list[list[str]]) -> list[str]:
 
 
 def _cells(row: dict) -> list[str]:
-    from .scoring import COLUMNS
+    from .scoring import COLUMNS, cell
 
-    return [fmt.format(row[k]) for k, _, fmt in COLUMNS]
+    return [cell(row[k], fmt) for k, _, fmt in COLUMNS]
 
 
 def _mean(rows: list[dict]) -> dict:
     from .scoring import COLUMNS
 
-    return {k: float(np.mean([r[k] for r in rows])) for k, _, _ in COLUMNS}
+    return {k: float(np.mean([r[k] for r in rows if r[k] is not None and r[k] == r[k]] or [np.nan])) for k, _, _ in COLUMNS}
 
 
 def _head() -> list[str]:
@@ -105,7 +105,9 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
     """out/evaluation.md, out/evaluation/results.json and out/evaluation/*.png from the results."""
     figs = out / "evaluation"
     figs.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(figs / "results.json", report)
+    from .scoring import finite
+
+    atomic_write_json(figs / "results.json", finite(report))
     res, st = report["results"], report["settings"]
     m = report["machine"]
     L = ["# Evaluation", "",
@@ -211,7 +213,7 @@ def _peer_rows(res: list[dict]) -> dict[tuple[str, str], dict]:
 def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
     """Herd's main models against GenMM's outputs, clip by clip, with the goal and a figure per length."""
     from . import plots
-    from .scoring import COVERAGE_CAP, MAX_JITTER, goal_misses
+    from .scoring import COVERAGE_CAP, MAX_JITTER, cell, goal_misses
 
     peer = _peer_rows(res)
     if not peer:
@@ -233,7 +235,7 @@ def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
             pairs.append((_clip(r), (row["global_diversity"], row["coverage"]), (g["global_diversity"], g["coverage"])))
             body.append([_clip(r), length, str(r["train"]["steps"]), f"{row['coverage']:.3f}", f"{g['coverage']:.3f}",
                          f"{row['global_diversity']:.4f}", f"{g['global_diversity']:.4f}", f"{row['jitter_ratio']:.2f}",
-                         f"{g['jitter_ratio']:.2f}", f"{row['skate_ratio']:.2f}", f"{g['skate_ratio']:.2f}",
+                         f"{g['jitter_ratio']:.2f}", cell(row['skate_ratio'], "{:.2f}"), cell(g['skate_ratio'], "{:.2f}"),
                          "met" if not misses else "; ".join(misses)])
         if not pairs:
             continue

@@ -72,10 +72,27 @@ def evaluate(motion: Motion, generate: Generator | None, n: int, seed: int = 0, 
     return rows
 
 
+def cell(value, fmt: str) -> str:
+    """A score formatted for a table; "-" for a score that is undefined on this clip (None or nan:
+    e.g. the skate ratio of a clip whose feet never touch the ground)."""
+    return "-" if value is None or value != value else fmt.format(value)
+
+
+def finite(obj):
+    """obj with every nan or infinite float replaced by None (JSON has no nan)."""
+    if isinstance(obj, float):
+        return obj if obj == obj and abs(obj) != float("inf") else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    return obj
+
+
 def format_table(rows: list[dict]) -> str:
     """The rows as a fixed-width text table, one line per row."""
     head = ["what", "len", "frames"] + [title for _, title, _ in COLUMNS]
-    body = [[r["name"], r["length"], str(r["frames"])] + [fmt.format(r[k]) for k, _, fmt in COLUMNS] for r in rows]
+    body = [[r["name"], r["length"], str(r["frames"])] + [cell(r[k], fmt) for k, _, fmt in COLUMNS] for r in rows]
     widths = [max(len(x) for x in col) for col in zip(head, *body)]
     line = lambda cells: "  ".join(c.rjust(w) if i >= 2 else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))
     return "\n".join([line(head), line(["-" * w for w in widths])] + [line(b) for b in body])
