@@ -329,3 +329,11 @@ def test_an_undefined_score_is_a_dash_in_tables_and_null_in_results_json():
     report = finite({"rows": [{"skate_ratio": float("nan"), "coverage": 0.5, "x": [float("inf"), 1.0]}]})
     text = json.dumps(report, allow_nan=False)  # strict JSON: would raise on nan
     assert json.loads(text) == {"rows": [{"skate_ratio": None, "coverage": 0.5, "x": [None, 1.0]}]}
+
+
+def test_the_training_seed_is_an_option_and_trains_other_models(clip, tmp_path, counted):
+    base = ["evaluate", "--clips", clip, "--quick", "--minutes", "1", "--cache", str(tmp_path / "cache"), "--threads", "1",
+            "--out", str(tmp_path / "out")]
+    assert main(base) == 0 and main(base + ["--train-seed", "2"]) == 0
+    assert [c.seed for c in counted] == [0, 2]
+    assert "--train-seed 2" in json.loads((tmp_path / "out" / "evaluation" / "results.json").read_text())["command"]

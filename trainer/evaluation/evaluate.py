@@ -302,6 +302,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=1, help="processes sharing the jobs")
     p.add_argument("--threads", type=int, default=0, help="torch/onnxruntime threads per worker (default: cores / workers)")
     p.add_argument("--seed", type=int, default=0, help="sampling seed of every score (the models are the same)")
+    p.add_argument("--train-seed", type=int, default=0, help="training seed of every model (TrainConfig.seed: other models)")
     p.add_argument("--time-limit", type=float, help="start no training after this many minutes; the document lists what was left (default: no limit)")
     p.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)  # a helper process of --workers
 
@@ -324,6 +325,8 @@ def command_line(a: argparse.Namespace) -> list[str]:
         out += ["--time-limit", f"{a.time_limit:g}"]
     if a.seed:
         out += ["--seed", str(a.seed)]
+    if a.train_seed:
+        out += ["--train-seed", str(a.train_seed)]
     return out
 
 
@@ -347,6 +350,7 @@ def run(args: argparse.Namespace) -> int:
         if not os.path.isfile(c):
             raise UserError(f"{c}: no such file")
     base = TrainConfig(**QUICK) if args.quick else TrainConfig()
+    base.seed = args.train_seed
     s = Settings(cache=Path(args.cache), n=2 if args.quick else 5, seed=args.seed,
                  threads=args.threads or max(1, (os.cpu_count() or 1) // args.workers))
     if args.time_limit is not None:
