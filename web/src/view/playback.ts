@@ -30,6 +30,18 @@ export interface PlaybackOptions {
 
 const el = <T extends HTMLElement>(id: string): T | null => document.getElementById(id) as T | null;
 
+/** Playback as a page reports it to tests and benchmarks. */
+export interface PlaybackSnapshot {
+  time: number;
+  frame: number;
+  frames: number;
+  duration: number;
+  playing: boolean;
+  loop: boolean;
+  speed: number;
+  fps: number;
+}
+
 export class Playback {
   time = 0;
   duration = 0;
@@ -67,6 +79,11 @@ export class Playback {
     new ResizeObserver(() => { this.dirty = true; }).observe(stage.canvas);
     window.addEventListener('keydown', (ev) => this.key(ev));
     requestAnimationFrame((t) => this.tick(t));
+  }
+
+  snapshot(): PlaybackSnapshot {
+    const { time, frame, frames, duration, playing, loop, speed, fps } = this;
+    return { time, frame, frames, duration, playing, loop, speed, fps };
   }
 
   /** Frames of the longest motion shown (0 when none). */

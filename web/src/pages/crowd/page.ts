@@ -19,7 +19,7 @@ import { Cancelled, Engine, EngineError } from '../../runtime/engine';
 import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { PoseData, RuntimeInfo } from '../../runtime/protocol';
 import { CrowdRenderer, agentColor, softwareRenderer } from '../../view/crowdRenderer';
-import { Playback, type Drawable } from '../../view/playback';
+import { Playback, type Drawable, type PlaybackSnapshot } from '../../view/playback';
 import type { PosedAgent } from '../../view/poser';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
 import { VIEWS, type ViewName } from '../../view/stage';
@@ -63,7 +63,7 @@ export interface CrowdState {
   rootOf(i: number): [number, number, number] | null;
   placements(): { index: number; a: number; b: number; heading: number; radius: number; ca: number; cb: number }[];
   /** The transport (null before a model is open). */
-  transport(): { playing: boolean; time: number; frame: number; frames: number; duration: number; speed: number; fps: number } | null;
+  transport(): PlaybackSnapshot | null;
   /** Camera position and orbit target, three.js world. */
   camera(): number[] | null;
   /** Agents hidden on the stage. */
@@ -108,10 +108,7 @@ export class CrowdPage {
         const fp = self.placer?.footprints[index];
         return g && fp ? [{ index, ...g.placement, radius: fp.radius, ca: fp.ca, cb: fp.cb }] : [];
       }),
-      transport: () => {
-        const p = self.playback;
-        return p && { playing: p.playing, time: p.time, frame: p.frame, frames: p.frames, duration: p.duration, speed: p.speed, fps: p.fps };
-      },
+      transport: () => self.playback?.snapshot() ?? null,
       camera: () => (self.renderer ? [...self.renderer.camera.position.toArray(), ...self.renderer.controls.target.toArray()] : null),
       hidden: () => self.visibility.list(),
       replicate: (n) => self.replicate(n),

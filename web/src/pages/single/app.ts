@@ -11,7 +11,7 @@ import { zipFiles } from '../../export/zip';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
 import { ModelFileError, TRAIN_HINT, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from '../../runtime/protocol';
-import { Playback } from '../../view/playback';
+import { Playback, type PlaybackSnapshot } from '../../view/playback';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
 import { $, bindFileDrop, clearError, formatSeconds, showError, typingIn } from '../../view/ui';
 import type { ViewName } from '../../view/stage';
@@ -67,7 +67,7 @@ export interface AppState {
   /** The files the last dropped or picked model was read from, and those ignored. */
   files: { used: string[]; ignored: string[] } | null;
   /** Playback now: time (s), frame (0-based) of frames, playing, loop, measured draws per second. */
-  playback(): { time: number; frame: number; frames: number; playing: boolean; loop: boolean; fps: number };
+  playback(): PlaybackSnapshot;
   /** [px, py, pz, tx, ty, tz]: camera position and orbit target, three.js world. */
   camera(): number[];
   /** (P * 3) normalized device coordinates of shown motion i at frame f, as on screen now. */
@@ -101,10 +101,7 @@ export class App {
       files: null,
       positions: (i) => Array.from(self.shownActors()[i].positions),
       displayed: (i, frame) => self.viewer.displayPoints(i, frame),
-      playback: () => {
-        const p = self.playback;
-        return { time: p.time, frame: p.frame, frames: p.frames, playing: p.playing, loop: p.loop, fps: p.fps };
-      },
+      playback: () => self.playback.snapshot(),
       camera: () => self.viewer.cameraState(),
       screen: (i, frame) => self.viewer.screenPoints(i, frame),
       bvh: (i) => self.variationBvh(i),
