@@ -6,7 +6,7 @@ not followed shows up in both test suites).
 
 Files: rotations.json (Euler/matrix/quaternion/6D for every order), fk.json (a small skeleton's
 FK), features.json (a short synthetic clip: its layout, features, decoded local pose, FK and the
-BVH the writer makes), and the sampler's (trainer/contract/vectors_sampler.py) when present.
+BVH the writer makes), footlock.json (trainer/contract/vectors_footlock.py), and the sampler's (trainer/contract/vectors_sampler.py) when present.
 """
 from __future__ import annotations
 
@@ -151,6 +151,9 @@ def write_all(out_dir: Path = VECTORS_DIR, sampler: bool = True) -> list[Path]:
                        ("features.json", feature_vectors), ("smoothing.json", smoothing_vectors)]:
         atomic_write_json(out_dir / name, make(), indent=None)
         files.append(out_dir / name)
+    from . import vectors_footlock
+
+    files += vectors_footlock.write(out_dir)
     if sampler:
         from . import vectors_sampler
 

@@ -1,7 +1,7 @@
 /**
  * The web app's computational core: manifest checking, seeded noise, the diffusion schedule and
  * sampler (with seamless loops and the SDEdit start), feature decoding, forward kinematics, BVH
- * reading/writing and the ground plane. Pure TypeScript with no
+ * reading/writing, the ground plane and foot locking (contacts, ik, footlock). Pure TypeScript with no
  * DOM or runtime dependencies, so it runs in the page, in a Web Worker and under vitest alike.
  */
 export * from './manifest';
@@ -18,3 +18,6 @@ export * from './smoothing';
 export * from './ground';
 export * from './loop';
 export * from './sdedit';
+export * from './contacts';
+export * from './ik';
+export * from './footlock';

@@ -1,0 +1,136 @@
+"""Foot locking (trainer/motion/contacts.py, ik.py, footlock.py) and its golden vectors."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trainer.contract.vectors import VECTORS_DIR
+from trainer.contract.vectors_footlock import creature_motion, folded_reference, footlock_vectors
+from trainer.motion.bvh import parse_bvh, read_bvh, write_bvh
+from trainer.motion.contacts import find_feet, planted_frames
+from trainer.motion.fk import motion_positions
+from trainer.motion.footlock import foot_lock
+from trainer.motion.ik import chain_rotations, fabrik, keep_bend, swing
+from trainer.motion.motion import Motion
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_committed_vectors_match_the_code():
+    committed = json.loads((VECTORS_DIR / "footlock.json").read_text())
+    fresh = json.loads(json.dumps(footlock_vectors()))
+    assert committed["feet"] == fresh["feet"]
+    assert committed["planted"] == fresh["planted"]
+    assert committed["report"] == fresh["report"]
+    assert committed["unchanged"] == fresh["unchanged"]
+    for key in ("offsets", "locked_points", "locked_rotations_6d"):
+        np.testing.assert_allclose(np.array(committed[key]), np.array(fresh[key]), rtol=1e-8, atol=1e-8, err_msg=key)
+
+
+def _chain(n, seed=0):
+    Q = np.cumsum(np.random.default_rng(seed).normal(size=(n, 3)), axis=0)
+    return Q, np.linalg.norm(np.diff(Q, axis=0), axis=-1)
+
+
+@pytest.mark.parametrize("n", [3, 4, 5, 6])
+def test_fabrik_reaches_a_reachable_target_and_keeps_every_length(n):
+    Q, L = _chain(n, n)
+    target = Q[0] + 0.6 * L.sum() * np.array([0.6, -0.8, 0.0])
+    out = fabrik(Q[None], L[None], target[None])[0]
+    assert np.allclose(out[0], Q[0])
+    assert np.linalg.norm(out[-1] - target) <= 1e-6 * L.sum() * 1.01
+    assert np.allclose(np.linalg.norm(np.diff(out, axis=0), axis=-1), L, rtol=1e-9)
+
+
+def test_fabrik_points_straight_at_a_target_out_of_reach_and_never_nans():
+    Q, L = _chain(4, 1)
+    target = Q[0] + 3.0 * L.sum() * np.array([0.0, 0.0, 1.0])
+    out = fabrik(Q[None], L[None], target[None])[0]
+    assert np.allclose(out[-1], Q[0] + L.sum() * np.array([0.0, 0.0, 1.0]))
+    degenerate = np.zeros((1, 3, 3))  # every joint on the top, zero lengths, target on the top
+    assert np.all(np.isfinite(fabrik(degenerate, np.zeros((1, 2)), np.zeros((1, 3)))))
+    assert np.all(np.isfinite(swing(np.zeros((1, 3)), np.ones((1, 3)))))
+
+
+def test_keep_bend_keeps_the_knee_on_its_side():
+    Q = np.array([[[0.0, 0.0, 0.0], [0.0, -1.0, 0.3], [0.0, -2.0, 0.0]]])  # knee forward (+z)
+    L = np.linalg.norm(np.diff(Q[0], axis=0), axis=-1)[None]
+    flipped = Q.copy()
+    flipped[0, 1, 2] = -0.3
+    out = keep_bend(fabrik(flipped, L, np.array([[0.0, -1.8, 0.1]])), np.array([[0.0, 0.0, 1.0]]))
+    assert out[0, 1, 2] > 0.2
+    assert np.allclose(np.linalg.norm(np.diff(out[0], axis=0), axis=-1), L[0])
+
+
+def test_chain_rotations_put_the_joints_at_the_solved_positions():
+    solved = np.array([[[0.0, 0.0, 0.0], [0.0, -0.8, 0.6], [0.0, -1.6, 0.0]]])
+    local = np.broadcast_to(np.eye(3), (1, 3, 3, 3)).copy()
+    end = np.eye(3)[None]
+    out = chain_rotations(np.eye(3)[None], local, np.array([[[0.0, -1.0, 0.0], [0.0, -1.0, 0.0]]]), end, solved)
+    G0 = out[0, 0]
+    G1 = G0 @ out[0, 1]
+    assert np.allclose(G0 @ [0, -1, 0], solved[0, 1])
+    assert np.allclose(solved[0, 1] + G1 @ [0, -1, 0], solved[0, 2])
+    assert np.allclose(G1 @ out[0, 2], end[0])  # the foot keeps its global rotation
+
+
+def test_lock_holds_planted_tips_and_touches_only_the_legs():
+    ref, walk = creature_motion(False), creature_motion(True)
+    locked, report = foot_lock(walk, ref)
+    assert report.applied and report.legs == 3
+    skel = walk.skeleton
+    feet, _ = find_feet(skel, motion_positions(ref), 1, ref.fps)
+    legs = {j for leg in feet.legs for j in leg.chain}
+    starts = skel.channel_offsets()
+    for j in range(skel.num_joints):
+        cols = slice(starts[j], starts[j] + len(skel.channels[j]))
+        if j not in legs:
+            assert np.array_equal(locked.data[:, cols], walk.data[:, cols]), skel.names[j]
+    before, after = motion_positions(walk), motion_positions(locked)
+    masks = planted_frames(before, feet, walk.fps)
+    raw = held = 0.0
+    for leg, m in zip(feet.legs, masks):
+        both = m[:-1, 0] & m[1:, 0]
+        k = leg.points[0]
+        raw += np.linalg.norm(np.diff(before[:, k][:, [0, 2]], axis=0), axis=-1)[both].sum()
+        held += np.linalg.norm(np.diff(after[:, k][:, [0, 2]], axis=0), axis=-1)[both].sum()
+    assert raw > 1.0 and held < 0.2 * raw
+    assert np.all(np.isfinite(locked.data))
+    back = parse_bvh(write_bvh(locked))  # the locked motion is a valid Motion that writes to BVH
+    assert np.abs(motion_positions(back) - after).max() < 1e-3
+
+
+def test_leash_bounds_how_far_a_leg_is_pulled():
+    ref, walk = creature_motion(False), creature_motion(True)
+    feet, _ = find_feet(walk.skeleton, motion_positions(ref), 1, ref.fps)
+    move = []
+    for leash in (0.1, 1.0):
+        locked, _ = foot_lock(walk, ref, leash=leash)
+        d = np.linalg.norm(motion_positions(locked) - motion_positions(walk), axis=-1)
+        move.append(d[:, [leg.chain[-1] for leg in feet.legs]].max())
+    assert move[0] <= 0.1 * feet.threshold * 1.05 < move[1]
+
+
+def test_bad_cases_say_why_and_leave_the_motion_unchanged():
+    ref, walk = creature_motion(False), creature_motion(True)
+    flying = creature_motion(True, up_shift=30.0)
+    for motion, reference, kw, words in [
+        (walk, folded_reference(), {}, "no limb end comes near the ground"),
+        (walk, walk, {}, "stands still"),
+        (flying, ref, {}, "no foot is ever planted"),
+        (walk, ref, {"up_axis": 2}, "Z-up"),
+    ]:
+        out, report = foot_lock(motion, reference, **kw)
+        assert out is motion and not report.applied
+        assert words in report.message and "\n" not in report.message
+
+
+def test_the_bundled_spider_has_eight_legs_of_three_segments():
+    clip = read_bvh(ROOT / "web" / "public" / "models" / "spider" / "clip.bvh")
+    feet, why = find_feet(clip.skeleton, motion_positions(clip), 1, clip.fps)
+    assert why == "" and len(feet.legs) == 8
+    assert all(len(leg.chain) == 4 and clip.skeleton.names[leg.chain[-1]].endswith("Tarsus") for leg in feet.legs)
+    short = Motion(clip.skeleton, clip.data[:60], clip.frame_time)
+    locked, report = foot_lock(short, clip)
+    assert report.applied and np.all(np.isfinite(locked.data))

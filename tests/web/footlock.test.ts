@@ -1,0 +1,125 @@
+import { describe, expect, it } from 'vitest';
+import {
+  LEASH, blendFrames, fabrik, findFeet, footLock, holdOffsets, localPoseFromBvh, matrix_to_6d, plantedFrames,
+  posePoints, swing,
+} from '../../web/src/core/index';
+import type { Feet, LocalPose, Skeleton } from '../../web/src/core/index';
+import { expectClose, flat, goldenSuite } from './util';
+
+goldenSuite('footlock.json', (doc) => {
+  const skel = doc.skeleton as Skeleton;
+  const C = skel.channels.reduce((s, c) => s + c.length, 0);
+  const pose = (rows: number[][]): LocalPose => localPoseFromBvh(skel, flat(rows), rows.length);
+  const ref = pose(doc.reference), walk = pose(doc.motion);
+  const F = walk.frames, fps = 1 / doc.frame_time, K = skel.names.length + skel.end_sites.length;
+
+  it('finds the same feet: chains, tips, floors and threshold', () => {
+    const feet = findFeet(skel, posePoints(skel, ref).points, ref.frames, 1, fps) as Feet;
+    expect(typeof feet).toBe('object');
+    expect(feet.legs.map((l) => l.chain)).toEqual(doc.feet.legs.map((l: any) => l.chain));
+    expect(feet.legs.map((l) => l.points)).toEqual(doc.feet.legs.map((l: any) => l.points));
+    expectClose(feet.legs.flatMap((l) => l.floors), flat(doc.feet.legs.map((l: any) => l.floors)), 1e-7, 'floors');
+    expect(Math.abs(feet.threshold - doc.feet.threshold)).toBeLessThan(1e-7);
+  });
+
+  it('plants, holds and blends the same frames', () => {
+    const feet = findFeet(skel, posePoints(skel, ref).points, ref.frames, 1, fps) as Feet;
+    const { points } = posePoints(skel, walk);
+    expect(blendFrames(fps)).toBe(doc.blend_frames);
+    const masks = plantedFrames(points, F, K, feet, fps);
+    feet.legs.forEach((leg, li) => {
+      expect(Array.from(masks[li])).toEqual(flat(doc.planted[li]));
+      const P = leg.points.length, p = new Float64Array(F * P * 3);
+      for (let t = 0; t < F; t++) leg.points.forEach((k, i) => { for (let a = 0; a < 3; a++) p[(t * P + i) * 3 + a] = points[(t * K + k) * 3 + a]; });
+      const { offset, weight } = holdOffsets(p, masks[li], F, P, blendFrames(fps), doc.leash * feet.threshold);
+      expectClose(offset, flat(doc.offsets[li]), 1e-6, `leg ${li} offsets`);
+      expectClose(weight, flat(doc.weights[li]), 1e-9, `leg ${li} weights`);
+    });
+  });
+
+  it('locks the walk as Python does: points and leg rotations within 1e-6', () => {
+    const { pose: locked, report } = footLock(skel, walk, doc.frame_time, 1, ref);
+    expect(report.applied).toBe(true);
+    expect(report.message).toBe(doc.report.message);
+    expect(Math.abs(report.planted - doc.report.planted)).toBeLessThan(1e-9);
+    expect(Math.abs(report.reach_error - doc.report.reach_error)).toBeLessThan(1e-6);
+    expectClose(posePoints(skel, locked).points, flat(doc.locked_points), 1e-6, 'locked points');
+    const J = skel.names.length, R = new Float64Array(F * doc.chain_joints.length * 9);
+    for (let t = 0; t < F; t++) doc.chain_joints.forEach((j: number, k: number) => R.set(locked.rots.subarray((t * J + j) * 9, (t * J + j) * 9 + 9), (t * doc.chain_joints.length + k) * 9));
+    expectClose(matrix_to_6d(R), flat(doc.locked_rotations_6d), 1e-6, 'leg rotations (6D)');
+  });
+
+  it('leaves the root and every joint off the legs exactly as they were', () => {
+    const { pose: locked } = footLock(skel, walk, doc.frame_time, 1, ref);
+    const J = skel.names.length, legs = new Set<number>(doc.chain_joints);
+    for (let t = 0; t < F; t++) {
+      for (let j = 0; j < J; j++) {
+        if (legs.has(j)) continue;
+        for (let k = 0; k < 9; k++) expect(locked.rots[(t * J + j) * 9 + k]).toBe(walk.rots[(t * J + j) * 9 + k]);
+      }
+    }
+    expect(Array.from(locked.trans)).toEqual(Array.from(walk.trans));
+    expect(C).toBe(doc.motion[0].length);
+  });
+
+  it('FABRIK and swing match Python', () => {
+    for (const c of doc.fabrik) {
+      const Q = new Float64Array(flat(c.Q));
+      fabrik(Q, flat(c.lengths), flat(c.target));
+      expectClose(Q, flat(c.solved), 1e-8, 'fabrik');
+    }
+    const R = new Float64Array(9);
+    for (const c of doc.swing) {
+      swing(c.a, c.b, R);
+      expectClose(R, flat(c.R), 1e-9, `swing ${c.a} -> ${c.b}`);
+    }
+  });
+
+  it('says why and returns the motion unchanged: no feet, never planted, Z-up', () => {
+    const cases: [string, LocalPose, LocalPose, 1 | 2][] = [
+      ['sliding_reference', walk, walk, 1],
+      ['z_up', walk, ref, 2],
+    ];
+    for (const [name, motion, reference, up] of cases) {
+      const out = footLock(skel, motion, doc.frame_time, up, reference);
+      expect(out.report.applied).toBe(false);
+      expect(out.report.message).toBe(doc.unchanged[name]);
+      expect(out.pose).toBe(motion);
+    }
+    const high = walk.trans.slice();
+    for (let t = 0; t < F; t++) high[t * skel.names.length * 3 + 1] += 30;
+    const flying = { ...walk, trans: high };
+    const out = footLock(skel, flying, doc.frame_time, 1, ref);
+    expect(out.report.message).toBe(doc.unchanged.never_planted);
+    expect(out.pose).toBe(flying);
+  });
+});
+
+describe('footLock on its own', () => {
+  it('keeps a planted tip still where it landed and never writes NaN', async () => {
+    const { readFileSync } = await import('node:fs');
+    const { resolve } = await import('node:path');
+    const { VECTORS } = await import('./util');
+    const doc = JSON.parse(readFileSync(resolve(VECTORS, 'footlock.json'), 'utf8'));
+    const skel = doc.skeleton as Skeleton;
+    const walk = localPoseFromBvh(skel, flat(doc.motion), doc.motion.length);
+    const ref = localPoseFromBvh(skel, flat(doc.reference), doc.reference.length);
+    const { pose: locked } = footLock(skel, walk, doc.frame_time, 1, ref, LEASH);
+    expect(locked.rots.every(Number.isFinite)).toBe(true);
+    const K = skel.names.length + skel.end_sites.length, pts = posePoints(skel, locked).points;
+    const before = posePoints(skel, walk).points;
+    const feet = findFeet(skel, posePoints(skel, ref).points, ref.frames, 1, 1 / doc.frame_time) as Feet;
+    const masks = plantedFrames(before, walk.frames, K, feet, 1 / doc.frame_time);
+    let slideLocked = 0, slideRaw = 0;
+    feet.legs.forEach((leg, li) => {
+      const k = leg.points[0];
+      for (let t = 0; t + 1 < walk.frames; t++) {
+        if (!masks[li][t] || !masks[li][t + 1]) continue;
+        const d = (a: Float64Array) => Math.hypot(a[((t + 1) * K + k) * 3] - a[(t * K + k) * 3], a[((t + 1) * K + k) * 3 + 2] - a[(t * K + k) * 3 + 2]);
+        slideLocked += d(pts); slideRaw += d(before);
+      }
+    });
+    expect(slideRaw).toBeGreaterThan(1);
+    expect(slideLocked).toBeLessThan(0.2 * slideRaw);
+  });
+});

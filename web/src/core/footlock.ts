@@ -1,0 +1,190 @@
+/**
+ * Foot locking: planted feet held where they landed, the legs bent by IK to reach them. A port of
+ * trainer/motion/footlock.py with the same steps and numbers (shared/FOOTLOCK.md): planted
+ * frames per foot point (contacts.ts), one hold offset per foot with a leash and a blend out,
+ * FABRIK on the leg with its bend kept (ik.ts), the foot keeping its global rotation. The root
+ * and every joint off the legs keep their rotations exactly. Computed once per motion.
+ */
+import { findFeet, plantedFrames, restPositions } from './contacts';
+import type { Feet, Leg } from './contacts';
+import type { LocalPose } from './features';
+import { groundAxes } from './features';
+import { endSitePositions, fk } from './fk';
+import { IK_TOLERANCE, acrossUnit, chainAxis, chainRotations, fabrik, innerSum, keepBend } from './ik';
+import type { Skeleton } from './manifest';
+import { matmul3, roundHalfEven } from './rotations';
+
+export const BLEND_SECONDS = 0.1;
+export const STRAIGHT = 1e-3;
+export const LEASH = 0.5;
+
+/** What footLock did: applied false = the motion is unchanged and message says why (one line). */
+export interface LockReport {
+  applied: boolean;
+  message: string;
+  legs: number;
+  /** Share of (leg, frame) pairs with a non-zero hold weight. */
+  planted: number;
+  /** Largest distance from a foot joint to its target after the solve, file units. */
+  reach_error: number;
+}
+
+/** B, the frames of the blend out at `fps`. */
+export function blendFrames(fps: number): number {
+  return Math.max(1, roundHalfEven(BLEND_SECONDS * fps));
+}
+
+/**
+ * The foot's offset (F, 3) and largest point weight (F) from its points' positions p (F, P, 3)
+ * before locking, their planted flags (F, P), the blend-out length and the leash in file units
+ * (footlock.py hold_offsets).
+ */
+export function holdOffsets(p: ArrayLike<number>, planted: ArrayLike<number>, frames: number, P: number, blend: number,
+  leash: number): { offset: Float64Array; weight: Float64Array } {
+  const offset = new Float64Array(frames * 3), weight = new Float64Array(frames);
+  const target = new Float64Array(P * 3), held = new Uint8Array(P), since = new Int32Array(P);
+  const w = new Float64Array(P), d = new Float64Array(P * 3);
+  for (let t = 0; t < frames; t++) {
+    w.fill(0);
+    const fresh: number[] = [];
+    for (let i = 0; i < P; i++) {
+      if (planted[t * P + i]) {
+        if (held[i] && since[i] === 0) w[i] = 1;
+        else fresh.push(i);
+      } else if (held[i]) {
+        since[i] += 1;
+        if (since[i] > blend) held[i] = 0;
+        else w[i] = 1 - since[i] / (blend + 1);
+      }
+    }
+    const S = [0, 0, 0];
+    let W = 0;
+    for (let i = 0; i < P; i++) {
+      for (let k = 0; k < 3; k++) d[i * 3 + k] = target[i * 3 + k] - p[(t * P + i) * 3 + k];
+      const far = Math.hypot(d[i * 3], d[i * 3 + 1], d[i * 3 + 2]);
+      if (held[i] && far > leash) {
+        for (let k = 0; k < 3; k++) {
+          d[i * 3 + k] *= leash / far;
+          target[i * 3 + k] = p[(t * P + i) * 3 + k] + d[i * 3 + k];
+        }
+      }
+    }
+    for (let i = 0; i < P; i++) { for (let k = 0; k < 3; k++) S[k] += w[i] * d[i * 3 + k]; W += w[i]; }
+    const before = S.map((v) => v / Math.max(W, 1));
+    if (fresh.length) {
+      const n = fresh.length;
+      const dNew = before.map((v, k) => (v * (W + n) - S[k]) / n);
+      for (const i of fresh) {
+        for (let k = 0; k < 3; k++) target[i * 3 + k] = p[(t * P + i) * 3 + k] + dNew[k];
+        held[i] = 1; since[i] = 0; w[i] = 1;
+      }
+      for (let k = 0; k < 3; k++) S[k] += n * dNew[k];
+      W += n;
+    }
+    for (let k = 0; k < 3; k++) offset[t * 3 + k] = S[k] / Math.max(W, 1);
+    weight[t] = P ? Math.max(...w) : 0;
+  }
+  return { offset, weight };
+}
+
+/** The way the leg Q (n, 3) bends before the solve, across its line (footlock.py bend_reference); G: the top's parent's global rotation. */
+export function bendReference(skel: Skeleton, leg: Leg, Q: ArrayLike<number>, G: ArrayLike<number>, up: 1 | 2): number[] {
+  const { u, reach } = chainAxis(Q);
+  const norm = (v: number[]) => Math.hypot(v[0], v[1], v[2]);
+  const bend = acrossUnit(innerSum(Q), u);
+  if (norm(bend) > STRAIGHT * reach) return bend;
+  const r = restPositions(skel), n = leg.chain.length, rb = [0, 0, 0];
+  for (let k = 1; k < n - 1; k++) for (let i = 0; i < 3; i++) rb[i] += r[leg.chain[k] * 3 + i] - r[leg.chain[0] * 3 + i];
+  const turn = (v: number[]) => [0, 1, 2].map((i) => G[i * 3] * v[0] + G[i * 3 + 1] * v[1] + G[i * 3 + 2] * v[2]);
+  const rest = acrossUnit(turn(rb), u);
+  if (norm(rest) > STRAIGHT * reach) return rest;
+  return acrossUnit(turn(groundAxes(up).forward), u);
+}
+
+/** Q's inner joints moved by STRAIGHT x its reach along `bend` when it is straight (footlock.py pre_bend, for a frame that needs a solve). */
+export function preBend(Q: Float64Array, bend: number[]): void {
+  const { u, reach } = chainAxis(Q);
+  const across = acrossUnit(innerSum(Q), u);
+  const nb = Math.hypot(bend[0], bend[1], bend[2]);
+  if (!(Math.hypot(across[0], across[1], across[2]) <= STRAIGHT * reach && nb > 1e-12)) return;
+  const n = Q.length / 3, step = bend.map((v) => (STRAIGHT * reach / nb) * v);
+  for (let k = 1; k < n - 1; k++) for (let i = 0; i < 3; i++) Q[k * 3 + i] += step[i];
+}
+
+/** Joints then End Sites (F, J + E, 3) of a pose, with the global rotations (F, J, 3, 3). */
+export function posePoints(skel: Skeleton, pose: LocalPose): { points: Float64Array; pos: Float64Array; glob: Float64Array } {
+  const { pos, glob } = fk(skel.parents, pose);
+  const F = pose.frames, J = pose.joints, E = skel.end_sites.length, K = J + E;
+  const ends = endSitePositions(skel.end_sites, pos, glob, F, J);
+  const points = new Float64Array(F * K * 3);
+  for (let t = 0; t < F; t++) {
+    points.set(pos.subarray(t * J * 3, (t + 1) * J * 3), t * K * 3);
+    points.set(ends.subarray(t * E * 3, (t + 1) * E * 3), (t * K + J) * 3);
+  }
+  return { points, pos, glob };
+}
+
+/** Local rotations (F, J, 3, 3) with the feet locked (footlock.py lock_pose); leash in units of c. */
+export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: number, leash = LEASH): { rots: Float64Array; report: LockReport } {
+  const F = pose.frames, J = pose.joints, K = J + skel.end_sites.length;
+  const { points, pos, glob } = posePoints(skel, pose);
+  const rots = Float64Array.from(pose.rots);
+  const blend = blendFrames(fps), masks = plantedFrames(points, F, K, feet, fps);
+  let held = 0, reach = 0;
+  feet.legs.forEach((leg, li) => {
+    const P = leg.points.length, ch = leg.chain, n = ch.length;
+    const p = new Float64Array(F * P * 3);
+    for (let t = 0; t < F; t++) leg.points.forEach((k, i) => { for (let a = 0; a < 3; a++) p[(t * P + i) * 3 + a] = points[(t * K + k) * 3 + a]; });
+    const { offset, weight } = holdOffsets(p, masks[li], F, P, blend, leash * feet.threshold);
+    const Q = new Float64Array(n * 3), L = new Float64Array(n - 1), local = new Float64Array(n * 9);
+    const childT = new Float64Array((n - 1) * 3), out = new Float64Array(n * 9), target = [0, 0, 0];
+    const topParent = skel.parents[ch[0]];
+    for (let t = 0; t < F; t++) {
+      if (!(weight[t] > 0)) continue;
+      held++;
+      const G = topParent >= 0 ? glob.subarray((t * J + topParent) * 9, (t * J + topParent) * 9 + 9) : [1, 0, 0, 0, 1, 0, 0, 0, 1];
+      ch.forEach((j, k) => {
+        for (let a = 0; a < 3; a++) Q[k * 3 + a] = pos[(t * J + j) * 3 + a];
+        local.set(pose.rots.subarray((t * J + j) * 9, (t * J + j) * 9 + 9), k * 9);
+        if (k > 0) {
+          for (let a = 0; a < 3; a++) childT[(k - 1) * 3 + a] = pose.trans[(t * J + j) * 3 + a];
+          L[k - 1] = Math.hypot(childT[(k - 1) * 3], childT[(k - 1) * 3 + 1], childT[(k - 1) * 3 + 2]);
+        }
+      });
+      for (let a = 0; a < 3; a++) target[a] = Q[(n - 1) * 3 + a] + offset[t * 3 + a];
+      const bend = bendReference(skel, leg, Q, G, feet.up_axis);
+      let total = 0;
+      for (let k = 0; k < n - 1; k++) total += L[k];
+      const e = (n - 1) * 3;
+      if (Math.hypot(target[0] - Q[e], target[1] - Q[e + 1], target[2] - Q[e + 2]) > IK_TOLERANCE * total) preBend(Q, bend);
+      fabrik(Q, L, target);
+      keepBend(Q, bend);
+      const f = ch[n - 1];
+      chainRotations(G, local, childT, glob.subarray((t * J + f) * 9, (t * J + f) * 9 + 9), Q, out);
+      if (!out.every(Number.isFinite) || !Q.every(Number.isFinite)) continue;
+      ch.forEach((j, k) => rots.set(out.subarray(k * 9, k * 9 + 9), (t * J + j) * 9));
+      reach = Math.max(reach, Math.hypot(Q[e] - target[0], Q[e + 1] - target[1], Q[e + 2] - target[2]));
+    }
+  });
+  const legs = feet.legs.length, share = held / Math.max(F * legs, 1);
+  if (held === 0) return { rots, report: { applied: false, message: 'foot locking does not apply: no foot is ever planted', legs, planted: 0, reach_error: 0 } };
+  return { rots, report: { applied: true, message: `foot locking: ${legs} feet, planted on ${Math.round(100 * share)}% of their frames`, legs, planted: share, reach_error: reach } };
+}
+
+/**
+ * The pose with its planted feet locked, and the report (footlock.py foot_lock). reference: the
+ * training clip's pose (same skeleton) whose heights find the feet; default the pose itself.
+ * up: the manifest's features.up_axis. Z-up, no feet, nothing planted: the same pose back.
+ */
+export function footLock(skel: Skeleton, pose: LocalPose, frameTime: number, up: 1 | 2, reference?: LocalPose,
+  leash = LEASH): { pose: LocalPose; report: LockReport } {
+  const none = (message: string) => ({ pose, report: { applied: false, message, legs: 0, planted: 0, reach_error: 0 } });
+  if (up !== 1) return none('foot locking does not apply: the clip is Z-up (it locks Y-up clips only)');
+  const ref = reference ?? pose;
+  if (ref.joints !== pose.joints) throw new Error(`the reference has ${ref.joints} joints, the motion ${pose.joints}`);
+  const feet = findFeet(skel, posePoints(skel, ref).points, ref.frames, up, 1 / frameTime);
+  if (typeof feet === 'string') return none(`foot locking does not apply: ${feet}`);
+  const { rots, report } = lockPose(skel, pose, feet, 1 / frameTime, leash);
+  if (!report.applied) return { pose, report };
+  return { pose: { ...pose, rots }, report };
+}
