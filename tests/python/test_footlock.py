@@ -134,3 +134,18 @@ def test_the_bundled_spider_has_eight_legs_of_three_segments():
     short = Motion(clip.skeleton, clip.data[:60], clip.frame_time)
     locked, report = foot_lock(short, clip)
     assert report.applied and np.all(np.isfinite(locked.data))
+
+
+def test_sample_command_locks_feet_by_default_and_not_with_no_foot_lock(tmp_path, capsys):
+    from trainer.__main__ import main
+
+    spider = ROOT / "web" / "public" / "models" / "spider"
+    args = ["sample", str(spider), "--n", "1", "--seconds", "3", "--steps", "4", "--variety", "1"]
+    assert main(args + ["--out", str(tmp_path / "on")]) == 0
+    said = capsys.readouterr().out
+    assert "foot locking: 8 feet" in said and said.count("foot locking") == 1
+    assert main(args + ["--no-foot-lock", "--out", str(tmp_path / "off")]) == 0
+    assert "foot locking" not in capsys.readouterr().out
+    on, off = read_bvh(tmp_path / "on" / "sample_00.bvh"), read_bvh(tmp_path / "off" / "sample_00.bvh")
+    assert np.array_equal(on.data[:, :6], off.data[:, :6])  # the root is untouched
+    assert np.abs(on.data - off.data).max() > 1e-3  # the legs are not

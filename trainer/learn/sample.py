@@ -130,6 +130,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--smoothing", type=float, default=None,
                    help="Gaussian sigma over time in frames applied before decoding (default: the manifest's)")
     p.add_argument("--at-clip-start", action="store_true", help="start where the training clip starts (default: origin, yaw 0)")
+    p.add_argument("--no-foot-lock", action="store_true",
+                   help="write the motions as generated, without holding planted feet (shared/FOOTLOCK.md)")
     p.add_argument("--out", required=True, help="folder for sample_00.bvh ...")
 
 
@@ -151,6 +153,11 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
     motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start,
                        args.smoothing, args.variety)
+    if not args.no_foot_lock:  # shared/FOOTLOCK.md
+        from .footlock_samples import clip_reference, lock_samples
+
+        motions, said = lock_samples(motions, clip_reference(args.model_dir, manifest), manifest["features"]["up_axis"])
+        print(said)
     out = Path(args.out)
     for b, m in enumerate(motions):
         save_bvh(m, out / f"sample_{b:02d}.bvh")
