@@ -188,3 +188,36 @@ export function footLock(skel: Skeleton, pose: LocalPose, frameTime: number, up:
   if (!report.applied) return { pose, report };
   return { pose: { ...pose, rots }, report };
 }
+
+/**
+ * Locks each motion of one model once (the pages' "Lock feet"): against the training clip's pose
+ * when there is one, else each motion itself. Keyed by the motion's rotation array, so copies of
+ * a pose share one lock, and a locked pose given again comes back as it is.
+ */
+export class FootLocker {
+  private done = new WeakMap<Float64Array, { rots: Float64Array; report: LockReport }>();
+
+  constructor(private readonly skel: Skeleton, private readonly frameTime: number, private readonly up: 1 | 2,
+    private readonly reference?: LocalPose) {}
+
+  lock<P extends LocalPose>(pose: P): { pose: P; report: LockReport } {
+    let r = this.done.get(pose.rots);
+    if (!r) {
+      const out = footLock(this.skel, pose, this.frameTime, this.up, this.reference);
+      r = { rots: out.pose.rots, report: out.report };
+      this.done.set(pose.rots, r);
+      if (r.rots !== pose.rots) this.done.set(r.rots, r);
+    }
+    return { pose: r.rots === pose.rots ? pose : { ...pose, rots: r.rots }, report: r.report };
+  }
+}
+
+/** One line for a page's info line: how many motions were locked, or (once) why none was. */
+export function lockSummary(reports: LockReport[]): string {
+  const done = reports.filter((r) => r.applied);
+  if (!reports.length) return '';
+  if (!done.length) return `Feet not locked: ${reports[0].message.replace(/^foot locking does not apply: /, '')}.`;
+  const share = done.reduce((s, r) => s + r.planted, 0) / done.length;
+  return `Feet locked on ${done.length} of ${reports.length} motion${reports.length > 1 ? 's' : ''} ` +
+    `(${done[0].legs} feet, planted on ${Math.round(100 * share)}% of their frames).`;
+}

@@ -11,8 +11,8 @@
  * (timeline.ts, crowdDuration); shorter agents repeat within it, and at its end the whole crowd
  * starts over together (the transport's Loop) or stops.
  */
-import { ManifestError, closenessStep, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
-import type { Cycle, Manifest, Placement } from '../../core/index';
+import { FootLocker, ManifestError, closenessStep, decode, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
+import type { Cycle, LockReport, Manifest, Placement } from '../../core/index';
 import { agentBvh, agentFileName, crowdZip, type ExportAgent } from '../../export/crowd';
 import { saveText } from '../../export/download';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
@@ -35,6 +35,9 @@ const MAX_BATCH = 4;
 interface Agent extends ExportAgent {
   cycle: Cycle | null;
   regenerations: number;
+  /** The motion as generated; `pose` (drawn and exported) is it with its feet locked while "Lock feet" is on. */
+  raw: PoseData;
+  lock: LockReport;
 }
 
 /** What the renderer draws of an agent: every agent's clock starts at time 0 of the timeline. */
@@ -76,6 +79,8 @@ export class CrowdPage {
   private engine = new Engine();
   private manifest: Manifest | null = null;
   private rig: Rig | null = null;
+  /** "Lock feet": each agent's motion locked once, against the training clip (shared/FOOTLOCK.md). */
+  private feet: FootLocker | null = null;
   private queueModel: QueueModel | null = null;
   private queue: GenerationQueue | null = null;
   private renderer: CrowdRenderer | null = null;
@@ -171,6 +176,8 @@ export class CrowdPage {
       this.cancelCrowd();
       this.manifest = m;
       this.rig = makeRig(m);
+      this.feet = new FootLocker(m.skeleton, m.frame_time, m.features.up_axis,
+        clip ? decode(m, denormalize(m, clip, 1, clipFrames), clipFrames, m.start) : undefined);
       this.queueModel = {
         diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
         loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames,
@@ -333,15 +340,16 @@ export class CrowdPage {
   }
 
   /** A motion arrived: place the agent (its old spot first, after a regeneration) and show it. */
-  private arrive(spec: AgentSpec, pose: PoseData): void {
+  private arrive(spec: AgentSpec, raw: PoseData): void {
     const m = this.manifest!, rig = this.rig!, placer = this.placer!, r = this.renderer!;
+    const lock = this.feet!.lock(raw), pose = $<HTMLInputElement>('lock-feet').checked ? lock.pose : raw;
     const old = this.agents[spec.index];
     const fp = footprintOfTrack(rootTrack(pose.trans, pose.frames, pose.joints, m.features.up_axis), rig.size / 2);
     const first = placer.discRadius === 0;
     const regen = old ? old.regenerations + 1 : 0;
     const placement: Placement = placer.place(spec.index, fp, old?.placement, regen);
     if (first) this.frame();
-    const agent: Agent = { spec, pose, cycle: pose.cycle, placement, regenerations: regen };
+    const agent: Agent = { spec, pose, raw, lock: lock.report, cycle: pose.cycle, placement, regenerations: regen };
     this.agents[spec.index] = agent;
     if (!this.visibility.isHidden(spec.index)) r.setAgent(spec.index, posed(agent));
     this.state.shown = this.agents.filter((g) => g).length;
@@ -360,7 +368,8 @@ export class CrowdPage {
         seconds: this.agents.map((g) => g!.spec.frames * this.manifest!.frame_time),
       };
       $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.runBatches} batches, ${s.steps} steps` +
-        `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}).`;
+        `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}). ` +
+        lockSummary(this.agents.flatMap((g) => (g ? [g.lock] : [])));
       // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).
       if (this.placer!.discRadius > this.framedRadius * 1.05) this.frame();
     }
@@ -429,6 +438,17 @@ export class CrowdPage {
       $('progress').hidden = false;
     }
     this.queue.add([{ ...agent.spec, seed, variant: 0, closeness, loop, steps }], true);
+  }
+
+  /** "Lock feet" toggled: every agent drawn and exported locked (or as generated), each locked once. */
+  private showLocked(on: boolean): void {
+    this.agents.forEach((g, i) => {
+      if (!g || !this.feet) return;
+      g.pose = on ? { ...this.feet.lock(g.raw).pose, cycle: g.cycle } : g.raw;
+      if (!this.visibility.isHidden(i)) this.renderer?.setAgent(i, posed(g));
+    });
+    if (this.state.selected !== null) this.select(this.state.selected);
+    this.playback?.invalidate();
   }
 
   // ---- hide and solo ---------------------------------------------------------------------------
@@ -507,7 +527,7 @@ export class CrowdPage {
     this.select(null);
     for (let i = 0; i < count; i++) {
       const g = src[i % src.length];
-      this.arrive({ ...g.spec, index: i }, { ...g.pose, cycle: g.cycle });
+      this.arrive({ ...g.spec, index: i }, { ...g.raw, cycle: g.cycle });
     }
     this.state.count = count;
     this.frame();
@@ -547,6 +567,7 @@ export class CrowdPage {
       this.playback?.invalidate();
     });
     option('carry', (r, on) => { r.poser.carry = on; });
+    $<HTMLInputElement>('lock-feet').addEventListener('change', (ev) => this.showLocked((ev.target as HTMLInputElement).checked));
     option('solid-bones', (r, on) => { r.boneStyle = on ? 'mesh' : 'lines'; });
     option('shadows', (r, on) => { r.shadows = on; });
     $('frame-all').addEventListener('click', () => this.frameAll());

@@ -4,7 +4,7 @@
  * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { ManifestError, parseManifest, varietyStep } from '../../core/index';
+import { FootLocker, ManifestError, lockSummary, parseManifest, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { bvhFileName, bvhText, saveBytes, saveText } from '../../export/download';
 import { zipFiles } from '../../export/zip';
@@ -42,10 +42,15 @@ interface Loaded {
   clip: Actor | null;
   /** The normalized training clip (C, clip_frames) that a variety below 1 starts from, or null. */
   clipFeatures: Float32Array | null;
+  /** "Lock feet": each variation locked once, against the training clip (shared/FOOTLOCK.md). */
+  feet: FootLocker;
 }
 
 interface Variation {
+  /** What is shown and downloaded: `locked` while "Lock feet" is on, else `raw`. */
   pose: PoseData;
+  raw: PoseData;
+  locked: PoseData;
   actor: Actor;
   seed: number;
   index: number;
@@ -154,7 +159,8 @@ export class App {
       const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName);
       const C = manifest.features.num_channels;
       const clipFeatures = files.clipFeatures?.length === C * manifest.training.clip_frames ? files.clipFeatures : null;
-      this.model = { manifest, rig, info, clip, clipFeatures };
+      const feet = new FootLocker(manifest.skeleton, manifest.frame_time, manifest.features.up_axis, clip?.pose);
+      this.model = { manifest, rig, info, clip, clipFeatures, feet };
       this.setVarietyAvailable(clipFeatures !== null);
       this.variations = [];
       this.hidden.clear();
@@ -237,18 +243,23 @@ export class App {
       });
       const wallMs = performance.now() - t0;
       const seconds = params.frames * model.manifest.frame_time;
-      this.variations = poses.map((pose, b) => ({
-        pose, seed: params.seed, index: b, seconds,
-        actor: {
-          label: `seed ${params.seed} #${b + 1}`, color: PALETTE[b % PALETTE.length],
-          positions: rigPositions(model.rig, pose), frames: pose.frames,
-        },
-      }));
+      const locks = poses.map((raw) => model.feet.lock(raw)), lockFeet = $<HTMLInputElement>('lock-feet').checked;
+      this.variations = poses.map((raw, b) => {
+        const pose = lockFeet ? locks[b].pose : raw;
+        return {
+          pose, raw, locked: locks[b].pose, seed: params.seed, index: b, seconds,
+          actor: {
+            label: `seed ${params.seed} #${b + 1}`, color: PALETTE[b % PALETTE.length],
+            positions: rigPositions(model.rig, pose), frames: pose.frames,
+          },
+        };
+      });
       const { startX0: _sent, ...shown } = params; // startX0 went to the worker (its buffer is detached)
       this.state.lastTimings = { ...timings, params: shown, wallMs };
       $('gen-info').textContent =
         `${params.batch} variation${params.batch > 1 ? 's' : ''} of ${seconds.toFixed(1)} s, ${timings.netCalls} steps (${params.mode}) ` +
-        `in ${(wallMs / 1000).toFixed(2)} s (${(timings.sampleMs / params.batch).toFixed(0)} ms of sampling per variation).`;
+        `in ${(wallMs / 1000).toFixed(2)} s (${(timings.sampleMs / params.batch).toFixed(0)} ms of sampling per variation). ` +
+        lockSummary(locks.map((l) => l.report));
       this.showMotions();
       this.playback.restart();
       text.textContent = 'done';
@@ -270,6 +281,17 @@ export class App {
   private shownActors(): Actor[] {
     const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked ? [this.model.clip] : [];
     return [...clip, ...this.variations.map((v) => v.actor)];
+  }
+
+  /** "Lock feet" toggled: show and download the locked (or generated) motions, computed once each. */
+  private showLocked(on: boolean): void {
+    if (!this.model) return;
+    for (const v of this.variations) {
+      v.pose = on ? v.locked : v.raw;
+      v.actor.positions = rigPositions(this.model.rig, v.pose);
+    }
+    if (this.variations.length) this.showMotions(false);
+    this.playback.invalidate();
   }
 
   private variationBvh(i: number): { name: string; text: string } {
@@ -400,6 +422,7 @@ export class App {
       void this.open(() => fetchModel(path));
     });
     $<HTMLInputElement>('show-clip').addEventListener('change', () => this.model && this.showMotions(false));
+    $<HTMLInputElement>('lock-feet').addEventListener('change', (ev) => this.showLocked((ev.target as HTMLInputElement).checked));
     $('download-all').addEventListener('click', () => this.downloadAll());
     $('variety').addEventListener('input', () => this.showVariety());
     const frameAll = () => {

@@ -4,15 +4,15 @@
  * manifest's hierarchy. A file that does not fit is a ModelFileError naming it.
  */
 import { BVHError, decode, denormalize, localPoseFromBvh, parseBvh } from '../../core/index';
-import type { Manifest } from '../../core/index';
+import type { LocalPose, Manifest } from '../../core/index';
 import { ModelFileError, type ModelFiles } from '../../runtime/models';
 import { rigPositions, type Rig } from '../../view/rig';
 import type { Actor } from '../../view/viewer';
 
 const CLIP_COLOR = '#b0b6c2';
 
-/** The training clip's actor, or null when the folder has neither clip.f32 nor clip.bvh. */
-export function clipActor(m: Manifest, rig: Rig, files: ModelFiles): Actor | null {
+/** The training clip's actor with its pose (the feet's reference for "Lock feet"), or null when the folder has neither clip.f32 nor clip.bvh. */
+export function clipActor(m: Manifest, rig: Rig, files: ModelFiles): (Actor & { pose: LocalPose }) | null {
   const label = `training clip (${m.training.source_file})`;
   const z = files.clipFeatures;
   if (z) {
@@ -22,7 +22,7 @@ export function clipActor(m: Manifest, rig: Rig, files: ModelFiles): Actor | nul
         `${m.clip?.features ?? 'clip.f32'}: has ${z.length} float32 values, the manifest says ${C} channels x ${L} frames = ${C * L}`]);
     }
     const pose = decode(m, denormalize(m, z, 1, L), L, m.start);
-    return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: L };
+    return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: L, pose };
   }
   if (files.clipBvh === null) return null;
   const source = files.clipBvhName ?? m.clip?.bvh ?? 'clip.bvh';
@@ -39,5 +39,5 @@ export function clipActor(m: Manifest, rig: Rig, files: ModelFiles): Actor | nul
       `${source}: has ${a.length} joints (${a.slice(0, 3).join(', ')}…), the manifest's skeleton has ${b.length} (${b.slice(0, 3).join(', ')}…)`]);
   }
   const pose = localPoseFromBvh(m.skeleton, bvh.data, bvh.frames);
-  return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: bvh.frames };
+  return { label, color: CLIP_COLOR, positions: rigPositions(rig, pose), frames: bvh.frames, pose };
 }
