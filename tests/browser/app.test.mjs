@@ -43,9 +43,18 @@ export const tests = [
       const info = await page.evaluate(() => window.__herd.info);
       assert.equal(info.backend, 'wasm');
       assert.ok(info.crossOriginIsolated, 'the build is served cross-origin isolated, so ORT may use threads');
+      // The Variety slider starts at the model's calibrated default (manifest sampling.variety).
+      const manifest = await (await page.request.get(`${await defaultModelUrl(page, ctx.url)}manifest.json`)).json();
+      const variety = manifest.sampling.variety;
+      assert.ok(variety > 0 && variety < 1, `the bundled model is calibrated: sampling.variety ${variety}`);
+      assert.equal(Number(await page.inputValue('#variety')), Math.round(variety * 100));
+      assert.match(await page.innerText('#variety-text'), /this model's calibrated default/);
       const t = await generate(page, { n: 3, seconds: 10, steps: 50 });
       assert.equal(t.params.batch, 3);
-      assert.equal(t.netCalls, 50, 'one network call per respaced step, the whole batch at once');
+      const t0 = Math.floor(10 + 989 * variety + 0.5);
+      const respaced = Array.from({ length: 50 }, (_, k) => Math.floor(k * 999 / 49 + 0.5));
+      assert.equal(t.netCalls, 1 + respaced.filter((s) => s < t0).length,
+        'one network call per respaced step below the variety\'s start step, the whole batch at once');
       const shown = await page.evaluate(() => window.__herd.shown);
       assert.equal(shown.filter((s) => s.kind === 'variation').length, 3);
       assert.equal(shown[0].kind, 'clip', 'the training clip is shown beside the variations');
@@ -68,6 +77,7 @@ export const tests = [
       await page.fill('#n-variations', '1');
       await page.fill('#length', '4');
       await page.selectOption('#mode', 'ancestral');
+      await page.locator('#variety').fill('100'); // all T steps from noise (the default variety starts lower)
       await page.click('#generate');
       await page.waitForFunction(() => window.__herd.progress.done >= 5, null, { timeout: 60_000 });
       assert.match(await page.innerText('#progress-text'), /^step \d+\/1000, .* left$/);

@@ -199,9 +199,14 @@ export const tests = [
     },
   },
   {
-    name: 'a seed gives the same crowd; closeness to the original starts from the noised clip and runs only the steps below t0',
+    name: 'closeness starts at the model\'s calibrated default; a seed gives the same crowd; closeness starts from the noised clip and runs only the steps below t0',
     async run(ctx) {
       const page = await openCrowd(ctx);
+      const index = await (await page.request.get(`${ctx.url}models/index.json`)).json();
+      const manifest = await (await page.request.get(`${ctx.url}models/${index.default}/manifest.json`)).json();
+      assert.equal(Number(await page.inputValue('#closeness')), Math.round((1 - manifest.sampling.variety) * 100),
+        'closeness = 1 - the calibrated variety');
+      assert.match(await page.innerText('#closeness-text'), /from the clip noised to step/);
       const full = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 0 });
       assert.equal(full.netCalls, full.batches * 8);
       // A seed gives the same crowd: the same placements again.

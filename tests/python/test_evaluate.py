@@ -254,7 +254,7 @@ def test_the_peer_is_scored_like_herd_and_the_goal_is_judged_per_clip(clip, tmp_
     ours = next(r for r in report["results"] if r["job"]["group"] == "main")["rows"][0]
     verdict = "met" if ours["coverage"] >= 0.95 and ours["jitter_ratio"] <= 1.2 else "coverage"
     assert f"| walker | 1x | {next(r for r in report['results'] if r['job']['group'] == 'main')['train']['steps']} | " \
-           f"{ours['coverage']:.3f} | 1.000 |" in doc and verdict in doc
+           f"{ours['variety']:g} | {ours['coverage']:.3f} | 1.000 |" in doc and verdict in doc
     for length in ("1x", "2x"):
         assert (tmp_path / "out" / "evaluation" / f"against_genmm_{length}.png").read_bytes()[:4] == b"\x89PNG"
     # new peer files rescore the peer; the model is not retrained

@@ -198,9 +198,13 @@ def _train(args: argparse.Namespace, out: Path, staging: Path, started: float) -
     from ..learn.calibrate import describe
 
     if calibrate:
+        from ..learn.calibrate_variety import describe as describe_variety
+
         print(describe(manifest["training"]["smoothing_calibration"]))
+        print(describe_variety(manifest["training"]["variety_calibration"], manifest["sampling"]["variety"]))
     else:
-        print(f"output smoothing: the default sigma {DEFAULT_SMOOTHING:g}, not calibrated: --minutes left "
+        print(f"output smoothing and variety: the default sigma {DEFAULT_SMOOTHING:g} and variety 1 (from noise), "
+              f"not calibrated: --minutes left "
               f"{max(0.0, left):.0f} s of the {calib:.0f} s it takes (python -m trainer calibrate {out} does it later)")
     print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
           f"({trainer.elapsed / 60:.1f} min), final loss {trainer.last_loss:.4f}")

@@ -58,7 +58,8 @@ class Job:
     steps: int = 50
     base: dict = field(default_factory=dict)  # the config the overrides apply to (TrainConfig fields)
     factors: tuple[int, ...] | None = None  # sample lengths in clip lengths (None: Settings.factors)
-    variety: float = 1.0  # sampling's variety (trainer/learn/sdedit.py): 1 = from pure noise
+    variety: float | None = None  # sampling's variety (trainer/learn/sdedit.py): 1 = from pure noise; None = the
+    #                               model's calibrated default (manifest sampling.variety, trainer/learn/calibrate_variety.py)
 
     def train_config(self) -> TrainConfig:
         cfg = dataclasses.replace(TrainConfig.from_json(self.base), **self.overrides)
@@ -97,12 +98,12 @@ def model_key(clip: str, cfg: TrainConfig) -> str:
 # the modules a score's key reads the code of (a model's scores follow its calibration, too)
 SCORE_CODE = (PACKAGE / "motion" / "metrics.py", PACKAGE / "evaluation" / "baselines.py",
               PACKAGE / "learn" / "smoothing.py")
-CALIBRATION_CODE = PACKAGE / "learn" / "calibrate.py"
+CALIBRATION_CODE = (PACKAGE / "learn" / "calibrate.py", PACKAGE / "learn" / "calibrate_variety.py")
 
 
 def score_key(s: Settings, steps: int | None, factors: tuple[int, ...]) -> str:
     """Hash of what a score depends on besides the model: samples, lengths, seed, steps, metric code."""
-    files = SCORE_CODE + ((CALIBRATION_CODE,) if steps is not None else ())
+    files = SCORE_CODE + (CALIBRATION_CODE if steps is not None else ())
     src = "".join(f.read_text() for f in files)
     return _hash({"n": s.n, "factors": list(factors), "seed": s.seed, "steps": steps, "smoothing": "manifest",
                   "code": hashlib.sha256(src.encode()).hexdigest()})

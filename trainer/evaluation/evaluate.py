@@ -37,6 +37,8 @@ from typing import Callable
 import numpy as np
 
 from ..learn.config import TrainConfig
+from ..learn.calibrate_variety import VARIETIES as CALIBRATION_VARIETIES
+from ..learn.sample import default_variety
 from .cache import Busy, Job, Lock, Settings, file_sha256, job_dir, score_key
 from ..errors import UserError
 from ..io_utils import atomic_write_json
@@ -169,7 +171,7 @@ def run_job(s: Settings, job: Job) -> dict:
     steps = None if job.group in ("baselines", "peer") else job.steps
     factors = tuple(job.factors or s.factors)
     key = score_key(s, steps, factors) + (f"-{peer_key(job.clip, factors)}" if job.group == "peer" else "") \
-        + (f"-variety{job.variety:g}" if job.variety < 1 else "")
+        + (f"-variety{job.variety:g}" if job.variety is not None else "")
     out = folder / f"scores-{steps or job.group}-{key}.json"
     if out.is_file():
         return json.loads(out.read_text())
@@ -198,8 +200,11 @@ def run_job(s: Settings, job: Job) -> dict:
                     cfg.threads = s.threads
                     train_model(job.clip, cfg, folder, s.progress)
         ensure_calibrated(folder / "model")
-        gen = sampler(folder / "model", job.steps, s.seed, s.threads, s.progress, job.variety)
-        result["rows"] = [dict(r, steps=job.steps, variety=job.variety) for r in
+        manifest = json.loads((folder / "model" / "manifest.json").read_text())
+        variety = default_variety(manifest) if job.variety is None else job.variety
+        gen = sampler(folder / "model", job.steps, s.seed, s.threads, s.progress, variety)
+        result["variety_calibration"] = manifest["training"].get("variety_calibration")
+        result["rows"] = [dict(r, steps=job.steps, variety=variety) for r in
                           evaluate(motion, gen, s.n, seed=s.seed, factors=factors, progress=s.progress)]
         result["train"] = json.loads((folder / "train.json").read_text())
         losses = folder / "losses.json"
@@ -252,12 +257,13 @@ def run_jobs(s: Settings, jobs: list[Job], poll: float = 5.0) -> tuple[list[dict
 
 
 # --------------------------------------------------------------------------- the plan
-VARIETIES = (0.99, 0.98, 0.97, 0.95, 0.9, 0.8, 0.5)  # --variety-sweep: the main models sampled from the noised clip
+# --variety-sweep: the main models sampled at each variety (below 1 from the noised clip): the calibration's candidates
+VARIETIES = CALIBRATION_VARIETIES
 
 
 def plan(clips: list[str], base: TrainConfig, minutes: float, ablation_minutes: float | None,
          steps: int = 50, varieties: tuple[float, ...] = ()) -> list[Job]:
-    """The peer, baselines and main models first, then the main models at each variety below 1,
+    """The peer, baselines and main models (at their calibrated variety) first, then the main models at each variety,
     then the step counts on the main models, then the ablation one config at a time over all
     clips (so a run stopped by --time-limit has whole rows); the varieties, the step counts and
     the ablation are scored at 1x only."""

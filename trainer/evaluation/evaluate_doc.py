@@ -128,7 +128,9 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
          "", "## Clips", "", _clips_text(st), "", "## Metrics", "", METRICS_TEXT]
 
     L += _peer_section(res, st, figs)
-    L += _variety_section(res, st)
+    from .variety_doc import variety_section
+
+    L += variety_section(res, st)
 
     # main table
     main = _rows(res, "main")
@@ -137,16 +139,19 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
           "drop: the drop path it trained with (automatic, from the clip's length in receptive fields, "
           "trainer/learn/model.py drop_path_for); "
           "sigma: the output smoothing in frames that sampling applied, calibrated by trainer/learn/calibrate.py after "
-          "training (and again here for a cached model whose calibration had other settings).", ""]
+          "training (and again here for a cached model whose calibration had other settings); "
+          "variety: the default variety sampling used, calibrated after the smoothing by "
+          "trainer/learn/calibrate_variety.py (1 = from pure noise).", ""]
     body = []
     for r, row in main:
         t = r["train"]
         body.append([_clip(r), row["length"], str(row["frames"]), f"{t['steps']}", f"{t['final_loss']:.4f}",
-                     str(t.get("receptive_field", "")), f"{t.get('config', {}).get('drop_path', 0.0):g}", _smoothing(r)]
-                    + _cells(row))
+                     str(t.get("receptive_field", "")), f"{t.get('config', {}).get('drop_path', 0.0):g}", _smoothing(r),
+                     _variety(row)] + _cells(row))
     for length, mean in _per_length_means(main).items():
-        body.append(["**average**", length, "", "", "", "", "", ""] + _cells(mean))
-    L += _table(["clip", "len", "frames", "train steps", "final loss", "RF", "drop", "sigma"] + _head(), body) + [""]
+        body.append(["**average**", length, "", "", "", "", "", "", ""] + _cells(mean))
+    L += _table(["clip", "len", "frames", "train steps", "final loss", "RF", "drop", "sigma", "variety"] + _head(),
+                body) + [""]
 
     # baselines
     base = _rows(res, "baselines")
@@ -222,7 +227,8 @@ def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
          f"GenMM (the peer, `../shared/peers/`: its default config, 5 seeds at 1x and 2x the clip's length) is scored "
          f"exactly like Herd's samples. The goal on each clip and length: coverage >= min({COVERAGE_CAP:g}, GenMM's), "
          f"global diversity >= GenMM's, jitter ratio <= {MAX_JITTER:g}. Herd: {st['minutes']:g} minutes of training with "
-         f"the defaults, {st['n']} samples, {st['steps']} DDIM steps.", ""]
+         f"the defaults, {st['n']} samples, {st['steps']} DDIM steps, at the variety the trainer calibrated for the "
+         f"model (trainer/learn/calibrate_variety.py, from the model and its clip only).", ""]
     summary, body = [], []
     for length in [f"{f}x" for f in st["factors"]]:
         met, missed, pairs = [], [], []
@@ -233,7 +239,7 @@ def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
             misses = goal_misses(row, g)
             (missed if misses else met).append((_clip(r), misses))
             pairs.append((_clip(r), (row["global_diversity"], row["coverage"]), (g["global_diversity"], g["coverage"])))
-            body.append([_clip(r), length, str(r["train"]["steps"]), f"{row['coverage']:.3f}", f"{g['coverage']:.3f}",
+            body.append([_clip(r), length, str(r["train"]["steps"]), _variety(row), f"{row['coverage']:.3f}", f"{g['coverage']:.3f}",
                          f"{row['global_diversity']:.4f}", f"{g['global_diversity']:.4f}", f"{row['jitter_ratio']:.2f}",
                          f"{g['jitter_ratio']:.2f}", cell(row['skate_ratio'], "{:.2f}"), cell(g['skate_ratio'], "{:.2f}"),
                          "met" if not misses else "; ".join(misses)])
@@ -247,7 +253,7 @@ def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
         plots.against_peer(pairs, figs / name, f"{length} the clip's length: Herd (dot) and GenMM (cross) per clip")
         summary.append(f"  ![Herd against GenMM at {length}](evaluation/{name})")
     L += summary + [""]
-    L += _table(["clip", "len", "train steps", "cov", "GenMM cov", "gdiv", "GenMM gdiv", "jitter", "GenMM jitter",
+    L += _table(["clip", "len", "train steps", "variety", "cov", "GenMM cov", "gdiv", "GenMM gdiv", "jitter", "GenMM jitter",
                  "skate", "GenMM skate", "goal"], body) + [""]
     rows = [(r, row) for r, row in _rows(res, "peer")]
     L += ["GenMM's samples on every metric:", ""]
@@ -258,46 +264,9 @@ def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
     return L
 
 
-def _variety_section(res: list[dict], st: dict) -> list[str]:
-    """The main models sampled at each variety (1x), the goal against GenMM at each, and per clip
-    the highest variety that meets it."""
-    from .scoring import goal_misses
-
-    if not st.get("varieties"):
-        return []
-    peer = _peer_rows(res)
-    by_clip: dict[str, dict[float, dict]] = {}
-    for r, row in _rows(res, "main") + _rows(res, "variety"):
-        if row["length"] == "1x":
-            by_clip.setdefault(_clip(r), {})[float(r["job"].get("variety", 1.0))] = row
-    levels = [1.0] + sorted(st["varieties"], reverse=True)
-    L = ["## Variety at sampling time", "",
-         "The same main models, sampled from the training clip noised to the variety's step (SDEdit, "
-         "`trainer/learn/sdedit.py`; variety 1 is the usual start from noise) instead of from pure noise, at 1x. "
-         "Each cell is cov / gdiv / jitter, bold where the goal against GenMM is met; the last column is the highest "
-         "variety (the most novel) that meets it. No retraining: this is a knob the user (the Variety slider) and a "
-         "calibration can set per model.", ""]
-    body, needs = [], {}
-    for clip, rows in by_clip.items():
-        cells = []
-        for v in levels:
-            row = rows.get(v)
-            if row is None:
-                cells.append("")
-                continue
-            g = peer.get((clip, "1x"))
-            ok = g is not None and not goal_misses(row, g)
-            text = f"{row['coverage']:.3f} / {row['global_diversity']:.4f} / {row['jitter_ratio']:.2f}"
-            cells.append(f"**{text}**" if ok else text)
-            if ok and clip not in needs:
-                needs[clip] = v
-        body.append([clip] + cells + [f"{needs[clip]:g}" if clip in needs else "none"])
-    L += _table(["clip"] + [f"variety {v:g}" for v in levels] + ["highest meeting the goal"], body) + [""]
-    n = len(by_clip)
-    L += [f"With the best variety per clip, {len(needs)} of {n} clips meet the goal at 1x"
-          + (f"; none of the varieties tried does it on {', '.join(c for c in by_clip if c not in needs)}" if len(needs) < n else "")
-          + ".", ""]
-    return L
+def _variety(row: dict) -> str:
+    """The variety a score row was sampled at ("1" for rows from before there was one)."""
+    return f"{float(row.get('variety', 1.0)):g}"
 
 
 def _smoothing(r: dict) -> str:

@@ -11,7 +11,9 @@ candidate sigma (trainer.learn.smoothing) and keeps the smallest sigma whose jit
 TARGET_JITTER, i.e. samples as smooth as the clip itself. The network is run once; only the
 cheap smoothing and FK are repeated per candidate.
 
-    python -m trainer calibrate DIR [--target 1.0]   # redo it for a model folder, in place
+Then trainer.learn.calibrate_variety chooses the default variety with that smoothing.
+
+    python -m trainer calibrate DIR [--target 1.0]   # redo both for a model folder, in place
 """
 from __future__ import annotations
 
@@ -48,15 +50,21 @@ def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPL
     return float(sigmas[-1]), table
 
 
-def calibrate_manifest(manifest: dict, net, clip_motion: Motion, target: float = TARGET_JITTER) -> dict:
+def calibrate_manifest(manifest: dict, net, clip_motion: Motion, target: float = TARGET_JITTER,
+                       clip_z=None) -> dict:
     """calibrate_smoothing with this module's settings, written into `manifest` in place:
     sampling.smoothing gets the sigma, training.smoothing_calibration the record (the settings and
-    the table), which is returned."""
+    the table), which is returned. Then, given the clip's normalized features clip_z (C, clip_frames),
+    the default variety with those samples' smoothing (trainer.learn.calibrate_variety)."""
     sigma, table = calibrate_smoothing(manifest, net, clip_motion, target=target)
     record = {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "candidates": list(SIGMAS),
               "sigma_jitter_ratio": table}
     manifest["sampling"]["smoothing"] = sigma
     manifest["training"]["smoothing_calibration"] = record
+    if clip_z is not None:
+        from . import calibrate_variety
+
+        calibrate_variety.calibrate_manifest(manifest, net, clip_motion, clip_z)
     return record
 
 
@@ -71,10 +79,14 @@ def describe(record: dict) -> str:
 
 
 def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:
-    """Whether the manifest's smoothing was calibrated with this module's settings."""
+    """Whether the manifest's smoothing (and, for a folder with clip features, its variety) was
+    calibrated with the current settings."""
+    from . import calibrate_variety
+
     rec = manifest.get("training", {}).get("smoothing_calibration") or {}
+    has_clip = bool((manifest.get("clip") or {}).get("features"))
     return ((rec.get("target_jitter_ratio"), rec.get("samples"), rec.get("seed"), rec.get("candidates"))
-            == (target, SAMPLES, SEED, list(SIGMAS)))
+            == (target, SAMPLES, SEED, list(SIGMAS))) and (not has_clip or calibrate_variety.is_current(manifest))
 
 
 def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
@@ -84,7 +96,7 @@ def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
     from ..errors import UserError
     from ..io_utils import atomic_write_json
     from .manifest import load_model_dir
-    from .sample import OnnxNet
+    from .sample import OnnxNet, clip_features
 
     if not target > 0:
         raise UserError(f"--target: expected a jitter ratio > 0, got {target:g}")
@@ -94,7 +106,7 @@ def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
     if not clip.is_file():
         raise UserError(f"{clip}: the training clip is missing from the model folder, and the calibration "
                         f"compares samples with it" + ("" if name else " (the manifest has no clip.bvh field)"))
-    calibrate_manifest(manifest, OnnxNet(onnx_path), read_bvh(str(clip)), target)
+    calibrate_manifest(manifest, OnnxNet(onnx_path), read_bvh(str(clip)), target, clip_features(model_dir, manifest))
     atomic_write_json(Path(model_dir) / "manifest.json", manifest)
     return manifest
 
@@ -110,5 +122,11 @@ def run(args: argparse.Namespace) -> int:
     table = m["training"]["smoothing_calibration"]["sigma_jitter_ratio"]
     print("  ".join(f"sigma {s:g}: {r:.2f}" for s, r in table))
     print(describe(m["training"]["smoothing_calibration"]))
-    print(f"{Path(args.model_dir) / 'manifest.json'}: sampling.smoothing = {m['sampling']['smoothing']:g}")
+    line = f"{Path(args.model_dir) / 'manifest.json'}: sampling.smoothing = {m['sampling']['smoothing']:g}"
+    if "variety_calibration" in m["training"]:
+        from .calibrate_variety import describe as describe_variety
+
+        print(describe_variety(m["training"]["variety_calibration"], m["sampling"]["variety"]))
+        line += f", sampling.variety = {m['sampling']['variety']:g}"
+    print(line)
     return 0

@@ -35,8 +35,9 @@ def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict
     when it is there), every other entry of `out` is linked in, and the staging folder is swapped
     in for `out` (trainer.io_utils.swap_in), so a kill at any moment leaves either the old model
     or the new one. Then the folder is registered in web/public/models/index.json when it is there.
-    calibrate: choose sampling.smoothing for this model and clip (trainer.learn.calibrate; a few
-    seconds of sampling); False writes DEFAULT_SMOOTHING."""
+    calibrate: choose sampling.smoothing and sampling.variety for this model and clip
+    (trainer.learn.calibrate and calibrate_variety; seconds of sampling); False writes
+    DEFAULT_SMOOTHING and no variety (the app then starts from pure noise, variety 1)."""
     from ..motion.bvh import save_bvh
     from .export import export_onnx
     from ..io_utils import atomic_write_bytes, atomic_write_json, carry_over, swap_in
@@ -59,7 +60,7 @@ def write_model_dir(out: Path, trainer: Trainer, calibrate: bool = True) -> dict
         from .calibrate import calibrate_manifest
         from .sample import OnnxNet
 
-        calibrate_manifest(manifest, OnnxNet(onnx_bytes), clip.motion)
+        calibrate_manifest(manifest, OnnxNet(onnx_bytes), clip.motion, clip_z=clip.z.astype(np.float64))
     staging = staging_dir(out)
     staging.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(staging / "model.onnx", onnx_bytes)

@@ -3,6 +3,8 @@
     python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E] [--variety V]
                                  [--mode ddim|ancestral] [--at-clip-start] --out OUTDIR
 
+--variety defaults to the model's calibrated manifest sampling.variety (trainer.learn.calibrate_variety).
+
 numpy + onnxruntime only (no torch), so it is exactly what the browser does: noise from
 trainer.learn.rng (shared/DIFFUSION.md), the sampler of trainer.learn.diffusion, denormalise with the
 manifest's stats, decode the features, write BVH with the training clip's hierarchy and frame
@@ -99,20 +101,30 @@ def to_motion(manifest: dict, z: np.ndarray, start: dict | None = None) -> Motio
 
 def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed: int = 0, eta: float = 0.0,
              mode: str = "ddim", progress: bool = True, start: dict | None = None,
-             smoothing: float | None = None, variety: float = 1.0) -> list[Motion]:
+             smoothing: float | None = None, variety: float | None = None) -> list[Motion]:
     """n new motions from the model folder; frames defaults to the training clip's length.
     smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
     sampling.smoothing (0 when it has none). variety: 1 = from pure noise, below 1 = from the
-    noised clip (trainer/learn/sdedit.py)."""
+    noised clip (trainer/learn/sdedit.py); None = the manifest's sampling.variety (calibrated by
+    trainer.learn.calibrate_variety; 1 when it has none, in ancestral mode or without clip.f32)."""
     manifest, onnx_path = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
-    clip = clip_features(model_dir, manifest) if variety < 1 else None
+    clip = clip_features(model_dir, manifest)
+    if variety is None:
+        variety = default_variety(manifest) if clip is not None and mode == "ddim" else 1.0
     z = sample_features(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress,
                         variety=variety, clip=clip)
     if smoothing is None:
         smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
     z = smooth_time(z, smoothing)
     return [to_motion(manifest, z[b], start) for b in range(n)]
+
+
+def default_variety(manifest: dict) -> float:
+    """The model's default variety: manifest sampling.variety, 1 (from pure noise) when it has none.
+    (It applies only where the folder has the clip's features to start from: generate() and the
+    sample command start from noise without them.)"""
+    return float(manifest.get("sampling", {}).get("variety", 1.0))
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -122,9 +134,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--steps", type=int, default=50, help="DDIM steps (ddim mode)")
     p.add_argument("--seed", type=int, default=0, help="noise seed; the same seed gives the same motions")
     p.add_argument("--eta", type=float, default=0.0, help="DDIM eta: 0 deterministic, 1 ancestral-like")
-    p.add_argument("--variety", type=float, default=1.0,
+    p.add_argument("--variety", type=float, default=None,
                    help="1: fully new motions from noise; lower: start from the training clip noised less, "
-                        "0 = as close to the clip as the model goes (needs clip.f32 in the folder, ddim mode)")
+                        "0 = as close to the clip as the model goes (needs clip.f32 in the folder, ddim mode); "
+                        "default: the model's calibrated sampling.variety (1 when it has none)")
     p.add_argument("--mode", choices=["ddim", "ancestral"], default="ddim",
                    help="ddim: respaced over --steps; ancestral: all T posterior steps")
     p.add_argument("--smoothing", type=float, default=None,
@@ -149,6 +162,10 @@ def run(args: argparse.Namespace) -> int:
     start = manifest["start"] if args.at_clip_start else None
     if args.smoothing is not None and args.smoothing < 0:
         raise UserError("--smoothing must be at least 0")
+    if args.variety is None:
+        args.variety = default_variety(manifest)
+        if args.variety < 1 and (args.mode != "ddim" or clip_features(args.model_dir, manifest) is None):
+            args.variety = 1.0  # no SDEdit start (ancestral mode, or no clip.f32): the model's default cannot apply
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
     motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start,
@@ -161,5 +178,5 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     for b, m in enumerate(motions):
         save_bvh(m, out / f"sample_{b:02d}.bvh")
-    print(f"wrote {len(motions)} BVH files of {motions[0].num_frames} frames to {out}")
+    print(f"wrote {len(motions)} BVH files of {motions[0].num_frames} frames to {out} (variety {args.variety:g})")
     return 0

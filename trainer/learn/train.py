@@ -24,7 +24,7 @@ from ..errors import UserError
 from ..motion.features import FORWARD0
 
 CHECKPOINT = "checkpoint.pt"
-CALIBRATION_STEPS = 50  # the DDIM steps trainer.learn.calibrate samples with
+CALIBRATION_STEPS = 50  # the DDIM steps trainer.learn.calibrate samples with (then calibrate_variety's calls)
 
 
 # --------------------------------------------------------------------------- losses
@@ -268,11 +268,12 @@ class Trainer:
         return (c.max_steps and self.step_count >= c.max_steps) or self.elapsed >= self.budget()
 
     def calibration_seconds(self) -> float:
-        """About how long calibrating this model's smoothing takes: the network once on the
-        calibration's batch at the clip's length, timed, times its sampler steps."""
+        """About how long calibrating this model's smoothing and variety takes: the network once on
+        the calibration's batch at the clip's length, timed, times the network calls of both."""
         import torch
 
         from .calibrate import SAMPLES
+        from .calibrate_variety import network_calls
 
         C, F = self.clip.z.shape
         x = torch.zeros(SAMPLES, C, F, device=self.device)
@@ -280,7 +281,7 @@ class Trainer:
         t0 = time.monotonic()
         with torch.no_grad():
             self.ema.eval()(x, t)
-        return CALIBRATION_STEPS * (time.monotonic() - t0)
+        return (CALIBRATION_STEPS + network_calls(self.diffusion.T)) * (time.monotonic() - t0)
 
     def fit(self, checkpoint: Path | None = None, progress: bool = True) -> None:
         """Train until cfg.max_steps or the time budget; checkpoint every cfg.checkpoint_minutes."""

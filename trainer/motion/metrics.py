@@ -316,6 +316,38 @@ def metric_positions(motion: Motion, fps: float = METRIC_FPS) -> np.ndarray:
     return rest_size_positions(at_metric_fps(motion, fps))[0]
 
 
+def tracks(input_motion: Motion, samples: list[Motion], up_axis: int | None, fps: float,
+           need: int) -> tuple[Track, list[Track], int]:
+    """(input track, sample tracks, up axis) as score() measures them: every motion at `fps`, the
+    samples' heading taken about the input's root axis. UserError naming the motion when a skeleton
+    differs or a motion is shorter than `need` frames."""
+    if not samples:
+        raise ValueError("the metrics need at least one generated sample")
+    inp = at_metric_fps(input_motion, fps)
+    gens = [at_metric_fps(s, fps) for s in samples]
+    J = inp.skeleton.num_joints
+    for k, g in enumerate(gens):
+        if g.skeleton.num_joints != J or len(g.skeleton.end_sites) != len(inp.skeleton.end_sites):
+            raise UserError(f"sample {k}: its skeleton has {g.skeleton.num_joints} joints, the input's has {J}")
+    up = detect_up_axis(inp) if up_axis is None else int(up_axis)
+    axis = root_heading_axis(inp, up)
+    for name, m in [("the input", inp)] + [(f"sample {k}", g) for k, g in enumerate(gens)]:
+        if m.num_frames < need:
+            raise UserError(f"{name} has {m.num_frames} frames at {fps:g} fps; the metrics need at least {need}")
+    return normalized_track(inp, axis, up), [normalized_track(g, axis, up) for g in gens], up
+
+
+def coverage(input_motion: Motion, samples: list[Motion], up_axis: int | None = None, *,
+             coverage_frames: int = 30, coverage_threshold: float = 0.05, fps: float = METRIC_FPS) -> list[float]:
+    """score()'s coverage alone, one value per sample (score's coverage is their mean): the share
+    of the input's windows whose nearest window in the sample is closer than the threshold."""
+    t_in, t_gen, up = tracks(input_motion, samples, up_axis, fps, coverage_frames)
+    K = t_in[0].shape[1]
+    cov_in = aligned_windows(*t_in, up, coverage_frames)
+    return [float(np.mean(rms_distances(cov_in, aligned_windows(*t, up, coverage_frames),
+                                        coverage_frames * K).min(axis=1) < coverage_threshold)) for t in t_gen]
+
+
 def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = None, *,
           coverage_frames: int = 30, coverage_threshold: float = 0.05, local_frames: int = 15,
           patch_frames: int = 30, sinmdm_frames: int = 24, fps: float = METRIC_FPS) -> dict:
@@ -328,22 +360,8 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     raw SinMDM terms (sifid, sifid_reference, inter_diversity, intra_diversity,
     input_intra_diversity). Distances are RMS joint distances in rest sizes.
     """
-    if not samples:
-        raise ValueError("score() needs at least one generated sample")
-    inp = at_metric_fps(input_motion, fps)
-    gens = [at_metric_fps(s, fps) for s in samples]
-    J = inp.skeleton.num_joints
-    for k, g in enumerate(gens):
-        if g.skeleton.num_joints != J or len(g.skeleton.end_sites) != len(inp.skeleton.end_sites):
-            raise UserError(f"sample {k}: its skeleton has {g.skeleton.num_joints} joints, the input's has {J}")
-    up = detect_up_axis(inp) if up_axis is None else int(up_axis)
-    axis = root_heading_axis(inp, up)
     need = max(coverage_frames, local_frames, patch_frames, sinmdm_frames)
-    for name, m in [("the input", inp)] + [(f"sample {k}", g) for k, g in enumerate(gens)]:
-        if m.num_frames < need:
-            raise UserError(f"{name} has {m.num_frames} frames at {fps:g} fps; the metrics need at least {need}")
-    t_in = normalized_track(inp, axis, up)
-    t_gen = [normalized_track(g, axis, up) for g in gens]
+    t_in, t_gen, up = tracks(input_motion, samples, up_axis, fps, need)
     K = t_in[0].shape[1]
 
     # coverage and local diversity: nearest windows, one sample at a time

@@ -122,7 +122,8 @@ export interface Manifest {
     final_loss?: number;
     [key: string]: unknown;
   };
-  sampling?: { steps?: number; eta?: number; smoothing?: number };
+  /** variety: the calibrated default (trainer/learn/calibrate_variety.py), absent = 1. */
+  sampling?: { steps?: number; eta?: number; smoothing?: number; variety?: number };
   /** The training clip as the model saw it: its BVH and its normalized (C, clip_frames) float32 features. */
   clip?: { bvh: string; features: string };
 }

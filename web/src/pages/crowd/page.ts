@@ -215,7 +215,11 @@ export class CrowdPage {
       this.updateDuration();
       $('gen-info').textContent = '';
       $('progress').hidden = true;
-      $<HTMLInputElement>('closeness').disabled = !clip;
+      // Closeness starts at the model's calibrated default: 1 - manifest sampling.variety (trainer/learn/calibrate_variety.py).
+      const closeness = $<HTMLInputElement>('closeness');
+      closeness.disabled = !clip;
+      closeness.value = String(clip ? Math.round((1 - (m.sampling?.variety ?? 1)) * 100) : 0);
+      closeness.dispatchEvent(new Event('input'));
       this.state.model = m.name;
       this.state.info = info;
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;

@@ -95,6 +95,8 @@ export class App {
   private variations: Variation[] = [];
   /** Shown motions the user hid (by actor, so they stay hidden when the clip is toggled). */
   private hidden = new Set<Actor>();
+  /** The Variety slider's starting value, percent: the model's calibrated default (100 without one). */
+  private defaultVariety = 100;
   readonly state: AppState;
 
   constructor() {
@@ -161,7 +163,7 @@ export class App {
       const clipFeatures = files.clipFeatures?.length === C * manifest.training.clip_frames ? files.clipFeatures : null;
       const feet = new FootLocker(manifest.skeleton, manifest.frame_time, manifest.features.up_axis, clip?.pose);
       this.model = { manifest, rig, info, clip, clipFeatures, feet };
-      this.setVarietyAvailable(clipFeatures !== null);
+      this.setVarietyAvailable(clipFeatures !== null, manifest.sampling?.variety ?? 1);
       this.variations = [];
       this.hidden.clear();
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
@@ -198,10 +200,12 @@ export class App {
 
   // ---- generation ----------------------------------------------------------------------------
 
-  /** The Variety slider works only with the clip's features (clip.f32) to start from. */
-  private setVarietyAvailable(on: boolean): void {
+  /** The Variety slider works only with the clip's features (clip.f32) to start from; it starts
+   *  at the model's calibrated default (manifest sampling.variety, trainer/learn/calibrate_variety.py). */
+  private setVarietyAvailable(on: boolean, modelDefault: number): void {
     const v = $<HTMLInputElement>('variety');
-    if (!on) v.value = '100';
+    this.defaultVariety = on ? Math.round(modelDefault * 100) : 100;
+    v.value = String(this.defaultVariety);
     v.disabled = !on;
     v.title = on ? '' : 'This model folder has no clip.f32 (the training clip\'s features) to start from';
     this.showVariety();
@@ -210,7 +214,8 @@ export class App {
   private showVariety(): void {
     const v = Number($<HTMLInputElement>('variety').value) / 100;
     const T = this.model?.manifest.diffusion.timesteps ?? 1000, t0 = varietyStep(v, T);
-    $('variety-text').textContent = t0 === undefined ? 'fully new (from noise)' : `from the clip noised to step ${t0} of ${T}`;
+    $('variety-text').textContent = (t0 === undefined ? 'fully new (from noise)' : `from the clip noised to step ${t0} of ${T}`) +
+      (Math.round(v * 100) === this.defaultVariety && this.model?.manifest.sampling?.variety !== undefined ? ' (this model\'s calibrated default)' : '');
   }
 
   async generate(): Promise<void> {

@@ -1,0 +1,121 @@
+"""trainer.learn.calibrate_variety: the default variety is the most novel one that keeps most of
+the coverage the model can reach, it is written into the manifest, and sampling uses it."""
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from test_sample import CFG, model_dir  # noqa: F401  (the tiny trained model fixture)
+from trainer.__main__ import main
+from trainer.learn import calibrate_variety as cv
+from trainer.learn.clip import load_clip
+from trainer.learn.diffusion import respaced_timesteps
+from trainer.learn.manifest import load_model_dir, manifest_problems
+from trainer.learn.sample import clip_features, default_variety, generate
+from trainer.learn.sdedit import variety_step
+
+
+@pytest.fixture(scope="module")
+def setup(model_dir):  # noqa: F811
+    manifest, _ = load_model_dir(model_dir)
+    return manifest, load_clip(str(model_dir / "clip.bvh"), CFG, 3).motion, clip_features(model_dir, manifest)
+
+
+def copy_with_variety(model_dir, tmp_path, variety: float, **calibration) -> tuple:
+    """A copy of the model folder whose manifest says sampling.variety = variety (and has the
+    given training.variety_calibration fields changed): (folder, manifest)."""
+    d = tmp_path / "m"
+    shutil.copytree(model_dir, d)
+    m = json.loads((d / "manifest.json").read_text())
+    m["sampling"]["variety"] = variety
+    m["training"]["variety_calibration"].update(calibration)
+    (d / "manifest.json").write_text(json.dumps(m))
+    return d, m
+
+
+def test_choose_keeps_the_highest_variety_within_keep_of_the_best_coverage():
+    table = [[1.0, 0.30], [0.97, 0.70], [0.95, 0.86], [0.9, 0.95], [0.5, 1.0]]
+    assert cv.choose(table, 0.85) == 0.95  # 0.86 >= 0.85 x 1.0; 0.70 is not
+    assert cv.choose(table, 0.95) == 0.9
+    assert cv.choose(table, 1.0) == 0.5
+    assert cv.choose(table, 0.3) == 1.0
+    assert cv.choose([[1.0, 0.0], [0.5, 0.0]]) == 1.0  # nothing reproduced anywhere: fully new
+
+
+def test_a_model_that_copies_the_clip_stays_fully_new(setup):
+    """A net that answers the clip itself covers it from noise already: nothing to gain lower."""
+    manifest, motion, z = setup
+    net = lambda x, t: np.broadcast_to(z[:, : x.shape[2]], x.shape).astype(np.float32)  # noqa: E731
+    variety, table = cv.calibrate_variety(manifest, net, motion, z, n=2)
+    assert [v for v, _ in table] == list(cv.VARIETIES)
+    assert table[0][1] == pytest.approx(1.0) and variety == 1.0
+
+
+def test_a_model_that_only_keeps_its_start_gets_a_low_variety(setup):
+    """A net that calls its input clean returns where sampling started: the clip at low variety,
+    noise at variety 1, so coverage falls with the variety and the default moves below 1."""
+    manifest, motion, z = setup
+    identity = lambda x, t: x.astype(np.float32)  # noqa: E731
+    variety, table = cv.calibrate_variety(manifest, identity, motion, z, n=2)
+    cov = dict((v, c) for v, c in table)
+    assert cov[0.5] > cov[1.0] and variety < 1.0
+    assert cov[variety] >= cv.KEEP * max(cov.values())
+    assert all(c < cv.KEEP * max(cov.values()) for v, c in table if v > variety)
+
+
+def test_network_calls_count_the_steps_each_variety_visits():
+    ts = respaced_timesteps(1000, 50)
+    assert cv.network_calls(1000, 50, (1.0,)) == 50
+    assert cv.network_calls(1000, 50, (0.5,)) == 1 + sum(t < variety_step(0.5, 1000) for t in ts)
+    assert cv.network_calls(1000) < 50 * len(cv.VARIETIES)
+
+
+def test_training_writes_the_variety_and_sampling_uses_it(setup, model_dir, tmp_path):  # noqa: F811
+    manifest, _, _ = setup
+    rec = manifest["training"]["variety_calibration"]
+    assert manifest["sampling"]["variety"] == cv.choose(rec["variety_coverage"], rec["keep"])
+    assert cv.is_current(manifest) and not manifest_problems(manifest)
+    d, m = copy_with_variety(model_dir, tmp_path, 0.0)
+    assert default_variety(m) == 0.0
+    by_default = generate(d, 1, 40, 8, 3, progress=False, smoothing=0)
+    at_zero = generate(d, 1, 40, 8, 3, progress=False, smoothing=0, variety=0.0)
+    from_noise = generate(d, 1, 40, 8, 3, progress=False, smoothing=0, variety=1.0)
+    assert np.array_equal(by_default[0].data, at_zero[0].data)
+    assert not np.array_equal(by_default[0].data, from_noise[0].data)
+    del m["sampling"]["variety"]
+    assert default_variety(m) == 1.0
+
+
+def test_sample_command_defaults_to_the_manifest_variety_and_says_so(model_dir, tmp_path, capsys):  # noqa: F811
+    d, m = copy_with_variety(model_dir, tmp_path, 0.25)
+    assert main(["sample", str(d), "--n", "1", "--steps", "5", "--out", str(tmp_path / "o")]) == 0
+    assert "(variety 0.25)" in capsys.readouterr().out
+    assert main(["sample", str(d), "--n", "1", "--mode", "ancestral", "--out", str(tmp_path / "a")]) == 0
+    assert "(variety 1)" in capsys.readouterr().out  # ancestral sampling has no SDEdit start
+
+
+def test_a_folder_without_clip_features_starts_from_noise_whatever_the_manifest_says(model_dir, tmp_path, capsys):  # noqa: F811
+    d, m = copy_with_variety(model_dir, tmp_path, 0.5)
+    (d / "clip.f32").unlink()
+    assert not manifest_problems(m)
+    a = generate(d, 1, 40, 8, 3, progress=False, smoothing=0)
+    b = generate(d, 1, 40, 8, 3, progress=False, smoothing=0, variety=1.0)
+    assert np.array_equal(a[0].data, b[0].data)
+    assert main(["sample", str(d), "--n", "1", "--steps", "5", "--out", str(tmp_path / "o")]) == 0
+    assert "(variety 1)" in capsys.readouterr().out
+
+
+def test_calibrate_command_redoes_the_variety_when_its_settings_changed(model_dir, tmp_path, capsys):  # noqa: F811
+    from trainer.evaluation.evaluate import ensure_calibrated
+    from trainer.learn.calibrate import is_current
+
+    d, m = copy_with_variety(model_dir, tmp_path, 0.0, keep=0.5)
+    assert not is_current(m)
+    ensure_calibrated(d)
+    new, _ = load_model_dir(d)
+    assert is_current(new) and new["training"]["variety_calibration"]["keep"] == cv.KEEP
+    assert new["sampling"]["variety"] == cv.choose(new["training"]["variety_calibration"]["variety_coverage"])
+    assert main(["calibrate", str(d)]) == 0
+    out = capsys.readouterr().out
+    assert "default variety " in out and "sampling.variety = " in out

@@ -1,0 +1,100 @@
+"""The default variety matched to the model: the value manifest.sampling.variety gets.
+
+A model trained on one clip makes motions anywhere between "the clip played again" and "new
+motion in the clip's style"; the variety (trainer/learn/sdedit.py: 1 = from pure noise, lower =
+from the clip noised less) moves along that line at sampling time without retraining. Where the
+default should sit differs from model to model (docs/quality.md, "On any clip": from pure noise,
+one clip's samples each show all of it, another's a tenth of it).
+
+After the smoothing calibration (trainer.learn.calibrate), calibrate_variety samples SAMPLES
+motions at the clip's length the way the app does (50 DDIM steps, the manifest's smoothing, the
+calibration's own seed so that the evaluation's seed-0 samples are not the ones it was fitted
+on) at every candidate in VARIETIES, and measures their coverage of the clip (per sample, then
+averaged: trainer.motion.metrics.coverage). It keeps the highest variety (the most novel) whose
+coverage is at least KEEP times the best coverage any candidate reached: the most novel setting
+that still shows nearly as much of the clip as this model can show. Coverage rises and novelty
+falls as the variety goes down, so the rule stops where the rise has flattened out.
+
+Nothing here looks at another method's outputs: the rule uses the model and its own clip only.
+KEEP and the candidates were chosen on the broad evaluation set (docs/quality.md says how, and
+how many clips each KEEP would pass).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..motion.motion import Motion
+from .diffusion import respaced_timesteps
+from .sdedit import variety_step
+
+VARIETIES = (1.0, 0.99, 0.98, 0.97, 0.95, 0.9, 0.8, 0.5)  # candidates, most novel first
+KEEP = 0.85   # the chosen variety keeps at least this share of the best candidate's coverage
+SAMPLES = 8
+SEED = 101    # as the smoothing calibration's: not the app's or the evaluation's seed 0
+STEPS = 50    # DDIM steps, the app's default
+
+
+def network_calls(T: int, steps: int = STEPS, varieties=VARIETIES, samples: int = SAMPLES) -> int:
+    """How many batched network calls (batch `samples`) the calibration makes: a variety below 1
+    visits its start step and the respaced steps below it (Diffusion.ddim_sample)."""
+    ts = respaced_timesteps(T, steps)
+    total = 0
+    for v in varieties:
+        t0 = variety_step(v, T)
+        total += steps if t0 is None else 1 + sum(1 for t in ts if t < t0)
+    return total
+
+
+def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray, n: int = SAMPLES,
+                      steps: int = STEPS, seed: int = SEED, keep: float = KEEP,
+                      varieties=VARIETIES) -> tuple[float, list[list[float]]]:
+    """(variety, [[variety, coverage], ...] for every candidate) for the model of `manifest` run by
+    `net` (any net(x, t) -> x0), against the training clip `clip_motion` (training fps) whose
+    normalized features are `clip_z` (C, clip_frames). Samples are smoothed with the manifest's
+    sampling.smoothing, as the app does."""
+    from ..motion.metrics import coverage
+    from .sample import sample_features, to_motion
+    from .smoothing import smooth_time
+
+    frames = int(manifest["training"]["clip_frames"])
+    sigma = float(manifest.get("sampling", {}).get("smoothing", 0.0))
+    table = []
+    for v in varieties:
+        z = smooth_time(sample_features(manifest, net, n, frames, steps, seed, variety=v, clip=clip_z), sigma)
+        cov = coverage(clip_motion, [to_motion(manifest, z[b]) for b in range(n)])
+        table.append([float(v), round(float(np.mean(cov)), 4)])
+    return choose(table, keep), table
+
+
+def choose(table: list[list[float]], keep: float = KEEP) -> float:
+    """The highest variety of [[variety, coverage], ...] whose coverage is >= keep * the best coverage."""
+    best = max(c for _, c in table)
+    return max(v for v, c in table if c >= keep * best)
+
+
+def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray) -> dict:
+    """calibrate_variety with this module's settings, written into `manifest` in place:
+    sampling.variety gets the variety, training.variety_calibration the record (returned)."""
+    variety, table = calibrate_variety(manifest, net, clip_motion, clip_z)
+    record = {"keep": KEEP, "samples": SAMPLES, "seed": SEED, "steps": STEPS, "candidates": list(VARIETIES),
+              "variety_coverage": table}
+    manifest["sampling"]["variety"] = variety
+    manifest["training"]["variety_calibration"] = record
+    return record
+
+
+def describe(record: dict, variety: float) -> str:
+    """One line for the user: the default variety, its coverage and the best one."""
+    cov = dict((v, c) for v, c in record["variety_coverage"])
+    best_v = max(cov, key=lambda v: (cov[v], v))
+    line = f"default variety {variety:g}: its samples each show {cov[variety]:.0%} of the clip's 1-s windows"
+    if best_v != variety:
+        line += f" (the most any variety tried showed: {cov[best_v]:.0%}, at {best_v:g})"
+    return line + "; 1 = fully new motion, lower = closer to the clip (--variety, the Variety slider)"
+
+
+def is_current(manifest: dict) -> bool:
+    """Whether the manifest's variety was calibrated with this module's settings."""
+    rec = manifest.get("training", {}).get("variety_calibration") or {}
+    return ((rec.get("keep"), rec.get("samples"), rec.get("seed"), rec.get("steps"), rec.get("candidates"))
+            == (KEEP, SAMPLES, SEED, STEPS, list(VARIETIES)))
