@@ -212,6 +212,7 @@ def test_train_ends_saying_what_to_open_next_and_logs_plain_progress(clip_path, 
     assert "npm start" in nxt and "http://127.0.0.1:5173" in nxt
     assert f"drop the files of {out} onto the page" in nxt
     assert f"npm run trainer -- sample {out} --n 5 --out samples/walker" in nxt
+    assert lines[-1] == "budget: too few steps to tell whether the model had finished learning"  # 40 steps
     assert "\r" not in cap.err
     progress = [line for line in cap.err.splitlines() if line.startswith("train ")]
     assert 1 <= len(progress) <= 21 and progress[-1].startswith("train 100% 40/40 steps")

@@ -209,4 +209,7 @@ def _train(args: argparse.Namespace, out: Path, staging: Path, started: float) -
     print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
           f"({trainer.elapsed / 60:.1f} min), final loss {trainer.last_loss:.4f}")
     print(next_steps(out, manifest))
+    from ..learn.convergence import describe as describe_budget, last_quarter_drop
+
+    print(describe_budget(last_quarter_drop(trainer.run_losses), cfg.minutes, cfg.max_steps, str(out)))
     return 130 if interrupted else 0

@@ -180,6 +180,7 @@ class Trainer:
             self.start_weights = torch.tensor(segment_start_weights(lengths, self.L, cfg.crop_sampling == "even"))
         self.losses = Losses(cfg, clip, device)
         self.step_count, self.elapsed, self.last_loss = 0, 0.0, float("nan")
+        self.run_losses: list[float] = []  # every step's loss of this run (fit), for trainer.learn.convergence
         self.run_id = secrets.token_hex(8)  # the checkpoint and the manifest of one run both carry it
         self.budget_s: float | None = None  # seconds of training in all; None: cfg.minutes (run() sets the rest of the run's)
 
@@ -296,6 +297,7 @@ class Trainer:
         try:
             while not self.done():
                 loss = self.step(self.progress())
+                self.run_losses.append(loss)
                 now = time.monotonic()
                 self.elapsed += now - t_last
                 t_last = now
