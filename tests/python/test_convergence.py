@@ -37,3 +37,18 @@ def test_describe_says_what_to_run_next():
     assert "--minutes 20 --resume continues this run into models/crab" in line
     assert "--max-steps 4000 --resume" in describe(0.17, 10, 2000, "m")
     assert describe(0.04, 10, 0, "m") == "budget: the loss had levelled off (it fell 4% over the last quarter of the run)"
+
+
+def test_the_evaluation_reads_the_signal_from_its_loss_log(tmp_path):
+    """evaluate.with_loss_drop: train.loss_drop from losses.json's 10-step means, for cached results too."""
+    import json
+
+    from trainer.evaluation.evaluate import with_loss_drop
+
+    rows = [[10 * (k + 1), float(k), 0.1 if k < 150 else 0.08] for k in range(200)]  # [step, seconds, mean loss]
+    (tmp_path / "losses.json").write_text(json.dumps(rows))
+    r = with_loss_drop({"train": {"steps": 2000}}, tmp_path)
+    assert r["train"]["loss_drop"] == pytest.approx(0.2)
+    assert with_loss_drop({"train": {"loss_drop": 0.5}}, tmp_path)["train"]["loss_drop"] == 0.5  # kept
+    assert "train" not in with_loss_drop({"rows": []}, tmp_path)  # a peer or baseline result has no training
+    assert with_loss_drop({"train": {}}, tmp_path / "nowhere")["train"]["loss_drop"] is None

@@ -39,6 +39,7 @@ import numpy as np
 from ..learn.config import TrainConfig
 from ..learn.calibrate_variety import VARIETIES as CALIBRATION_VARIETIES
 from ..learn.sample import default_variety
+from ..learn.convergence import last_quarter_drop
 from .cache import Busy, Job, Lock, Settings, file_sha256, job_dir, score_key
 from ..errors import UserError
 from ..io_utils import atomic_write_json
@@ -174,7 +175,7 @@ def run_job(s: Settings, job: Job) -> dict:
         + (f"-variety{job.variety:g}" if job.variety is not None else "")
     out = folder / f"scores-{steps or job.group}-{key}.json"
     if out.is_file():
-        return json.loads(out.read_text())
+        return with_loss_drop(json.loads(out.read_text()), folder)
     cfg = job.train_config()
     motion = input_motion(job.clip, cfg.fps)
     result = {"job": dataclasses.asdict(job)}
@@ -211,6 +212,16 @@ def run_job(s: Settings, job: Job) -> dict:
         result["losses"] = thin(json.loads(losses.read_text())) if losses.is_file() else []
     result["folder"] = str(folder)
     atomic_write_json(out, result)
+    return with_loss_drop(result, folder)
+
+
+def with_loss_drop(result: dict, folder: Path) -> dict:
+    """The result with train.loss_drop: the training's "budget:" signal (trainer.learn.convergence)
+    computed from the 10-step means of folder/losses.json (None without a log or a train record)."""
+    log = folder / "losses.json"
+    if "train" in result and "loss_drop" not in result["train"]:
+        rows = json.loads(log.read_text()) if log.is_file() else []
+        result["train"]["loss_drop"] = last_quarter_drop([row[2] for row in rows], min_count=40)
     return result
 
 

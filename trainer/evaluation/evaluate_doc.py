@@ -141,16 +141,20 @@ def write_document(report: dict, out: Path, s: Settings) -> None:
           "sigma: the output smoothing in frames that sampling applied, calibrated by trainer/learn/calibrate.py after "
           "training (and again here for a cached model whose calibration had other settings); "
           "variety: the default variety sampling used, calibrated after the smoothing by "
-          "trainer/learn/calibrate_variety.py (1 = from pure noise).", ""]
+          "trainer/learn/calibrate_variety.py (1 = from pure noise); loss drop: how much the training loss fell over "
+          "the last quarter of the run (trainer/learn/convergence.py; 10 % or more and the training says the clip "
+          "needed more steps).", ""]
     body = []
     for r, row in main:
         t = r["train"]
+        drop = t.get("loss_drop")
         body.append([_clip(r), row["length"], str(row["frames"]), f"{t['steps']}", f"{t['final_loss']:.4f}",
+                     "-" if drop is None else f"{drop:.0%}",
                      str(t.get("receptive_field", "")), f"{t.get('config', {}).get('drop_path', 0.0):g}", _smoothing(r),
                      _variety(row)] + _cells(row))
     for length, mean in _per_length_means(main).items():
-        body.append(["**average**", length, "", "", "", "", "", "", ""] + _cells(mean))
-    L += _table(["clip", "len", "frames", "train steps", "final loss", "RF", "drop", "sigma", "variety"] + _head(),
+        body.append(["**average**", length, "", "", "", "", "", "", "", ""] + _cells(mean))
+    L += _table(["clip", "len", "frames", "train steps", "final loss", "loss drop", "RF", "drop", "sigma", "variety"] + _head(),
                 body) + [""]
 
     # baselines

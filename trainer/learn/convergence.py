@@ -18,11 +18,12 @@ STILL_FALLING = 0.10  # the drop of the last quarter's loss against the third qu
 MIN_STEPS = 400       # fewer logged steps than this say nothing
 
 
-def last_quarter_drop(losses: list[float]) -> float | None:
+def last_quarter_drop(losses: list[float], min_count: int = MIN_STEPS) -> float | None:
     """1 - (geometric mean of the last quarter of `losses`) / (that of the quarter before), or None
-    for fewer than MIN_STEPS losses or a non-positive / non-finite one. losses: one per step, in order."""
+    for fewer than min_count losses or a non-positive / non-finite one. losses: one per step, in
+    order (or one mean per few steps, as the evaluation's losses.json, with a smaller min_count)."""
     n = len(losses)
-    if n < MIN_STEPS or not all(v > 0 and math.isfinite(v) for v in losses):
+    if n < min_count or not all(v > 0 and math.isfinite(v) for v in losses):
         return None
     q3, q4 = losses[n // 2: 3 * n // 4], losses[3 * n // 4:]
     mean_log = lambda xs: sum(math.log(v) for v in xs) / len(xs)  # noqa: E731
