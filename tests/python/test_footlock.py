@@ -77,7 +77,7 @@ def test_chain_rotations_put_the_joints_at_the_solved_positions():
 
 def test_lock_holds_planted_tips_and_touches_only_the_legs():
     ref, walk = creature_motion(False), creature_motion(True)
-    locked, report = foot_lock(walk, ref)
+    locked, report = foot_lock(walk, ref, leash=100.0)  # no leash: every planted tip held
     assert report.applied and report.legs == 3
     skel = walk.skeleton
     feet, _ = find_feet(skel, motion_positions(ref), 1, ref.fps)
@@ -91,11 +91,11 @@ def test_lock_holds_planted_tips_and_touches_only_the_legs():
     masks = planted_frames(before, feet, walk.fps)
     raw = held = 0.0
     for leg, m in zip(feet.legs, masks):
-        both = m[:-1, 0] & m[1:, 0]
-        k = leg.points[0]
-        raw += np.linalg.norm(np.diff(before[:, k][:, [0, 2]], axis=0), axis=-1)[both].sum()
-        held += np.linalg.norm(np.diff(after[:, k][:, [0, 2]], axis=0), axis=-1)[both].sum()
-    assert raw > 1.0 and held < 0.2 * raw
+        for i, k in enumerate(leg.points):
+            both = m[:-1, i] & m[1:, i]
+            raw += np.linalg.norm(np.diff(before[:, k][:, [0, 2]], axis=0), axis=-1)[both].sum()
+            held += np.linalg.norm(np.diff(after[:, k][:, [0, 2]], axis=0), axis=-1)[both].sum()
+    assert raw > 10.0 and held < 0.05 * raw
     assert np.all(np.isfinite(locked.data))
     back = parse_bvh(write_bvh(locked))  # the locked motion is a valid Motion that writes to BVH
     assert np.abs(motion_positions(back) - after).max() < 1e-3
@@ -124,6 +124,16 @@ def test_bad_cases_say_why_and_leave_the_motion_unchanged():
         out, report = foot_lock(motion, reference, **kw)
         assert out is motion and not report.applied
         assert words in report.message and "\n" not in report.message
+
+
+def test_toes_on_one_foot_make_one_foot_whose_leg_bends_above_the_ankle():
+    ref = creature_motion(False)
+    skel = ref.skeleton
+    feet, _ = find_feet(skel, motion_positions(ref), 1, ref.fps)
+    left = feet.legs[0]
+    assert [skel.names[j] for j in left.chain] == ["LHip", "LKnee", "LAnkle"]
+    assert len(left.points) == 2  # the End Sites of LToeA2 and LToeB2
+    assert [len(leg.chain) for leg in feet.legs] == [3, 3, 5]
 
 
 def test_the_bundled_spider_has_eight_legs_of_three_segments():

@@ -104,22 +104,22 @@ describe('footLock on its own', () => {
     const skel = doc.skeleton as Skeleton;
     const walk = localPoseFromBvh(skel, flat(doc.motion), doc.motion.length);
     const ref = localPoseFromBvh(skel, flat(doc.reference), doc.reference.length);
-    const { pose: locked } = footLock(skel, walk, doc.frame_time, 1, ref, LEASH);
+    const { pose: locked } = footLock(skel, walk, doc.frame_time, 1, ref, 100 * LEASH); // no leash: every planted tip held
     expect(locked.rots.every(Number.isFinite)).toBe(true);
     const K = skel.names.length + skel.end_sites.length, pts = posePoints(skel, locked).points;
     const before = posePoints(skel, walk).points;
     const feet = findFeet(skel, posePoints(skel, ref).points, ref.frames, 1, 1 / doc.frame_time) as Feet;
     const masks = plantedFrames(before, walk.frames, K, feet, 1 / doc.frame_time);
     let slideLocked = 0, slideRaw = 0;
-    feet.legs.forEach((leg, li) => {
-      const k = leg.points[0];
+    feet.legs.forEach((leg, li) => leg.points.forEach((k, i) => {
+      const P = leg.points.length;
       for (let t = 0; t + 1 < walk.frames; t++) {
-        if (!masks[li][t] || !masks[li][t + 1]) continue;
+        if (!masks[li][t * P + i] || !masks[li][(t + 1) * P + i]) continue;
         const d = (a: Float64Array) => Math.hypot(a[((t + 1) * K + k) * 3] - a[(t * K + k) * 3], a[((t + 1) * K + k) * 3 + 2] - a[(t * K + k) * 3 + 2]);
         slideLocked += d(pts); slideRaw += d(before);
       }
-    });
-    expect(slideRaw).toBeGreaterThan(1);
-    expect(slideLocked).toBeLessThan(0.2 * slideRaw);
+    }));
+    expect(slideRaw).toBeGreaterThan(10);
+    expect(slideLocked).toBeLessThan(0.05 * slideRaw);
   });
 });

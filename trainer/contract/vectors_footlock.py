@@ -1,8 +1,8 @@
 """Golden vectors of foot locking for the web side: shared/vectors/footlock.json.
 
 A small synthetic creature (trainer/motion/contacts.py and footlock.py must handle legs of two to
-five segments): a two-segment leg, a three-segment leg whose foot joint is its ankle, a zig-zag
-five-joint leg, and an arm and a head that never reach the ground. The reference clip steps in
+five segments): a two-segment leg with two toes on one foot, a three-segment leg whose foot joint
+is its ankle, a zig-zag five-joint leg, and an arm and a head that never reach the ground. The reference clip steps in
 place (each foot still while down); the motion to lock walks off with the same steps, so its
 planted feet slide. The file holds both clips' channels, the feet found, the planted frames and
 hold offsets per leg, the locked points (joints then End Sites) and the legs' local rotations
@@ -22,7 +22,7 @@ from ..motion.ik import fabrik, swing
 from ..motion.motion import Motion, Skeleton, local_transforms
 from ..motion.rotations import matrix_to_6d
 
-FRAMES, FPS, CYCLE = 36, 30.0, 18
+FRAMES, FPS, CYCLE = 30, 30.0, 18
 ROT = ["Zrotation", "Xrotation", "Yrotation"]
 
 
@@ -32,21 +32,27 @@ def _r(a) -> list:
 
 
 def creature() -> Skeleton:
-    """Root, Spine, Head, Arm-Hand, a 2-segment leg L, a 3-segment leg R (ankle + toe) and a
-    5-joint leg M; units about centimetres, Y up, legs reaching y = -46."""
-    joints = [  # name, parent, offset
-        ("Root", -1, (0, 0, 0)), ("Spine", 0, (0, 10, 0)), ("Head", 1, (0, 10, 0)),
-        ("Arm", 1, (8, 0, 0)), ("Hand", 3, (8, 0, 0)),
-        ("LHip", 0, (5, 0, 0)), ("LKnee", 5, (0, -21.5, 0)), ("LAnkle", 6, (0, -21.5, 0)),
-        ("RHip", 0, (-5, 0, 0)), ("RKnee", 8, (0, -21.5, 0)), ("RAnkle", 9, (0, -20.5, 0)), ("RToe", 10, (0, -2, 5)),
-        ("MHip", 0, (0, 0, -6)), ("M1", 12, (0, -10.75, 2)), ("M2", 13, (0, -10.75, -2)), ("M3", 14, (0, -10.75, 2)),
-        ("M4", 15, (0, -10.75, -2)),
+    """Root, Spine, Head, Arm-Hand, a 2-segment leg L whose ankle carries two 2-joint toes (one
+    foot with two tips), a 3-segment leg R (ankle + toe) and a 5-joint leg M; units about
+    centimetres, Y up, feet reaching y = -45 to -46."""
+    joints = [  # name, parent name, offset, in depth-first (file) order
+        ("Root", None, (0, 0, 0)), ("Spine", "Root", (0, 10, 0)), ("Head", "Spine", (0, 10, 0)),
+        ("Arm", "Spine", (8, 0, 0)), ("Hand", "Arm", (8, 0, 0)),
+        ("LHip", "Root", (5, 0, 0)), ("LKnee", "LHip", (0, -21.5, 0)), ("LAnkle", "LKnee", (0, -21.5, 0)),
+        ("LToeA", "LAnkle", (1, -2.5, 2)), ("LToeA2", "LToeA", (0, 0, 2)),
+        ("LToeB", "LAnkle", (-1, -2.5, 2)), ("LToeB2", "LToeB", (0, 0, 2)),
+        ("RHip", "Root", (-5, 0, 0)), ("RKnee", "RHip", (0, -21.5, 0)), ("RAnkle", "RKnee", (0, -20.5, 0)),
+        ("RToe", "RAnkle", (0, -2, 5)),
+        ("MHip", "Root", (0, 0, -6)), ("M1", "MHip", (0, -10.75, 2)), ("M2", "M1", (0, -10.75, -2)),
+        ("M3", "M2", (0, -10.75, 2)), ("M4", "M3", (0, -10.75, -2)),
     ]
-    ends = {2: [0, 5, 0], 4: [3, 0, 0], 7: [0, -3, 0], 11: [0, -1, 3], 16: [0, -3, 0]}
-    return Skeleton(names=[n for n, _, _ in joints], parents=np.array([p for _, p, _ in joints]),
+    names = [n for n, _, _ in joints]
+    ends = {"Head": [0, 5, 0], "Hand": [3, 0, 0], "LToeA2": [0, 0, 1], "LToeB2": [0, 0, 1], "RToe": [0, -1, 3],
+            "M4": [0, -3, 0]}
+    return Skeleton(names=names, parents=np.array([names.index(p) if p else -1 for _, p, _ in joints]),
                     offsets=np.array([o for _, _, o in joints], dtype=np.float64),
                     channels=[["Xposition", "Yposition", "Zposition"] + ROT] + [list(ROT)] * (len(joints) - 1),
-                    end_sites={k: np.array(v, dtype=np.float64) for k, v in ends.items()})
+                    end_sites={names.index(k): np.array(v, dtype=np.float64) for k, v in ends.items()})
 
 
 def creature_motion(walk: bool, frames: int = FRAMES, up_shift: float = 0.0) -> Motion:

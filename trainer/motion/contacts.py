@@ -5,15 +5,17 @@ The rule (shared/FOOTLOCK.md; web/src/core/contacts.ts is the same code in TypeS
 - c = CONTACT_FRACTION x the skeleton's rest size (file units), the contact channels' threshold.
 - A ground point is a non-root point whose lowest height over the reference clip comes within c of
   the clip's lowest point (the rule of the contact channels and of the skate metric).
-- A limb is a leaf joint (no child joint) with three rotation channels; its tip is its End Site,
-  or the leaf itself when it has none. The limb is a foot when its tip is a ground point that
+- A limb is a leaf joint (no child joint) with three rotation channels; its tip is whichever of
+  the leaf and its End Site is a ground point and meets the landing rule below (height and speed)
+  on more frames of the reference (a tie: the End Site). The limb is a foot when its tip is a ground point that
   stands still on the ground in the reference: of the frames where the tip is within
   ENTER_HEIGHT c of its floor, a STILL_QUANTILE share or more move at most STILL_SPEED c per
   second (the linear percentile of numpy). A leg that shares a joint with an earlier one (file
   order) is dropped; tips whose legs end at the same foot joint make one foot.
 - Its leg goes up from the leaf to the joint where the leg meets the body: it stops below the
   first joint that is the root, has no three-axis rotation channels, or has two or more child
-  branches of two joints or more. A leg needs two joints (one segment) to bend.
+  branches of two joints or more that are not wholly made of ground points (a chicken's toes
+  belong to its foot, a spider's legs to its body). A leg needs two joints (one segment) to bend.
 - The foot joint is the leaf, moved up the leg while the joint above it is a ground point, but
   never higher than the leg's third joint (its second on a two-joint leg), so that at least two
   segments (one on a short leg) bend. The foot's points are its tips.
@@ -81,12 +83,24 @@ def _subtree_sizes(parents: np.ndarray) -> list[int]:
     return sizes
 
 
-def leg_chain(skel: Skeleton, leaf: int, children: list[list[int]], sizes: list[int]) -> list[int]:
+def _grounded(skel: Skeleton, ground: np.ndarray, children: list[list[int]]) -> list[bool]:
+    """(J,) whether every point of each joint's subtree (its joints and End Sites) is a ground point."""
+    owner = point_joints(skel)
+    out = [bool(ground[j]) for j in range(skel.num_joints)]
+    for k in range(skel.num_joints, len(owner)):
+        out[owner[k]] = out[owner[k]] and bool(ground[k])
+    for j in range(skel.num_joints - 1, 0, -1):
+        p = int(skel.parents[j])
+        out[p] = out[p] and out[j]
+    return out
+
+
+def leg_chain(skel: Skeleton, leaf: int, children: list[list[int]], sizes: list[int], grounded: list[bool]) -> list[int]:
     """Joints from below where the leg meets the body down to `leaf`: up from the leaf while the
     next joint up is not the root, has three rotation axes and has fewer than two child branches
-    of two joints or more."""
+    of two joints or more that are not wholly on the ground (toes are part of the foot)."""
     chain, a = [leaf], int(skel.parents[leaf])
-    while a > 0 and _three_axis(skel, a) and sum(1 for ch in children[a] if sizes[ch] >= 2) < 2:
+    while a > 0 and _three_axis(skel, a) and sum(1 for ch in children[a] if sizes[ch] >= 2 and not grounded[ch]) < 2:
         chain.insert(0, a)
         a = int(skel.parents[a])
     return chain
@@ -121,20 +135,25 @@ def find_feet(skel: Skeleton, ref_points: np.ndarray, up_axis: int, fps: float) 
     children: list[list[int]] = [[] for _ in range(J)]
     for j in range(1, J):
         children[int(skel.parents[j])].append(j)
+    grounded = _grounded(skel, ground, children)
     feet: dict[int, tuple[list[int], list[int]]] = {}  # foot joint -> (leg chain, tips)
     used: set[int] = set()
     near = still = 0
+    speeds = _speeds(ref, fps)  # (F, J + E)
+    stands = (ref[..., up_axis] - low <= ENTER_HEIGHT * c) & (speeds <= ENTER_SPEED * c)  # the landing rule
     for leaf in range(1, J):
-        tip = max(k for k in range(len(owner)) if owner[k] == leaf)  # its End Site, else itself
-        if children[leaf] or not ground[tip] or not _three_axis(skel, leaf):
+        candidates = [k for k in range(len(owner)) if owner[k] == leaf and ground[k]]  # the leaf, its End Site
+        if children[leaf] or not candidates or not _three_axis(skel, leaf):
             continue
+        counts = [int(stands[:, k].sum()) for k in candidates]
+        tip = candidates[len(counts) - 1 - int(np.argmax(counts[::-1]))]  # most often standing; a tie: the End Site
         near += 1
         h = ref[:, tip, up_axis] - low[tip]
         low_frames = h <= ENTER_HEIGHT * c
-        if quantile(_speeds(ref[:, [tip]], fps)[low_frames, 0], STILL_QUANTILE) > STILL_SPEED * c:
+        if quantile(speeds[low_frames, tip], STILL_QUANTILE) > STILL_SPEED * c:
             continue
         still += 1
-        chain = leg_chain(skel, leaf, children, sizes)
+        chain = leg_chain(skel, leaf, children, sizes, grounded)
         if len(chain) < 2:
             continue
         lowest = 2 if len(chain) >= 3 else 1

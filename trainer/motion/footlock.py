@@ -11,7 +11,9 @@ TypeScript and shared/FOOTLOCK.md the rule both follow. Steps, per leg (trainer.
    pop going in); the ramp after lifting is the blend out. The leash: a target that ends up
    farther than LEASH x c from its point (the generated foot slid away under it) is dragged
    along to that distance, which bounds how far a leg is pulled from its generated pose.
-3. The foot joint's target is its position plus the offset; FABRIK solves the leg from the top
+3. The offset never moves a foot down (its up component is at least 0), so that no part of the
+   foot goes deeper below the ground than generated. The foot joint's target is its position
+   plus the offset; FABRIK solves the leg from the top
    (fixed) with the pose's bend kept (trainer.motion.ik); each leg joint is swung onto its solved
    segment and the foot joint keeps its global rotation, so the foot and all below it move by the
    offset alone. The root and every joint off the legs keep their channels exactly.
@@ -150,6 +152,7 @@ def lock_pose(skel: Skeleton, trans: np.ndarray, rots: np.ndarray, feet: Feet, f
     held, reach = 0, 0.0
     for leg, planted in zip(feet.legs, masks):
         offset, weight = hold_offsets(points[:, leg.points], planted, blend, leash * feet.threshold)
+        offset[:, feet.up_axis] = np.maximum(offset[:, feet.up_axis], 0.0)  # never down: no deeper in the ground
         idx = np.flatnonzero(weight > 0)
         held += len(idx)
         if len(idx) == 0:

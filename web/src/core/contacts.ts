@@ -88,11 +88,19 @@ export function pointSpeeds(points: ArrayLike<number>, frames: number, K: number
   return out;
 }
 
+/** Whether every point of each joint's subtree is a ground point (contacts.py _grounded). */
+function groundedSubtrees(skel: Skeleton, ground: boolean[]): boolean[] {
+  const J = skel.names.length, owner = pointJoints(skel), out = ground.slice(0, J);
+  for (let k = J; k < owner.length; k++) out[owner[k]] = out[owner[k]] && ground[k];
+  for (let j = J - 1; j > 0; j--) out[skel.parents[j]] = out[skel.parents[j]] && out[j];
+  return out;
+}
+
 /** Joints from below where the leg meets the body down to `leaf` (contacts.py leg_chain). */
-export function legChain(skel: Skeleton, leaf: number, children: number[][], sizes: number[]): number[] {
+export function legChain(skel: Skeleton, leaf: number, children: number[][], sizes: number[], grounded: boolean[]): number[] {
   const chain = [leaf];
   let a = skel.parents[leaf];
-  while (a > 0 && threeAxis(skel, a) && children[a].filter((ch) => sizes[ch] >= 2).length < 2) {
+  while (a > 0 && threeAxis(skel, a) && children[a].filter((ch) => sizes[ch] >= 2 && !grounded[ch]).length < 2) {
     chain.unshift(a);
     a = skel.parents[a];
   }
@@ -111,19 +119,26 @@ export function findFeet(skel: Skeleton, refPoints: ArrayLike<number>, frames: n
   for (let j = J - 1; j > 0; j--) sizes[skel.parents[j]] += sizes[j];
   const children: number[][] = skel.names.map(() => []);
   for (let j = 1; j < J; j++) children[skel.parents[j]].push(j);
+  const grounded = groundedSubtrees(skel, ground);
   const feet = new Map<number, { chain: number[]; tips: number[] }>();
   const used = new Set<number>();
   let near = 0, still = 0;
   for (let leaf = 1; leaf < J; leaf++) {
-    let tip = leaf;
-    owner.forEach((o, k) => { if (o === leaf) tip = Math.max(tip, k); });
-    if (children[leaf].length || !ground[tip] || !threeAxis(skel, leaf)) continue;
+    const candidates = owner.flatMap((o, k) => (o === leaf && ground[k] ? [k] : []));
+    if (children[leaf].length || !candidates.length || !threeAxis(skel, leaf)) continue;
+    let tip = -1, best = -1;
+    for (const k of candidates) {
+      const sp = pointSpeeds(refPoints, frames, K, k, fps);
+      let n = 0;
+      for (let t = 0; t < frames; t++) if (refPoints[(t * K + k) * 3 + up] - low[k] <= ENTER_HEIGHT * c && sp[t] <= ENTER_SPEED * c) n++;
+      if (n >= best) { best = n; tip = k; }
+    }
     near++;
     const speed = pointSpeeds(refPoints, frames, K, tip, fps), lowSpeeds: number[] = [];
     for (let t = 0; t < frames; t++) if (refPoints[(t * K + tip) * 3 + up] - low[tip] <= ENTER_HEIGHT * c) lowSpeeds.push(speed[t]);
     if (quantile(lowSpeeds, STILL_QUANTILE) > STILL_SPEED * c) continue;
     still++;
-    const chain = legChain(skel, leaf, children, sizes);
+    const chain = legChain(skel, leaf, children, sizes, grounded);
     if (chain.length < 2) continue;
     const top = chain.length >= 3 ? 2 : 1;
     let f = chain.length - 1;

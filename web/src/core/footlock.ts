@@ -43,10 +43,11 @@ export function holdOffsets(p: ArrayLike<number>, planted: ArrayLike<number>, fr
   leash: number): { offset: Float64Array; weight: Float64Array } {
   const offset = new Float64Array(frames * 3), weight = new Float64Array(frames);
   const target = new Float64Array(P * 3), held = new Uint8Array(P), since = new Int32Array(P);
-  const w = new Float64Array(P), d = new Float64Array(P * 3);
+  const w = new Float64Array(P), d = new Float64Array(P * 3), fresh: number[] = [];
+  const S = [0, 0, 0], before = [0, 0, 0], dNew = [0, 0, 0];
   for (let t = 0; t < frames; t++) {
     w.fill(0);
-    const fresh: number[] = [];
+    fresh.length = 0;
     for (let i = 0; i < P; i++) {
       if (planted[t * P + i]) {
         if (held[i] && since[i] === 0) w[i] = 1;
@@ -57,7 +58,7 @@ export function holdOffsets(p: ArrayLike<number>, planted: ArrayLike<number>, fr
         else w[i] = 1 - since[i] / (blend + 1);
       }
     }
-    const S = [0, 0, 0];
+    S[0] = 0; S[1] = 0; S[2] = 0;
     let W = 0;
     for (let i = 0; i < P; i++) {
       for (let k = 0; k < 3; k++) d[i * 3 + k] = target[i * 3 + k] - p[(t * P + i) * 3 + k];
@@ -70,10 +71,10 @@ export function holdOffsets(p: ArrayLike<number>, planted: ArrayLike<number>, fr
       }
     }
     for (let i = 0; i < P; i++) { for (let k = 0; k < 3; k++) S[k] += w[i] * d[i * 3 + k]; W += w[i]; }
-    const before = S.map((v) => v / Math.max(W, 1));
+    for (let k = 0; k < 3; k++) before[k] = S[k] / Math.max(W, 1);
     if (fresh.length) {
       const n = fresh.length;
-      const dNew = before.map((v, k) => (v * (W + n) - S[k]) / n);
+      for (let k = 0; k < 3; k++) dNew[k] = (before[k] * (W + n) - S[k]) / n;
       for (const i of fresh) {
         for (let k = 0; k < 3; k++) target[i * 3 + k] = p[(t * P + i) * 3 + k] + dNew[k];
         held[i] = 1; since[i] = 0; w[i] = 1;
@@ -82,19 +83,26 @@ export function holdOffsets(p: ArrayLike<number>, planted: ArrayLike<number>, fr
       W += n;
     }
     for (let k = 0; k < 3; k++) offset[t * 3 + k] = S[k] / Math.max(W, 1);
-    weight[t] = P ? Math.max(...w) : 0;
+    let m = 0;
+    for (let i = 0; i < P; i++) m = Math.max(m, w[i]);
+    weight[t] = m;
   }
   return { offset, weight };
 }
 
-/** The way the leg Q (n, 3) bends before the solve, across its line (footlock.py bend_reference); G: the top's parent's global rotation. */
-export function bendReference(skel: Skeleton, leg: Leg, Q: ArrayLike<number>, G: ArrayLike<number>, up: 1 | 2): number[] {
+/** The rest pose's bend of a leg: the sum of its inner joints' rest offsets from its top (file axes, the top's parent's frame). */
+export function restBend(skel: Skeleton, leg: Leg): number[] {
+  const r = restPositions(skel), n = leg.chain.length, rb = [0, 0, 0];
+  for (let k = 1; k < n - 1; k++) for (let i = 0; i < 3; i++) rb[i] += r[leg.chain[k] * 3 + i] - r[leg.chain[0] * 3 + i];
+  return rb;
+}
+
+/** The way the leg Q (n, 3) bends before the solve, across its line (footlock.py bend_reference); rb: restBend(); G: the top's parent's global rotation. */
+export function bendReference(rb: number[], Q: ArrayLike<number>, G: ArrayLike<number>, up: 1 | 2): number[] {
   const { u, reach } = chainAxis(Q);
   const norm = (v: number[]) => Math.hypot(v[0], v[1], v[2]);
   const bend = acrossUnit(innerSum(Q), u);
   if (norm(bend) > STRAIGHT * reach) return bend;
-  const r = restPositions(skel), n = leg.chain.length, rb = [0, 0, 0];
-  for (let k = 1; k < n - 1; k++) for (let i = 0; i < 3; i++) rb[i] += r[leg.chain[k] * 3 + i] - r[leg.chain[0] * 3 + i];
   const turn = (v: number[]) => [0, 1, 2].map((i) => G[i * 3] * v[0] + G[i * 3 + 1] * v[1] + G[i * 3 + 2] * v[2]);
   const rest = acrossUnit(turn(rb), u);
   if (norm(rest) > STRAIGHT * reach) return rest;
@@ -136,9 +144,10 @@ export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: numbe
     const p = new Float64Array(F * P * 3);
     for (let t = 0; t < F; t++) leg.points.forEach((k, i) => { for (let a = 0; a < 3; a++) p[(t * P + i) * 3 + a] = points[(t * K + k) * 3 + a]; });
     const { offset, weight } = holdOffsets(p, masks[li], F, P, blend, leash * feet.threshold);
+    for (let t = 0; t < F; t++) offset[t * 3 + feet.up_axis] = Math.max(offset[t * 3 + feet.up_axis], 0); // never down
     const Q = new Float64Array(n * 3), L = new Float64Array(n - 1), local = new Float64Array(n * 9);
     const childT = new Float64Array((n - 1) * 3), out = new Float64Array(n * 9), target = [0, 0, 0];
-    const topParent = skel.parents[ch[0]];
+    const topParent = skel.parents[ch[0]], rb = restBend(skel, leg);
     for (let t = 0; t < F; t++) {
       if (!(weight[t] > 0)) continue;
       held++;
@@ -152,7 +161,7 @@ export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: numbe
         }
       });
       for (let a = 0; a < 3; a++) target[a] = Q[(n - 1) * 3 + a] + offset[t * 3 + a];
-      const bend = bendReference(skel, leg, Q, G, feet.up_axis);
+      const bend = bendReference(rb, Q, G, feet.up_axis);
       let total = 0;
       for (let k = 0; k < n - 1; k++) total += L[k];
       const e = (n - 1) * 3;
@@ -178,12 +187,21 @@ export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: numbe
  */
 export function footLock(skel: Skeleton, pose: LocalPose, frameTime: number, up: 1 | 2, reference?: LocalPose,
   leash = LEASH): { pose: LocalPose; report: LockReport } {
-  const none = (message: string) => ({ pose, report: { applied: false, message, legs: 0, planted: 0, reach_error: 0 } });
-  if (up !== 1) return none('foot locking does not apply: the clip is Z-up (it locks Y-up clips only)');
-  const ref = reference ?? pose;
-  if (ref.joints !== pose.joints) throw new Error(`the reference has ${ref.joints} joints, the motion ${pose.joints}`);
-  const feet = findFeet(skel, posePoints(skel, ref).points, ref.frames, up, 1 / frameTime);
-  if (typeof feet === 'string') return none(`foot locking does not apply: ${feet}`);
+  return lockWithFeet(skel, pose, frameTime, feetOf(skel, reference ?? pose, frameTime, up), leash);
+}
+
+/** The feet of a reference pose, or the one-line reason foot locking does not apply (Z-up, no feet). */
+export function feetOf(skel: Skeleton, reference: LocalPose, frameTime: number, up: 1 | 2): Feet | string {
+  if (up !== 1) return 'foot locking does not apply: the clip is Z-up (it locks Y-up clips only)';
+  const feet = findFeet(skel, posePoints(skel, reference).points, reference.frames, up, 1 / frameTime);
+  return typeof feet === 'string' ? `foot locking does not apply: ${feet}` : feet;
+}
+
+/** footLock with the feet (or the reason) found already. */
+export function lockWithFeet(skel: Skeleton, pose: LocalPose, frameTime: number, feet: Feet | string,
+  leash = LEASH): { pose: LocalPose; report: LockReport } {
+  if (typeof feet === 'string') return { pose, report: { applied: false, message: feet, legs: 0, planted: 0, reach_error: 0 } };
+  if (feet.legs.some((l) => l.chain.some((j) => j >= pose.joints))) throw new Error(`the feet are of a larger skeleton than the motion's ${pose.joints} joints`);
   const { rots, report } = lockPose(skel, pose, feet, 1 / frameTime, leash);
   if (!report.applied) return { pose, report };
   return { pose: { ...pose, rots }, report };
@@ -196,6 +214,8 @@ export function footLock(skel: Skeleton, pose: LocalPose, frameTime: number, up:
  */
 export class FootLocker {
   private done = new WeakMap<Float64Array, { rots: Float64Array; report: LockReport }>();
+  /** The feet of the reference, found once (each motion's own without a reference). */
+  private feet: Feet | string | null = null;
 
   constructor(private readonly skel: Skeleton, private readonly frameTime: number, private readonly up: 1 | 2,
     private readonly reference?: LocalPose) {}
@@ -203,7 +223,9 @@ export class FootLocker {
   lock<P extends LocalPose>(pose: P): { pose: P; report: LockReport } {
     let r = this.done.get(pose.rots);
     if (!r) {
-      const out = footLock(this.skel, pose, this.frameTime, this.up, this.reference);
+      if (this.reference && this.feet === null) this.feet = feetOf(this.skel, this.reference, this.frameTime, this.up);
+      const feet = this.feet ?? feetOf(this.skel, pose, this.frameTime, this.up);
+      const out = lockWithFeet(this.skel, pose, this.frameTime, feet);
       r = { rots: out.pose.rots, report: out.report };
       this.done.set(pose.rots, r);
       if (r.rots !== pose.rots) this.done.set(r.rots, r);

@@ -130,21 +130,25 @@ function transposeInto(A: ArrayLike<number>, a: number, out: Float64Array): void
  * rotation is endGlob (ik.py chain_rotations). parentGlob: the top's parent's global rotation;
  * local: the chain's local rotations (n, 3, 3); childTrans: each joint's child's local translation (n - 1, 3).
  */
+const G_ = new Float64Array(9), GK = new Float64Array(9), SW = new Float64Array(9), GN = new Float64Array(9), GT = new Float64Array(9);
+const OLD = [0, 0, 0], NEW = [0, 0, 0];
+
 export function chainRotations(parentGlob: ArrayLike<number>, local: ArrayLike<number>, childTrans: ArrayLike<number>,
   endGlob: ArrayLike<number>, Q: ArrayLike<number>, out: Float64Array): void {
-  const n = Q.length / 3;
-  let G = Float64Array.from(parentGlob);
-  const Gk = new Float64Array(9), S = new Float64Array(9), Gn = new Float64Array(9), Gt = new Float64Array(9);
+  const n = Q.length / 3, G = G_, Gk = GK, S = SW, Gn = GN, Gt = GT;
+  for (let i = 0; i < 9; i++) G[i] = parentGlob[i];
   for (let k = 0; k < n - 1; k++) {
     matmul3(G, 0, local, k * 9, Gk, 0);
-    const t = [childTrans[k * 3], childTrans[k * 3 + 1], childTrans[k * 3 + 2]];
-    const old = [0, 1, 2].map((r) => Gk[r * 3] * t[0] + Gk[r * 3 + 1] * t[1] + Gk[r * 3 + 2] * t[2]);
-    const nw = [0, 1, 2].map((i) => Q[(k + 1) * 3 + i] - Q[k * 3 + i]);
-    swing(old, nw, S);
+    const t0 = childTrans[k * 3], t1 = childTrans[k * 3 + 1], t2 = childTrans[k * 3 + 2];
+    for (let r = 0; r < 3; r++) {
+      OLD[r] = Gk[r * 3] * t0 + Gk[r * 3 + 1] * t1 + Gk[r * 3 + 2] * t2;
+      NEW[r] = Q[(k + 1) * 3 + r] - Q[k * 3 + r];
+    }
+    swing(OLD, NEW, S);
     matmul3(S, 0, Gk, 0, Gn, 0);
     transposeInto(G, 0, Gt);
     matmul3(Gt, 0, Gn, 0, out, k * 9);
-    G = Float64Array.from(Gn);
+    G.set(Gn);
   }
   transposeInto(G, 0, Gt);
   matmul3(Gt, 0, endGlob, 0, out, (n - 1) * 9);

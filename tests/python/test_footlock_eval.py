@@ -1,0 +1,27 @@
+"""trainer/evaluation/footlock_eval.py and footlock_doc.py: the bars and the depth below the ground."""
+import numpy as np
+
+from trainer.contract.vectors_footlock import creature_motion
+from trainer.evaluation.footlock_doc import misses
+from trainer.evaluation.footlock_eval import penetration
+from trainer.motion.motion import Motion
+
+BEFORE = {"skate_ratio": 3.0, "coverage": 0.5, "global_diversity": 0.04, "jitter_ratio": 0.9, "penetration": 0.01}
+
+
+def test_misses_names_each_bar_it_misses_and_none_when_all_are_met():
+    ok = {**BEFORE, "skate_ratio": 1.1, "coverage": 0.485, "global_diversity": 0.039}
+    assert misses(BEFORE, ok) == []
+    bad = {"skate_ratio": 1.3, "coverage": 0.47, "global_diversity": 0.037, "jitter_ratio": 1.3, "penetration": 0.02}
+    said = misses(BEFORE, bad)
+    assert len(said) == 5 and said[0].startswith("skate 1.30") and "deeper" in said[-1]
+    assert misses(BEFORE, {**ok, "skate_ratio": float("nan")}) == []  # a clip with no skate to measure
+
+
+def test_penetration_is_the_depth_under_the_clips_lowest_point_in_rest_sizes():
+    clip = creature_motion(False)
+    assert penetration(clip, [clip], 1) == 0.0
+    data = clip.data.copy()
+    data[:, 1] -= 7.0  # the root, and so every point, 7 units lower
+    lower = Motion(clip.skeleton, data, clip.frame_time)
+    assert np.isclose(penetration(clip, [clip, lower], 1), 7.0 / clip.skeleton.rest_size())

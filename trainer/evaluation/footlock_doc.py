@@ -1,0 +1,121 @@
+"""docs/footlock.md from the rows of trainer/evaluation/footlock_eval.py: tables only, every number
+measured by that run."""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+from ..io_utils import atomic_write_text
+from ..motion.footlock import LEASH
+
+# The issue's bars (issue 17): skate <= 1.2, coverage down by at most 0.02, global diversity down by
+# at most 5 %, jitter <= 1.2, and no deeper below the ground than the samples were before locking.
+SKATE_MAX, COVERAGE_DROP, DIVERSITY_DROP, JITTER_MAX = 1.2, 0.02, 0.05, 1.2
+
+
+def _f(v: float, digits: int = 2) -> str:
+    return "-" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
+
+
+def misses(before: dict, after: dict) -> list[str]:
+    """The bars a locked result misses, as short phrases (empty: all met)."""
+    out = []
+    if not math.isnan(after["skate_ratio"]) and after["skate_ratio"] > SKATE_MAX:
+        out.append(f"skate {after['skate_ratio']:.2f} > {SKATE_MAX}")
+    if after["coverage"] < before["coverage"] - COVERAGE_DROP:
+        out.append(f"coverage -{before['coverage'] - after['coverage']:.3f}")
+    if after["global_diversity"] < (1 - DIVERSITY_DROP) * before["global_diversity"]:
+        out.append(f"gdiv -{100 * (1 - after['global_diversity'] / before['global_diversity']):.0f}%")
+    if after["jitter_ratio"] > JITTER_MAX:
+        out.append(f"jitter {after['jitter_ratio']:.2f}")
+    if after["penetration"] > before["penetration"] + 1e-4:
+        out.append("deeper below the ground")
+    return out
+
+
+def _main_table(rows: list[dict], leash: str) -> list[str]:
+    out = ["| clip | joints | fps | feet | skate | coverage | global diversity | jitter | deepest below the clip's ground | lock ms / sample | bars missed |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        b, a = r["before"], r["after"].get(leash)
+        if a is None:
+            out.append(f"| {r['clip']} | {r['joints']} | {r['fps']:g} | - | {_f(b['skate_ratio'])} | {_f(b['coverage'], 3)} | "
+                       f"{_f(b['global_diversity'], 4)} | {_f(b['jitter_ratio'])} | {_f(b['penetration'], 4)} | - | "
+                       f"not locked: {r['message'].replace('foot locking does not apply: ', '')} |")
+            continue
+        miss = misses(b, a)
+        out.append(f"| {r['clip']} | {r['joints']} | {r['fps']:g} | {r['legs']} | {_f(b['skate_ratio'])} -> {_f(a['skate_ratio'])} | "
+                   f"{_f(b['coverage'], 3)} -> {_f(a['coverage'], 3)} | {_f(b['global_diversity'], 4)} -> {_f(a['global_diversity'], 4)} | "
+                   f"{_f(b['jitter_ratio'])} -> {_f(a['jitter_ratio'])} | {_f(b['penetration'], 4)} -> {_f(a['penetration'], 4)} | "
+                   f"{a['lock_ms']:.0f} | {'; '.join(miss) if miss else 'none'} |")
+    return out
+
+
+def _leash_table(rows: list[dict], leashes: list[str]) -> list[str]:
+    head = "| clip | as generated | " + " | ".join(f"leash {l} c" for l in leashes) + " |"
+    out = [head, "|---|---|" + "---|" * len(leashes)]
+    for r in rows:
+        if not r["after"]:
+            continue
+        b = r["before"]
+        cells = [f"{_f(b['skate_ratio'])} / {_f(b['coverage'], 3)} / {_f(b['global_diversity'], 4)}"]
+        for l in leashes:
+            a = r["after"].get(l)
+            cells.append("-" if a is None else f"{_f(a['skate_ratio'])} / {_f(a['coverage'], 3)} / {_f(a['global_diversity'], 4)}"
+                         f"{' (all bars met)' if not misses(b, a) else ''}")
+        out.append(f"| {r['clip']} | " + " | ".join(cells) + " |")
+    return out
+
+
+def write_doc(rows: list[dict], path: Path, info: dict) -> None:
+    leashes = [str(l) for l in info["leashes"]]
+    default = str(LEASH) if str(LEASH) in leashes else leashes[0]
+    locked = [r for r in rows if r["after"].get(default)]
+    met = [r["clip"] for r in locked if not misses(r["before"], r["after"][default])]
+    lines = [
+        "# Foot locking",
+        "",
+        "What locking does is defined in `shared/FOOTLOCK.md` (both languages, one rule). This page is "
+        "written by `python -m trainer.evaluation.footlock_eval` "
+        f"({time.strftime('%Y-%m-%d', time.gmtime())}, {info['minutes']:.1f} minutes on this machine: {info['machine']}).",
+        "",
+        f"Each model: {info['n']} samples at its clip's length from pure noise (variety 1, 50 DDIM steps, seed {info['seed']}), "
+        "scored by `trainer.motion.metrics.score` against the model folder's `clip.bvh` as generated, then locked "
+        "(`foot_lock`, the clip as the reference for the feet and their floors) and scored again. "
+        "Depth below the ground: the deepest joint or End Site under the clip's own lowest point, in rest sizes "
+        "(the clip itself: 0). Lock time: Python, per sample, on this machine.",
+        "",
+        f"## At the default leash ({default} c)",
+        "",
+        f"Bars (issue 17): skate ratio <= {SKATE_MAX}, coverage down by at most {COVERAGE_DROP}, global diversity "
+        f"down by at most {100 * DIVERSITY_DROP:.0f} %, jitter ratio <= {JITTER_MAX}, nothing deeper below the ground "
+        "(by more than 1e-4 rest sizes). "
+        f"Locked: {len(locked)} of {len(rows)} models; all bars met on {len(met)}"
+        f"{' (' + ', '.join(met) + ')' if met else ''}.",
+        "",
+        *_main_table(rows, default),
+        "",
+        "## The leash: feet held against legs kept as generated",
+        "",
+        "Each cell: skate ratio / coverage / global diversity. A held foot whose generated foot slides farther "
+        "than the leash away is dragged along: a longer leash holds feet better and pulls the legs (and so the "
+        "windows the coverage compares) farther from what the model generated.",
+        "",
+        *_leash_table(rows, leashes),
+        "",
+        "## A foot over time",
+        "",
+        f"![{info['plot_clip']}: a foot's horizontal position before and after locking]({info['plot']})",
+        "",
+        f"{info['plot_clip']}, sample 0: the tip of the foot at {info['plot_foot']}, its two horizontal coordinates "
+        "over time, as generated (red) and locked (blue); shaded frames are planted.",
+        "",
+        "## Reproduce",
+        "",
+        "```sh",
+        ".venv/bin/python -m trainer.evaluation.footlock_eval   # samples cached in runs/footlock/",
+        "```",
+        "",
+    ]
+    atomic_write_text(path, "\n".join(lines))

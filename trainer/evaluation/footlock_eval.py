@@ -1,0 +1,160 @@
+"""Foot locking measured on trained models: docs/footlock.md and docs/footlock/*.png.
+
+    python -m trainer.evaluation.footlock_eval [--models DIR ...] [--n 5] [--seed 0] [--leash 0.25 0.5 1 2]
+
+For each model folder (default: every training-seed-0 model of runs/evaluate/*/model, which
+`python -m trainer evaluate` trained, and the bundled web/public/models/spider; read only), n
+samples at the clip's length from pure noise (trainer.learn.sample.generate, variety 1, 50 DDIM
+steps), scored with trainer.motion.metrics.score against the folder's clip.bvh as generated and
+locked at each leash (trainer.motion.footlock.foot_lock, the clip as reference). The samples are
+cached in runs/footlock/ so that a rerun only scores.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..io_utils import atomic_write_text
+from ..motion.bvh import read_bvh
+from ..motion.contacts import find_feet, planted_frames
+from ..motion.fk import motion_positions
+from ..motion.footlock import LEASH, foot_lock
+from ..motion.metrics import score
+from ..motion.motion import Motion
+
+ROOT = Path(__file__).resolve().parents[2]
+KEYS = ("skate_ratio", "coverage", "global_diversity", "jitter_ratio")
+
+
+def default_models() -> list[Path]:
+    """Training-seed-0 models of runs/evaluate (one per clip), then the bundled spider."""
+    out = []
+    for d in sorted((ROOT / "runs" / "evaluate").glob("*/model")):
+        m = json.loads((d / "manifest.json").read_text()) if (d / "manifest.json").is_file() else None
+        if m and (d / "model.onnx").is_file() and (d / "clip.bvh").is_file() and m["training"]["config"].get("seed", 0) == 0:
+            out.append(d)
+    return out + [ROOT / "web" / "public" / "models" / "spider"]
+
+
+def load_samples(model_dir: Path, n: int, seed: int, cache: Path) -> list[Motion]:
+    """n samples of the model at its clip's length, from runs/footlock/ when cached there."""
+    from ..learn.sample import generate
+
+    clip = read_bvh(model_dir / "clip.bvh")
+    path = cache / f"{model_dir.parent.name if model_dir.name == 'model' else model_dir.name}-n{n}-s{seed}.npz"
+    if path.is_file():
+        z = np.load(path)
+        return [Motion(clip.skeleton, z["data"][b], float(z["frame_time"])) for b in range(n)]
+    motions = generate(model_dir, n, steps=50, seed=seed, progress=False, variety=1.0)
+    cache.mkdir(parents=True, exist_ok=True)
+    np.savez(path, data=np.stack([m.data for m in motions]), frame_time=motions[0].frame_time)
+    return motions
+
+
+def penetration(clip: Motion, motions: list[Motion], up: int) -> float:
+    """Deepest point of the motions below the clip's lowest point (joints and End Sites), in rest
+    sizes; 0 when none goes lower than the clip does."""
+    ground = motion_positions(clip)[..., up].min()
+    low = min(motion_positions(m)[..., up].min() for m in motions)
+    return float(max(0.0, ground - low) / clip.skeleton.rest_size())
+
+
+def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Path) -> dict:
+    """One model's row: its numbers before locking and after, per leash, and what locking said."""
+    manifest = json.loads((model_dir / "manifest.json").read_text())
+    up = int(manifest["features"]["up_axis"])
+    clip = read_bvh(model_dir / "clip.bvh")
+    samples = load_samples(model_dir, n, seed, cache)
+    pick = lambda s: {k: float(s[k]) for k in KEYS}  # noqa: E731
+    label = manifest["training"]["source_file"] if model_dir.name == "model" else f"{manifest['name']} (bundled model)"
+    row = {"clip": label, "model": str(model_dir.relative_to(ROOT)),
+           "joints": clip.skeleton.num_joints, "frames": clip.num_frames, "fps": round(clip.fps, 3),
+           "before": {**pick(score(clip, samples, up)), "penetration": penetration(clip, samples, up)},
+           "after": {}, "clip_penetration": 0.0}
+    for leash in leashes:
+        t = time.perf_counter()
+        out = [foot_lock(m, clip, up, leash) for m in samples]
+        ms = 1000 * (time.perf_counter() - t) / len(samples)
+        locked = [m for m, _ in out]
+        row["message"] = out[0][1].message
+        row["legs"] = out[0][1].legs
+        if not out[0][1].applied:
+            break
+        row["after"][str(leash)] = {**pick(score(clip, locked, up)), "penetration": penetration(clip, locked, up),
+                                    "lock_ms": ms, "planted": float(np.mean([r.planted for _, r in out]))}
+    return row
+
+
+def plot_foot(model_dir: Path, n: int, seed: int, cache: Path, path: Path, leash: float = LEASH) -> str:
+    """A foot tip's horizontal position over time in sample 0, as generated and locked, its
+    planted frames shaded; returns the foot's name."""
+    from .plots import _figure, _save
+
+    manifest = json.loads((model_dir / "manifest.json").read_text())
+    up = int(manifest["features"]["up_axis"])
+    clip = read_bvh(model_dir / "clip.bvh")
+    raw = load_samples(model_dir, n, seed, cache)[0]
+    locked, _ = foot_lock(raw, clip, up, leash)
+    feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps)
+    leg, k = feet.legs[0], feet.legs[0].points[0]
+    before, after = motion_positions(raw), motion_positions(locked)
+    planted = planted_frames(before, feet, raw.fps)[0][:, 0]
+    t = np.arange(raw.num_frames) * raw.frame_time
+    axes = [a for a in range(3) if a != up]
+    plt, (fig, ax) = _figure(len(axes), 1, figsize=(9, 5), sharex=True)
+    name = clip.skeleton.names[leg.chain[-1]]
+    for a, sub in zip(axes, ax):
+        for f in np.flatnonzero(planted):
+            sub.axvspan(t[f] - raw.frame_time / 2, t[f] + raw.frame_time / 2, color="#dfe8f5", lw=0)
+        sub.plot(t, before[:, k, a], color="#c0392b", lw=1.2, label="as generated")
+        sub.plot(t, after[:, k, a], color="#1f6fb2", lw=1.6, label=f"locked (leash {leash:g} c)")
+        sub.set_ylabel(f"{'XYZ'[a]} (file units)")
+    ax[0].set_title(f"{manifest['training']['source_file']}: the foot at {name}, its tip in sample 0 (shaded: planted)")
+    ax[0].legend(loc="best", fontsize=8)
+    ax[-1].set_xlabel("time (s)")
+    _save(plt, fig, path)
+    return name
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--models", nargs="*", default=None, help="model folders (default: runs/evaluate seed-0 models and the spider)")
+    p.add_argument("--n", type=int, default=5, help="samples per model")
+    p.add_argument("--seed", type=int, default=0, help="sampling seed")
+    p.add_argument("--leash", type=float, nargs="+", default=[0.25, LEASH, 1.0, 2.0], help="leashes to measure, in c")
+    p.add_argument("--plot", default="dataset-1_kick_normal_001", help="clip whose foot the plot shows (a model folder name prefix)")
+    p.add_argument("--cache", default=str(ROOT / "runs" / "footlock"), help="where the samples are kept")
+    p.add_argument("--out", default=str(ROOT / "docs" / "footlock.md"), help="the document to write")
+
+
+def run(args: argparse.Namespace) -> int:
+    from .footlock_doc import write_doc
+
+    models = [Path(m).resolve() for m in args.models] if args.models else default_models()
+    cache, out = Path(args.cache), Path(args.out)
+    started = time.time()
+    rows = []
+    for d in models:
+        t = time.perf_counter()
+        rows.append(measure(d, args.n, args.seed, args.leash, cache))
+        print(f"{rows[-1]['clip']}: {rows[-1]['message']} ({time.perf_counter() - t:.0f} s)", flush=True)
+    figs = out.parent / "footlock"
+    plotted = next((d for d in models if (d.parent.name if d.name == "model" else d.name).startswith(args.plot)), models[0])
+    foot = plot_foot(plotted, args.n, args.seed, cache, figs / "foot_position.png")
+    machine = f"{platform.machine()}, {__import__('os').cpu_count()} cores, no GPU, Python {platform.python_version()}"
+    write_doc(rows, out, {"n": args.n, "seed": args.seed, "leashes": args.leash, "machine": machine,
+                          "minutes": (time.time() - started) / 60, "plot": f"footlock/foot_position.png",
+                          "plot_clip": rows[models.index(plotted)]["clip"], "plot_foot": foot})
+    atomic_write_text(figs / "results.json", json.dumps(rows, indent=1))
+    print(f"wrote {out} and {figs}")
+    return 0
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_arguments(parser)
+    raise SystemExit(run(parser.parse_args()))
