@@ -119,6 +119,13 @@ export function preBend(Q: Float64Array, bend: number[]): void {
   for (let k = 1; k < n - 1; k++) for (let i = 0; i < 3; i++) Q[k * 3 + i] += step[i];
 }
 
+const IDENTITY = new Float64Array([1, 0, 0, 0, 1, 0, 0, 0, 1]);
+
+function allFinite(a: Float64Array): boolean {
+  for (let i = 0; i < a.length; i++) if (!Number.isFinite(a[i])) return false;
+  return true;
+}
+
 /** Joints then End Sites (F, J + E, 3) of a pose, with the global rotations (F, J, 3, 3). */
 export function posePoints(skel: Skeleton, pose: LocalPose): { points: Float64Array; pos: Float64Array; glob: Float64Array } {
   const { pos, glob } = fk(skel.parents, pose);
@@ -147,21 +154,23 @@ export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: numbe
     for (let t = 0; t < F; t++) offset[t * 3 + feet.up_axis] = Math.max(offset[t * 3 + feet.up_axis], 0); // never down
     const Q = new Float64Array(n * 3), L = new Float64Array(n - 1), local = new Float64Array(n * 9);
     const childT = new Float64Array((n - 1) * 3), out = new Float64Array(n * 9), target = [0, 0, 0];
-    const topParent = skel.parents[ch[0]], rb = restBend(skel, leg);
+    const topParent = skel.parents[ch[0]], rb = restBend(skel, leg), Gp = new Float64Array(9);
     for (let t = 0; t < F; t++) {
       if (!(weight[t] > 0)) continue;
       held++;
-      const G = topParent >= 0 ? glob.subarray((t * J + topParent) * 9, (t * J + topParent) * 9 + 9) : [1, 0, 0, 0, 1, 0, 0, 0, 1];
-      ch.forEach((j, k) => {
+      const G = topParent >= 0 ? glob : IDENTITY, gOff = topParent >= 0 ? (t * J + topParent) * 9 : 0;
+      for (let k = 0; k < n; k++) {
+        const j = ch[k];
         for (let a = 0; a < 3; a++) Q[k * 3 + a] = pos[(t * J + j) * 3 + a];
-        local.set(pose.rots.subarray((t * J + j) * 9, (t * J + j) * 9 + 9), k * 9);
+        for (let a = 0; a < 9; a++) local[k * 9 + a] = pose.rots[(t * J + j) * 9 + a];
         if (k > 0) {
           for (let a = 0; a < 3; a++) childT[(k - 1) * 3 + a] = pose.trans[(t * J + j) * 3 + a];
           L[k - 1] = Math.hypot(childT[(k - 1) * 3], childT[(k - 1) * 3 + 1], childT[(k - 1) * 3 + 2]);
         }
-      });
+      }
       for (let a = 0; a < 3; a++) target[a] = Q[(n - 1) * 3 + a] + offset[t * 3 + a];
-      const bend = bendReference(rb, Q, G, feet.up_axis);
+      for (let a = 0; a < 9; a++) Gp[a] = G[gOff + a];
+      const bend = bendReference(rb, Q, Gp, feet.up_axis);
       let total = 0;
       for (let k = 0; k < n - 1; k++) total += L[k];
       const e = (n - 1) * 3;
@@ -169,9 +178,9 @@ export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: numbe
       fabrik(Q, L, target);
       keepBend(Q, bend);
       const f = ch[n - 1];
-      chainRotations(G, local, childT, glob.subarray((t * J + f) * 9, (t * J + f) * 9 + 9), Q, out);
-      if (!out.every(Number.isFinite) || !Q.every(Number.isFinite)) continue;
-      ch.forEach((j, k) => rots.set(out.subarray(k * 9, k * 9 + 9), (t * J + j) * 9));
+      chainRotations(G, local, childT, glob, Q, out, gOff, (t * J + f) * 9);
+      if (!allFinite(out) || !allFinite(Q)) continue;
+      for (let k = 0; k < n; k++) for (let a = 0; a < 9; a++) rots[(t * J + ch[k]) * 9 + a] = out[k * 9 + a];
       reach = Math.max(reach, Math.hypot(Q[e] - target[0], Q[e + 1] - target[1], Q[e + 2] - target[2]));
     }
   });

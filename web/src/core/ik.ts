@@ -128,15 +128,16 @@ function transposeInto(A: ArrayLike<number>, a: number, out: Float64Array): void
  * New local rotations (n, 3, 3) into out for the chain's joints so that they sit at the solved Q
  * (n, 3), each swung from its segment direction onto the solved one, and the last one's global
  * rotation is endGlob (ik.py chain_rotations). parentGlob: the top's parent's global rotation;
- * local: the chain's local rotations (n, 3, 3); childTrans: each joint's child's local translation (n - 1, 3).
+ * local: the chain's local rotations (n, 3, 3); childTrans: each joint's child's local translation (n - 1, 3);
+ * parentOffset / endOffset: where the two 3x3 matrices start in parentGlob / endGlob.
  */
 const G_ = new Float64Array(9), GK = new Float64Array(9), SW = new Float64Array(9), GN = new Float64Array(9), GT = new Float64Array(9);
 const OLD = [0, 0, 0], NEW = [0, 0, 0];
 
 export function chainRotations(parentGlob: ArrayLike<number>, local: ArrayLike<number>, childTrans: ArrayLike<number>,
-  endGlob: ArrayLike<number>, Q: ArrayLike<number>, out: Float64Array): void {
+  endGlob: ArrayLike<number>, Q: ArrayLike<number>, out: Float64Array, parentOffset = 0, endOffset = 0): void {
   const n = Q.length / 3, G = G_, Gk = GK, S = SW, Gn = GN, Gt = GT;
-  for (let i = 0; i < 9; i++) G[i] = parentGlob[i];
+  for (let i = 0; i < 9; i++) G[i] = parentGlob[parentOffset + i];
   for (let k = 0; k < n - 1; k++) {
     matmul3(G, 0, local, k * 9, Gk, 0);
     const t0 = childTrans[k * 3], t1 = childTrans[k * 3 + 1], t2 = childTrans[k * 3 + 2];
@@ -151,5 +152,5 @@ export function chainRotations(parentGlob: ArrayLike<number>, local: ArrayLike<n
     G.set(Gn);
   }
   transposeInto(G, 0, Gt);
-  matmul3(Gt, 0, endGlob, 0, out, (n - 1) * 9);
+  matmul3(Gt, 0, endGlob, endOffset, out, (n - 1) * 9);
 }
