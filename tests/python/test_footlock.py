@@ -159,3 +159,19 @@ def test_sample_command_locks_feet_by_default_and_not_with_no_foot_lock(tmp_path
     on, off = read_bvh(tmp_path / "on" / "sample_00.bvh"), read_bvh(tmp_path / "off" / "sample_00.bvh")
     assert np.array_equal(on.data[:, :6], off.data[:, :6])  # the root is untouched
     assert np.abs(on.data - off.data).max() > 1e-3  # the legs are not
+
+
+def test_eval_command_scores_the_samples_as_generated_and_with_their_feet_locked(tmp_path, capsys):
+    from trainer.__main__ import main
+
+    spider = ROOT / "web" / "public" / "models" / "spider"
+    clip = read_bvh(spider / "clip.bvh")
+    short = tmp_path / "clip.bvh"
+    short.write_text(write_bvh(Motion(clip.skeleton, clip.data[:90], clip.frame_time)))
+    out = tmp_path / "eval.json"
+    assert main(["eval", str(spider), str(short), "--n", "2", "--steps", "2", "--json", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert [(r["name"], r["length"]) for r in rows] == [("model", "1x"), ("model", "2x"),
+                                                         ("model, feet locked", "1x"), ("model, feet locked", "2x")]
+    assert rows[2]["skate_ratio"] != rows[0]["skate_ratio"]
+    assert "foot locking: 8 feet" in capsys.readouterr().out

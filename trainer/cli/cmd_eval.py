@@ -6,7 +6,8 @@ DIR is an exported model folder (manifest.json + model.onnx). The input clip is 
 model's frame rate (manifest frame_time), as the trainer did, and n samples are generated at 1x
 and at 2x its length (trainer.learn.sample.generate) and scored by trainer.evaluation.scoring.
 With --baselines the copy and re-cut baselines (trainer.evaluation.baselines) are scored in the
-same table.
+same table. The same samples with their feet locked against the input (shared/FOOTLOCK.md) are
+scored too, as the rows "model, feet locked", unless --no-foot-lock.
 """
 from __future__ import annotations
 
@@ -30,6 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="sampling and re-cut seed")
     p.add_argument("--baselines", action="store_true", help="also score the copy and re-cut baselines")
     p.add_argument("--json", metavar="PATH", help="write the results as JSON to PATH")
+    p.add_argument("--no-foot-lock", action="store_true", help="do not score the samples with their feet locked as well")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -51,12 +53,28 @@ def run(args: argparse.Namespace) -> int:
     if abs(motion.frame_time - frame_time) > 1e-3 * frame_time:
         motion = resample(motion, 1.0 / frame_time)
 
+    made: dict[tuple[int, int], list[Motion]] = {}
+
     def generate(n: int, frames: int) -> list[Motion]:
         from ..learn.sample import generate as sample_generate
 
-        return sample_generate(args.model_dir, n, frames=frames, steps=args.steps, seed=args.seed, progress=True)
+        if (n, frames) not in made:
+            made[n, frames] = sample_generate(args.model_dir, n, frames=frames, steps=args.steps, seed=args.seed, progress=True)
+        return made[n, frames]
 
     rows = evaluate(motion, generate, args.n, seed=args.seed, baselines=args.baselines)
+    if not args.no_foot_lock:
+        from ..learn.footlock_samples import lock_samples
+
+        said = []
+
+        def locked(n: int, frames: int) -> list[Motion]:
+            out, line = lock_samples(generate(n, frames), motion, int(manifest["features"]["up_axis"]))
+            said.append(line)
+            return out
+
+        rows += [{**r, "name": "model, feet locked"} for r in evaluate(motion, locked, args.n, seed=args.seed)]
+        print(said[0])
     result = {
         "model": os.fspath(args.model_dir),
         "input": os.fspath(args.input),
