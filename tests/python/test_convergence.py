@@ -34,6 +34,7 @@ def test_too_short_or_broken_runs_say_nothing():
 def test_describe_says_what_to_run_next():
     line = describe(0.17, 10, 0, "models/crab")
     assert line.startswith("budget: the loss still fell 17% over the last quarter")
+    assert "the model was still learning when its 10 minutes ran out" in line
     assert "--minutes 20 --resume continues this run into models/crab" in line
     assert "--max-steps 4000 --resume" in describe(0.17, 10, 2000, "m")
     assert describe(0.04, 10, 0, "m") == "budget: the loss had levelled off (it fell 4% over the last quarter of the run)"

@@ -36,8 +36,9 @@ def describe(drop: float | None, minutes: float, max_steps: int, out: str) -> st
     if drop is None:
         return "budget: too few steps to tell whether the model had finished learning"
     if drop >= STILL_FALLING:
-        given, more = ((f"{max_steps} steps", f"--max-steps {2 * max_steps}") if max_steps
-                       else (f"{minutes:g} minutes gave it here", f"--minutes {2 * minutes:g}"))
-        return (f"budget: the loss still fell {drop:.0%} over the last quarter of the run, so this clip needs more "
-                f"steps than {given}: train longer ({more} --resume continues this run into {out})")
+        given, more = ((f"its {max_steps} steps", f"--max-steps {2 * max_steps}") if max_steps
+                       else (f"its {minutes:g} minutes", f"--minutes {2 * minutes:g}"))
+        return (f"budget: the loss still fell {drop:.0%} over the last quarter of the run: the model was still "
+                f"learning when {given} ran out; {more} --resume continues this run into {out} (what that gained "
+                f"on the evaluation's clips: docs/quality.md, \"Is the budget long enough?\")")
     return f"budget: the loss had levelled off (it fell {drop:.0%} over the last quarter of the run)"
