@@ -7,7 +7,8 @@ respaced steps, the first rng values, and for seed 7, B = 2, 16 frames: the init
 first 3 DDIM and ancestral steps (net output x0 and the next state), and a whole 5-step DDIM run
 denormalised, decoded (root translations, local rotations as 6D) and put through FK; and
 out_dir/sdedit.json: the variety rules (trainer/learn/sdedit.py) and a whole 5-step DDIM run of the
-tiny net started from its clip noised to the step of variety 0.5.
+tiny net started from its clip noised to the step of variety 0.5; and out_dir/solver.json:
+DPM-Solver++(2M)'s vectors (trainer.contract.vectors_solver).
 
 The reference net runs in float64 torch on the float32-rounded state, so the numbers are the
 same on every machine to ~1e-15 and survive rounding to 7 significant digits; onnxruntime
@@ -167,8 +168,12 @@ def write(out_dir: Path) -> list[Path]:
     }
     clip = (x - mean[:, None]) / std[:, None]  # the tiny model's training clip, normalized (C, 48)
     atomic_write_json(out_dir / "sdedit.json", sdedit_vectors(diff, ref, clip, C))
+    from .vectors_solver import solver_vectors
+
+    atomic_write_json(out_dir / "solver.json", solver_vectors(diff, ref, clip, C, SEED, BATCH, FRAMES, STEPS, _r))
     tiny = out_dir / "tiny"
     atomic_write_bytes(tiny / "model.onnx", onnx_bytes)
     atomic_write_json(tiny / "manifest.json", manifest)
     atomic_write_json(out_dir / "sampler.json", doc)
-    return [tiny / "model.onnx", tiny / "manifest.json", out_dir / "sampler.json", out_dir / "sdedit.json"]
+    return [tiny / "model.onnx", tiny / "manifest.json", out_dir / "sampler.json", out_dir / "sdedit.json",
+            out_dir / "solver.json"]

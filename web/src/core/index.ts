@@ -8,6 +8,7 @@ export * from './manifest';
 export * from './rng';
 export * from './diffusion';
 export * from './sampler';
+export * from './solver';
 export * from './rotations';
 export * from './features';
 export * from './fk';

@@ -10,6 +10,11 @@
 import { ddim_sigma, ddim_step, p_sample, q_sample, respaced_timesteps, type Diffusion } from './diffusion';
 import type { Manifest } from './manifest';
 import { fillNoise, sampleSeed } from './rng';
+import { dpmpp2m_step, solver_timesteps } from './solver';
+
+/** The samplers: the few-step solver (core/solver.ts), respaced DDIM (the reference), all T ancestral steps. */
+export type SamplerMode = 'dpmpp2m' | 'ddim' | 'ancestral';
+export const SAMPLER_MODES: readonly SamplerMode[] = ['dpmpp2m', 'ddim', 'ancestral'];
 
 /**
  * x0 = net(x_t, t): x (B, C, L) normalized features, t (B) float32 step indices; returns (B, C, L).
@@ -23,10 +28,10 @@ export interface SampleOptions {
   batch: number;
   /** L, frames per motion. */
   frames: number;
-  /** K respaced steps for 'ddim'; ignored for 'ancestral' (all T steps). */
+  /** K respaced steps for 'ddim', K network calls for 'dpmpp2m'; ignored for 'ancestral' (all T steps). */
   steps: number;
-  mode: 'ddim' | 'ancestral';
-  /** DDIM stochasticity, default 0 (deterministic). */
+  mode: SamplerMode;
+  /** DDIM stochasticity, default 0 (deterministic); 'dpmpp2m' is deterministic and ignores it. */
   eta?: number;
   /** User seed, a 32-bit unsigned integer. */
   seed: number;
@@ -40,19 +45,17 @@ export interface SampleOptions {
   signal?: AbortSignal;
 }
 
-/** The timesteps visited, highest first: all of T-1..0, or the respaced entries, from t0 down when set. */
+/** The timesteps visited (one network call each), highest first: all of T-1..0, or the respaced
+ *  entries from t0 down when set, or the solver's grid from t0 (or T - 1) down to 0. */
 export function sampleTimesteps(diff: Diffusion, opts: Pick<SampleOptions, 'steps' | 'mode' | 'startStep'>): number[] {
-  const T = diff.T;
+  const T = diff.T, t0 = opts.startStep;
+  if (t0 !== undefined && !(Number.isInteger(t0) && t0 >= 0 && t0 < T)) throw new Error(`startStep is ${t0}, expected a whole number from 0 to ${T - 1}`);
+  if (opts.mode === 'dpmpp2m') return solver_timesteps(T, opts.steps, t0);
   let ts: number[];
   if (opts.mode === 'ancestral') ts = Array.from({ length: T }, (_, i) => T - 1 - i);
   else if (opts.mode === 'ddim') ts = respaced_timesteps(T, opts.steps).reverse();
-  else throw new Error(`mode is ${JSON.stringify(opts.mode)}, expected "ddim" or "ancestral"`);
-  if (opts.startStep !== undefined) {
-    const t0 = opts.startStep;
-    if (!(Number.isInteger(t0) && t0 >= 0 && t0 < T)) throw new Error(`startStep is ${t0}, expected a whole number from 0 to ${T - 1}`);
-    ts = [t0, ...ts.filter((t) => t < t0)];
-  }
-  return ts;
+  else throw new Error(`mode is ${JSON.stringify(opts.mode)}, expected one of ${SAMPLER_MODES.map((m) => `"${m}"`).join(', ')}`);
+  return t0 === undefined ? ts : [t0, ...ts.filter((t) => t < t0)];
 }
 
 function abortError(): Error {
@@ -69,6 +72,7 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
   const size = C * L, n = B * size;
   const seeds = Array.from({ length: B }, (_, b) => sampleSeed(opts.seed >>> 0, b));
   const x = new Float32Array(n), noise = new Float32Array(n), tArr = new Float32Array(B);
+  const prevX0 = opts.mode === 'dpmpp2m' ? new Float32Array(n) : null; // the solver's previous x0
   const views = seeds.map((_, b) => noise.subarray(b * size, (b + 1) * size));
   const fill = (k: number) => {
     for (let b = 0; b < B; b++) fillNoise(views[b], seeds[b], k, C, L);
@@ -94,6 +98,13 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     if (opts.mode === 'ancestral') {
       if (t > 0) fill(k);
       p_sample(diff, x, x0, t, noise, x);
+    } else if (prevX0) {
+      if (s + 1 === total) x.set(x0); // the last call's x0 is the result
+      else {
+        const second = s > 0 && s + 2 < total; // first order on the first step and into the last timestep
+        dpmpp2m_step(diff, x, x0, second ? prevX0 : null, s > 0 ? ts[s - 1] : -1, t, ts[s + 1], x);
+        prevX0.set(x0); // copied: a wrapped net (loopNet) reuses its output array
+      }
     } else {
       const tPrev = s + 1 < total ? ts[s + 1] : -1;
       if (ddim_sigma(diff, t, tPrev, eta) !== 0) fill(k);

@@ -10,18 +10,19 @@
  *
  * Seeds: sample b of a request with `seed` S is sampleSeed(S, b) (shared/DIFFUSION.md).
  */
-import type { Cycle, LocalPose } from '../core/index';
+import type { Cycle, LocalPose, SamplerMode } from '../core/index';
 
-export type SamplerMode = 'ddim' | 'ancestral';
+export type { SamplerMode };
 
 export interface GenerateParams {
   /** Number of motions, sampled as one batch (B). */
   batch: number;
   /** Length of every motion, frames at manifest.frame_time (L). */
   frames: number;
-  /** Respaced steps K (mode 'ddim'; an SDEdit start runs only the entries below startStep);
-   *  ignored by 'ancestral', which runs all T steps. */
+  /** Respaced steps K (mode 'ddim'; an SDEdit start runs only the entries below startStep), or
+   *  network calls (mode 'dpmpp2m', core/solver.ts); ignored by 'ancestral', which runs all T steps. */
   steps: number;
+  /** The sampler (core/sampler.ts SamplerMode). */
   mode: SamplerMode;
   /** DDIM eta, 0 = deterministic given the starting noise. */
   eta: number;
