@@ -129,3 +129,27 @@ def test_variety_zero_stays_near_the_clip_and_one_is_the_plain_sampler(model_dir
     r = subprocess.run([sys.executable, "-m", "trainer", "sample", str(model_dir), "--variety", "1.5", "--out", str(tmp_path / "w")],
                        cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 1 and "--variety is 1.5, expected a number from 0 to 1" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_sampler_and_steps_default_to_the_models_calibrated_ones(model_dir, tmp_path, capsys):
+    """--sampler/--steps left out: the manifest's sampling.sampler and sampling.steps (calibrated
+    by trainer.learn.calibrate_steps when the folder was written); --sampler ddim alone is the
+    50-step reference; dpmpp2m from an SDEdit start is seeded like the others."""
+    from trainer.learn.sample import default_sampler
+
+    assert default_sampler({"sampling": {"sampler": "dpmpp2m", "steps": 8}}) == ("dpmpp2m", 8)
+    assert default_sampler({"sampling": {"sampler": "dpmpp2m", "steps": 8}}, "ddim") == ("ddim", 50)
+    assert default_sampler({"sampling": {"sampler": "dpmpp2m", "steps": 8}}, None, 12) == ("dpmpp2m", 12)
+    assert default_sampler({"sampling": {"steps": 50}}) == ("ddim", 50)
+    manifest, _ = load_model_dir(model_dir)
+    sampler, steps = manifest["sampling"]["sampler"], manifest["sampling"]["steps"]
+    assert sampler in ("dpmpp2m", "ddim") and manifest["training"]["steps_calibration"]["seed"] == 101
+    assert main(["sample", str(model_dir), "--n", "1", "--seconds", "1", "--out", str(tmp_path / "a")]) == 0
+    assert f"{sampler}, {steps} steps)" in capsys.readouterr().out
+    assert main(["sample", str(model_dir), "--n", "1", "--seconds", "1", "--sampler", "ddim", "--out", str(tmp_path / "b")]) == 0
+    assert "ddim, 50 steps)" in capsys.readouterr().out
+    a = generate(model_dir, 2, 30, 6, 4, mode="dpmpp2m", variety=0.5, progress=False)
+    b = generate(model_dir, 2, 30, 6, 4, mode="dpmpp2m", variety=0.5, progress=False)
+    c = generate(model_dir, 2, 30, 6, 4, mode="ddim", variety=0.5, progress=False)
+    assert all(np.array_equal(x.data, y.data) for x, y in zip(a, b))
+    assert not np.allclose(a[0].data, c[0].data)

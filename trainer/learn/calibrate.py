@@ -65,6 +65,9 @@ def calibrate_manifest(manifest: dict, net, clip_motion: Motion, target: float =
         from . import calibrate_variety
 
         calibrate_variety.calibrate_manifest(manifest, net, clip_motion, clip_z)
+    from . import calibrate_steps  # then the fewest network calls that keep 50-step DDIM's quality
+
+    calibrate_steps.calibrate_manifest(manifest, net, clip_motion, clip_z)
     return record
 
 
@@ -128,5 +131,8 @@ def run(args: argparse.Namespace) -> int:
 
         print(describe_variety(m["training"]["variety_calibration"], m["sampling"]["variety"]))
         line += f", sampling.variety = {m['sampling']['variety']:g}"
-    print(line)
+    from .calibrate_steps import describe as describe_steps
+
+    print(describe_steps(m["training"]["steps_calibration"], m["sampling"]["sampler"], m["sampling"]["steps"]))
+    print(line + f", sampling.sampler = {m['sampling']['sampler']}, sampling.steps = {m['sampling']['steps']}")
     return 0

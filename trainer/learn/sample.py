@@ -1,9 +1,10 @@
 """The sample command and generate(): exported model folder -> new BVH motions.
 
     python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E] [--variety V]
-                                 [--mode ddim|ancestral] [--at-clip-start] --out OUTDIR
+                                 [--sampler dpmpp2m|ddim|ancestral] [--at-clip-start] --out OUTDIR
 
---variety defaults to the model's calibrated manifest sampling.variety (trainer.learn.calibrate_variety).
+--variety defaults to the model's calibrated manifest sampling.variety (trainer.learn.calibrate_variety),
+--sampler and --steps to its sampling.sampler and sampling.steps (trainer.learn.calibrate_steps).
 
 numpy + onnxruntime only (no torch), so it is exactly what the browser does: noise from
 trainer.learn.rng (shared/DIFFUSION.md), the sampler of trainer.learn.diffusion, denormalise with the
@@ -25,6 +26,9 @@ from ..motion.motion import Motion, Skeleton, from_local_transforms
 from .rng import batch_noise
 from .sdedit import start_windows, variety_step
 from .smoothing import smooth_time
+from .solvers import SAMPLERS, dpmpp2m_sample
+
+MODES = (*SAMPLERS, "ancestral")  # --sampler (alias --mode): the few-step solver, respaced DDIM, or all T steps
 
 
 class OnnxNet:
@@ -56,13 +60,13 @@ def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, s
     lo = manifest["model"]["min_frames"]
     if frames < lo:
         raise UserError(f"asked for {frames} frames; this model needs at least {lo} (model.min_frames)")
-    if mode not in ("ddim", "ancestral"):
-        raise UserError(f"--mode: expected ddim or ancestral, got {mode!r}")
+    if mode not in MODES:
+        raise UserError(f"--sampler: expected one of {', '.join(MODES)}, got {mode!r}")
     diff = Diffusion.from_json(manifest["diffusion"])
     noise_fn = lambda k: batch_noise(seed, k, n, C, frames)  # noqa: E731
     t0 = variety_step(variety, diff.T)
-    if t0 is not None and mode != "ddim":
-        raise UserError("--variety below 1 needs --mode ddim")
+    if t0 is not None and mode == "ancestral":
+        raise UserError("--variety below 1 needs --sampler ddim or dpmpp2m")
     if mode == "ancestral":
         return diff.p_sample_loop(net, noise_fn, progress=progress, callback=callback)
     x_start = None
@@ -71,6 +75,8 @@ def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, s
             raise UserError("--variety below 1 starts from the training clip's features (manifest clip.features, "
                             "clip.f32), which this model folder lacks")
         x_start = diff.q_sample(start_windows(clip, seed, n, frames), np.full(n, t0), noise_fn(0))
+    if mode == "dpmpp2m":  # trainer/learn/solvers.py; deterministic, eta does not apply
+        return dpmpp2m_sample(diff, net, noise_fn, steps, x_start=x_start, t_start=t0, callback=callback)
     return diff.ddim_sample(net, noise_fn, steps=steps, eta=eta, progress=progress, callback=callback,
                             x_start=x_start, t_start=t0)
 
@@ -106,12 +112,13 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
     smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
     sampling.smoothing (0 when it has none). variety: 1 = from pure noise, below 1 = from the
     noised clip (trainer/learn/sdedit.py); None = the manifest's sampling.variety (calibrated by
-    trainer.learn.calibrate_variety; 1 when it has none, in ancestral mode or without clip.f32)."""
+    trainer.learn.calibrate_variety; 1 when it has none, in ancestral mode or without clip.f32).
+    mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py) or "ancestral"."""
     manifest, onnx_path = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
     clip = clip_features(model_dir, manifest)
     if variety is None:
-        variety = default_variety(manifest) if clip is not None and mode == "ddim" else 1.0
+        variety = default_variety(manifest) if clip is not None and mode != "ancestral" else 1.0
     z = sample_features(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress,
                         variety=variety, clip=clip)
     if smoothing is None:
@@ -127,19 +134,34 @@ def default_variety(manifest: dict) -> float:
     return float(manifest.get("sampling", {}).get("variety", 1.0))
 
 
+def default_sampler(manifest: dict, sampler: str | None = None, steps: int | None = None) -> tuple[str, int]:
+    """(sampler, steps) for what the user gave (None: not given): the model's calibrated
+    sampling.sampler and sampling.steps (trainer.learn.calibrate_steps), DDIM and 50 without them;
+    a sampler other than the model's gets 50 steps unless steps are given."""
+    sampling = manifest.get("sampling", {})
+    own = sampling.get("sampler", "ddim")
+    sampler = sampler or own
+    if steps is None:
+        steps = int(sampling.get("steps", 50)) if sampler == own else 50
+    return sampler, int(steps)
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model_dir", help="model folder (manifest.json + model.onnx)")
     p.add_argument("--n", type=int, default=5, help="number of motions")
     p.add_argument("--seconds", type=float, default=None, help="length (default: the training clip's)")
-    p.add_argument("--steps", type=int, default=50, help="DDIM steps (ddim mode)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="network calls (dpmpp2m) or respaced steps (ddim); default: the model's calibrated "
+                        "sampling.steps with its sampling.sampler, else 50")
     p.add_argument("--seed", type=int, default=0, help="noise seed; the same seed gives the same motions")
     p.add_argument("--eta", type=float, default=0.0, help="DDIM eta: 0 deterministic, 1 ancestral-like")
     p.add_argument("--variety", type=float, default=None,
                    help="1: fully new motions from noise; lower: start from the training clip noised less, "
-                        "0 = as close to the clip as the model goes (needs clip.f32 in the folder, ddim mode); "
+                        "0 = as close to the clip as the model goes (needs clip.f32 in the folder, not ancestral); "
                         "default: the model's calibrated sampling.variety (1 when it has none)")
-    p.add_argument("--mode", choices=["ddim", "ancestral"], default="ddim",
-                   help="ddim: respaced over --steps; ancestral: all T posterior steps")
+    p.add_argument("--sampler", "--mode", dest="mode", choices=list(MODES), default=None,
+                   help="dpmpp2m: DPM-Solver++(2M), --steps network calls; ddim: respaced over --steps (50: the "
+                        "reference); ancestral: all T posterior steps; default: the model's sampling.sampler, else ddim")
     p.add_argument("--smoothing", type=float, default=None,
                    help="Gaussian sigma over time in frames applied before decoding (default: the manifest's)")
     p.add_argument("--at-clip-start", action="store_true", help="start where the training clip starts (default: origin, yaw 0)")
@@ -151,11 +173,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..motion.bvh import save_bvh
 
-    if args.n < 1 or args.steps < 1:
+    if args.n < 1 or (args.steps is not None and args.steps < 1):
         raise UserError("--n and --steps must be at least 1")
     from .sample_checks import check_request
 
     manifest = check_request(args)  # every option, the model and --out, before any work
+    args.mode, args.steps = default_sampler(manifest, args.mode, args.steps)
     frames = None
     if args.seconds is not None:
         frames = max(1, int(round(args.seconds / manifest["frame_time"])))
@@ -164,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--smoothing must be at least 0")
     if args.variety is None:
         args.variety = default_variety(manifest)
-        if args.variety < 1 and (args.mode != "ddim" or clip_features(args.model_dir, manifest) is None):
+        if args.variety < 1 and (args.mode == "ancestral" or clip_features(args.model_dir, manifest) is None):
             args.variety = 1.0  # no SDEdit start (ancestral mode, or no clip.f32): the model's default cannot apply
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
@@ -178,5 +201,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     for b, m in enumerate(motions):
         save_bvh(m, out / f"sample_{b:02d}.bvh")
-    print(f"wrote {len(motions)} BVH files of {motions[0].num_frames} frames to {out} (variety {args.variety:g})")
+    how = "all T steps" if args.mode == "ancestral" else f"{args.steps} steps"
+    print(f"wrote {len(motions)} BVH files of {motions[0].num_frames} frames to {out} (variety {args.variety:g}, "
+          f"{args.mode}, {how})")
     return 0

@@ -71,7 +71,7 @@ def check_request(args: argparse.Namespace) -> dict:
     _finite("--eta", args.eta, 0.0)
     manifest, onnx_path = load_model_dir(args.model_dir)
     T = manifest["diffusion"]["timesteps"]
-    if args.mode == "ddim" and args.steps > T:
+    if args.mode != "ancestral" and args.steps is not None and args.steps > T:
         raise UserError(f"--steps is {args.steps}; this model's diffusion has {T} steps (diffusion.timesteps), "
                         f"so at most {T}")
     frames = manifest["training"]["clip_frames"]

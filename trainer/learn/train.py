@@ -269,8 +269,9 @@ class Trainer:
         return (c.max_steps and self.step_count >= c.max_steps) or self.elapsed >= self.budget()
 
     def calibration_seconds(self) -> float:
-        """About how long calibrating this model's smoothing and variety takes: the network once on
-        the calibration's batch at the clip's length, timed, times the network calls of both."""
+        """About how long calibrating this model's smoothing, variety and step count takes: the
+        network once on the calibration's batch at the clip's length, timed, times the network
+        calls of all three (the step count's at most, from pure noise)."""
         import torch
 
         from .calibrate import SAMPLES
@@ -282,7 +283,10 @@ class Trainer:
         t0 = time.monotonic()
         with torch.no_grad():
             self.ema.eval()(x, t)
-        return (CALIBRATION_STEPS + network_calls(self.diffusion.T)) * (time.monotonic() - t0)
+        from .calibrate_steps import network_calls as step_calls
+
+        calls = CALIBRATION_STEPS + network_calls(self.diffusion.T) + step_calls(self.diffusion.T)
+        return calls * (time.monotonic() - t0)
 
     def fit(self, checkpoint: Path | None = None, progress: bool = True) -> None:
         """Train until cfg.max_steps or the time budget; checkpoint every cfg.checkpoint_minutes."""

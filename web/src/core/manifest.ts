@@ -122,8 +122,10 @@ export interface Manifest {
     final_loss?: number;
     [key: string]: unknown;
   };
-  /** variety: the calibrated default (trainer/learn/calibrate_variety.py), absent = 1. */
-  sampling?: { steps?: number; eta?: number; smoothing?: number; variety?: number };
+  /** variety: the calibrated default (trainer/learn/calibrate_variety.py), absent = 1. sampler and
+   *  steps: the calibrated default sampler and its step count (trainer/learn/calibrate_steps.py),
+   *  absent = 'ddim' and 50. */
+  sampling?: { steps?: number; sampler?: 'dpmpp2m' | 'ddim'; eta?: number; smoothing?: number; variety?: number };
   /** The training clip as the model saw it: its BVH and its normalized (C, clip_frames) float32 features. */
   clip?: { bvh: string; features: string };
 }

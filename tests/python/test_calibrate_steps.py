@@ -1,0 +1,66 @@
+"""trainer/learn/calibrate_steps.py: the tolerance, the choice of the step count and the manifest fields."""
+import pytest
+
+from trainer.learn import calibrate_steps as cs
+
+REF = {"coverage": 0.8, "global_diversity": 0.02, "jitter_ratio": 0.9, "skate_ratio": 1.0}
+MANIFEST = {"diffusion": {"timesteps": 1000}, "sampling": {"variety": 0.95}, "training": {}}
+
+
+def test_within_tolerance_on_each_score():
+    assert cs.within_tolerance(REF, dict(REF))
+    assert cs.within_tolerance(REF, {**REF, "coverage": 0.771, "global_diversity": 0.0209, "jitter_ratio": 0.81})
+    assert not cs.within_tolerance(REF, {**REF, "coverage": 0.769})
+    assert not cs.within_tolerance(REF, {**REF, "global_diversity": 0.0211})  # 5.5 % off
+    assert not cs.within_tolerance(REF, {**REF, "jitter_ratio": 1.01})
+
+
+def test_network_calls_of_a_whole_calibration():
+    # from pure noise: 50 DDIM calls, then every candidate's calls
+    assert cs.network_calls(1000) == 50 + sum(cs.CANDIDATES)
+    assert cs.network_calls(1000, 0.95) == 48 + sum(cs.CANDIDATES)
+
+
+def _fake(monkeypatch, coverage_by_steps):
+    """scores_of replaced: the reference scores REF, dpmpp2m at k calls REF with coverage_by_steps[k]."""
+    tried = []
+
+    def scores_of(manifest, net, clip, sampler, steps, n, seed, variety, clip_z):
+        assert (n, seed, variety) == (cs.SAMPLES, cs.SEED, 1.0 if clip_z is None else 0.95)
+        if (sampler, steps) == cs.REFERENCE:
+            return dict(REF)
+        tried.append(steps)
+        return {**REF, "coverage": coverage_by_steps[steps]}
+    monkeypatch.setattr(cs, "scores_of", scores_of)
+    return tried
+
+
+def test_the_first_count_that_passes_twice_in_a_row(monkeypatch):
+    cov = {4: 0.7, 6: 0.79, 8: 0.70, 10: 0.79, 15: 0.8, 20: 0.8, 30: 0.8, 50: 0.8}
+    tried = _fake(monkeypatch, cov)
+    m = {**MANIFEST, "sampling": dict(MANIFEST["sampling"]), "training": {}}
+    rec = cs.calibrate_manifest(m, None, None, clip_z=[[0.0]])
+    assert (m["sampling"]["sampler"], m["sampling"]["steps"]) == ("dpmpp2m", 10)  # 6 passes alone, 8 does not
+    assert tried == [4, 6, 8, 10, 15]  # stops once 15 confirms 10
+    assert [row[3] for row in rec["steps_calls_scores_ok"]] == [False, True, False, True, True]
+    assert cs.is_current(m) and "10 network calls" in cs.describe(rec, "dpmpp2m", 10)
+
+
+def test_none_passing_keeps_the_reference(monkeypatch):
+    _fake(monkeypatch, {k: 0.5 for k in cs.CANDIDATES})
+    m = {**MANIFEST, "sampling": {}, "training": {}}
+    rec = cs.calibrate_manifest(m, None, None)
+    assert (m["sampling"]["sampler"], m["sampling"]["steps"]) == cs.REFERENCE
+    assert "stays the default (50-step ddim)" in cs.describe(rec, *cs.REFERENCE)
+    m["training"]["steps_calibration"]["seed"] = 0
+    assert not cs.is_current(m)
+
+
+@pytest.mark.parametrize("last_ok", [True, False])
+def test_only_the_last_candidate_passing(monkeypatch, last_ok):
+    cov = {k: 0.5 for k in cs.CANDIDATES}
+    cov[50] = 0.8 if last_ok else 0.5
+    _fake(monkeypatch, cov)
+    m = {**MANIFEST, "sampling": {}, "training": {}}
+    cs.calibrate_manifest(m, None, None)
+    assert (m["sampling"]["sampler"], m["sampling"]["steps"]) == (("dpmpp2m", 50) if last_ok else cs.REFERENCE)

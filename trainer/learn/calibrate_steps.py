@@ -1,0 +1,114 @@
+"""The model's step count: the fewest network calls of the few-step sampler that keep 50-step DDIM's quality.
+
+How many calls a model needs differs from model to model (issue 16: 8 DDIM steps lose most of the
+bundled spider's motion, a flamingo walk scores the same at 8 and 50). After the smoothing and
+variety calibrations (trainer.learn.calibrate), calibrate_steps samples SAMPLES motions at the
+clip's length the way the app does (the manifest's variety and smoothing, its own SEED, not the
+app's or the evaluation's seed 0) with the reference, 50-step DDIM, then with DPM-Solver++(2M)
+(trainer/learn/solvers.py) at each count in CANDIDATES, fewest first, and scores every set against
+the clip (trainer.motion.metrics.score). It keeps the first count whose scores are within
+TOLERANCE of the reference's (within_tolerance) at that count and at the next candidate too, so a
+count that passes by luck of one set of samples is not taken; when none does, the reference
+itself: manifest sampling.sampler "ddim", sampling.steps 50.
+
+    python -m trainer calibrate DIR   # redoes it with the smoothing and the variety, in place
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..motion.motion import Motion
+from .sdedit import variety_step
+from .solvers import network_calls as sampler_calls
+
+CANDIDATES = (4, 6, 8, 10, 15, 20, 30, 50)  # DPM-Solver++(2M) network calls, fewest first
+SAMPLER = "dpmpp2m"
+REFERENCE = ("ddim", 50)  # the sampler the quality goal of docs/quality.md was met with
+SAMPLES = 8   # as the smoothing and variety calibrations
+SEED = 101    # theirs too: not the app's or the evaluation's seed 0
+# Largest differences from the reference: coverage (absolute), global diversity (relative), jitter ratio (absolute).
+TOLERANCE = {"coverage": 0.03, "global_diversity": 0.05, "jitter_ratio": 0.1}
+
+
+def within_tolerance(ref: dict, s: dict, tol: dict = TOLERANCE) -> bool:
+    """Whether the scores s (trainer.motion.metrics.score's keys) are within tol of ref's."""
+    return (abs(s["coverage"] - ref["coverage"]) <= tol["coverage"]
+            and abs(s["global_diversity"] - ref["global_diversity"]) <= tol["global_diversity"] * abs(ref["global_diversity"])
+            and abs(s["jitter_ratio"] - ref["jitter_ratio"]) <= tol["jitter_ratio"])
+
+
+def network_calls(T: int, variety: float = 1.0, candidates=CANDIDATES) -> int:
+    """Batched network calls (batch SAMPLES) of a whole calibration, the most it can make: the
+    reference once, then every candidate."""
+    t0 = variety_step(variety, T)
+    return sampler_calls(REFERENCE[0], T, REFERENCE[1], t0) + sum(sampler_calls(SAMPLER, T, k, t0) for k in candidates)
+
+
+def scores_of(manifest: dict, net, clip_motion: Motion, sampler: str, steps: int, n: int, seed: int,
+              variety: float, clip_z: np.ndarray | None) -> dict:
+    """coverage, global_diversity, jitter_ratio, skate_ratio (floats) of n samples of `seed` at the
+    clip's length with this sampler and step count, smoothed with the manifest's sampling.smoothing."""
+    from ..motion.metrics import score
+    from .sample import sample_features, to_motion
+    from .smoothing import smooth_time
+
+    frames = int(manifest["training"]["clip_frames"])
+    z = sample_features(manifest, net, n, frames, steps, seed, mode=sampler, variety=variety, clip=clip_z)
+    z = smooth_time(z, float(manifest.get("sampling", {}).get("smoothing", 0.0)))
+    s = score(clip_motion, [to_motion(manifest, z[b]) for b in range(n)], manifest["features"]["up_axis"])
+    return {k: float(s[k]) for k in ("coverage", "global_diversity", "jitter_ratio", "skate_ratio")}
+
+
+def calibrate_steps(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray | None = None, n: int = SAMPLES,
+                    seed: int = SEED, candidates=CANDIDATES) -> tuple[str, int, dict]:
+    """(sampler, steps, record) for the model of `manifest` run by `net` (any net(x, t) -> x0)
+    against its training clip (training fps) with normalized features clip_z (C, clip_frames; None:
+    from pure noise). record: the settings, the reference's scores and [steps, calls, scores, ok] per
+    candidate tried (it stops once a count and the next one pass)."""
+    from .sample import default_variety
+
+    variety = default_variety(manifest) if clip_z is not None else 1.0
+    T = int(manifest["diffusion"]["timesteps"])
+    t0 = variety_step(variety, T)
+    ref = scores_of(manifest, net, clip_motion, *REFERENCE, n, seed, variety, clip_z)
+    table, chosen = [], None
+    for k in candidates:
+        s = scores_of(manifest, net, clip_motion, SAMPLER, k, n, seed, variety, clip_z)
+        ok = within_tolerance(ref, s)
+        table.append([k, sampler_calls(SAMPLER, T, k, t0), {key: round(v, 4) for key, v in s.items()}, ok])
+        if len(table) >= 2 and table[-2][3] and ok:
+            chosen = table[-2][0]
+            break
+    if chosen is None and table and table[-1][3] and table[-1][0] == candidates[-1]:
+        chosen = candidates[-1]  # the last candidate has no next one to confirm it
+    sampler, steps = (SAMPLER, chosen) if chosen is not None else REFERENCE
+    record = {"sampler": SAMPLER, "reference": list(REFERENCE), "samples": n, "seed": seed, "variety": variety,
+              "candidates": list(candidates), "tolerance": dict(TOLERANCE),
+              "reference_scores": {key: round(v, 4) for key, v in ref.items()}, "steps_calls_scores_ok": table}
+    return sampler, steps, record
+
+
+def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray | None = None) -> dict:
+    """calibrate_steps written into `manifest` in place: sampling.sampler and sampling.steps, and
+    training.steps_calibration (the record, returned)."""
+    sampler, steps, record = calibrate_steps(manifest, net, clip_motion, clip_z)
+    manifest["sampling"]["sampler"] = sampler
+    manifest["sampling"]["steps"] = int(steps)
+    manifest["training"]["steps_calibration"] = record
+    return record
+
+
+def is_current(manifest: dict) -> bool:
+    """Whether the manifest's step count was calibrated with the current settings."""
+    rec = manifest.get("training", {}).get("steps_calibration") or {}
+    return ((rec.get("sampler"), rec.get("reference"), rec.get("samples"), rec.get("seed"), rec.get("candidates"),
+             rec.get("tolerance")) == (SAMPLER, list(REFERENCE), SAMPLES, SEED, list(CANDIDATES), TOLERANCE))
+
+
+def describe(record: dict, sampler: str, steps: int) -> str:
+    """One line for the user: the count chosen, or that none kept the reference's quality."""
+    if sampler == record["sampler"]:
+        return (f"steps: {sampler} with {steps} network calls keeps the quality of {record['reference'][1]}-step "
+                f"{record['reference'][0]} (seed {record['seed']}, {record['samples']} samples)")
+    return (f"steps: no count of {record['sampler']} up to {record['candidates'][-1]} kept the quality of the reference, "
+            f"which stays the default ({steps}-step {sampler})")
