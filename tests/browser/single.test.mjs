@@ -190,10 +190,18 @@ export const tests = [
     },
   },
   {
-    name: 'Variety: 0 starts from the clip (its frames come back), 100 from noise; the steps below the start step run',
+    name: 'Variety: 0 starts from the clip (its frames come back), 100 from noise; the steps below the start step run; the sampler and steps start at the calibrated ones',
     async run(ctx) {
       const page = await ctx.openApp();
+      const index = await (await page.request.get(`${ctx.url}models/index.json`)).json();
+      const manifest = await (await page.request.get(`${ctx.url}models/${index.default}/manifest.json`)).json();
+      assert.equal(await page.inputValue('#mode'), manifest.sampling.sampler ?? 'ddim', 'the calibrated sampler is the default');
+      assert.equal(Number(await page.inputValue('#steps')), manifest.sampling.steps, 'the calibrated steps are the default');
+      await page.selectOption('#mode', 'ddim');
+      assert.equal(await page.inputValue('#steps'), manifest.sampling.sampler === 'dpmpp2m' ? '50' : String(manifest.sampling.steps),
+        'DDIM, when it is not the model\'s sampler, starts at the reference\'s 50 steps');
       assert.equal(await page.isDisabled('#variety'), false, 'the bundled model has clip.f32: Variety is available');
+      await page.locator('#lock-feet').uncheck(); // the motions as sampled: this test measures the sampler
       // Each frame's pose as its joints' distances to the root (blind to where the body stands and
       // faces); the mean distance, frame by frame, of a variation to the best-aligned window of the clip.
       const nearestToClip = async () => page.evaluate(() => {
@@ -235,6 +243,35 @@ export const tests = [
       const mid = await generate(page, { n: 1, seconds: 3, steps: 50, seed: 4 });
       const respaced = Array.from({ length: 50 }, (_, k) => Math.floor(k * 999 / 49 + 0.5));
       assert.equal(mid.netCalls, 1 + respaced.filter((t) => t < 505).length, 'variety 0.5 starts at step 505');
+      const solver = await generate(page, { n: 1, seconds: 3, steps: 8, seed: 4, mode: 'dpmpp2m' });
+      assert.equal(solver.netCalls, 8, 'DPM-Solver++(2M) makes its 8 calls from step 505 down');
+      assert.equal(solver.params.mode, 'dpmpp2m');
+      assert.deepEqual(page.problems, []);
+    },
+  },
+  {
+    name: 'Lock feet: on by default, the info line says what it holds, the toggle redraws and the BVH download follows it',
+    async run(ctx) {
+      const page = await ctx.openApp();
+      assert.equal(await page.isChecked('#lock-feet'), true, 'Lock feet is on by default');
+      await generate(page, { n: 1, seconds: 3, steps: 8, seed: 2 });
+      assert.match(await page.innerText('#gen-info'), /Lock feet: 8 feet, planted on \d+% of their frames \(1 of 1 motion\)\./);
+      const shown = () => page.evaluate(() => window.__herd.positions(1));
+      const bvh = async (name) => {
+        const [file] = await Promise.all([page.waitForEvent('download'), page.locator('#variation-list li.variation button.download').first().click()]);
+        const path = join(ctx.tmp, name);
+        await file.saveAs(path);
+        return (await import('node:fs')).readFileSync(path, 'utf8');
+      };
+      const locked = await shown(), lockedBvh = await bvh('locked.bvh');
+      await page.locator('#lock-feet').uncheck();
+      const raw = await shown(), rawBvh = await bvh('raw.bvh');
+      assert.equal(raw.length, locked.length);
+      const moved = Math.max(...raw.map((v, i) => Math.abs(v - locked[i])));
+      assert.ok(moved > 1e-3, `unchecking Lock feet redraws the motion as generated (largest change ${moved})`);
+      assert.notEqual(rawBvh, lockedBvh, 'the BVH download follows the toggle');
+      await page.locator('#lock-feet').check();
+      assert.deepEqual(await shown(), locked, 'checking it again shows the same locked motion (computed once)');
       assert.deepEqual(page.problems, []);
     },
   },

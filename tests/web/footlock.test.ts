@@ -1,10 +1,12 @@
 import { describe, expect, it } from 'vitest';
 import {
-  LEASH, blendFrames, fabrik, findFeet, footLock, holdOffsets, localPoseFromBvh, matrix_to_6d, plantedFrames,
-  posePoints, swing,
+  FootLocker, LEASH, blendFrames, fabrik, findFeet, footLock, holdOffsets, localPoseFromBvh, lockSummary, matrix_to_6d,
+  plantedFrames, posePoints, swing,
 } from '../../web/src/core/index';
 import type { Feet, LocalPose, Skeleton } from '../../web/src/core/index';
-import { expectClose, flat, goldenSuite } from './util';
+import { readFileSync } from 'node:fs';
+import { resolve } from 'node:path';
+import { VECTORS, expectClose, flat, goldenSuite } from './util';
 
 goldenSuite('footlock.json', (doc) => {
   const skel = doc.skeleton as Skeleton;
@@ -95,15 +97,32 @@ goldenSuite('footlock.json', (doc) => {
   });
 });
 
+/** The golden vectors' creature: its skeleton, the walk to lock and the stepping reference. */
+function creature(): { doc: any; skel: Skeleton; walk: LocalPose; ref: LocalPose } {
+  const doc = JSON.parse(readFileSync(resolve(VECTORS, 'footlock.json'), 'utf8'));
+  const skel = doc.skeleton as Skeleton;
+  return { doc, skel, walk: localPoseFromBvh(skel, flat(doc.motion), doc.motion.length),
+    ref: localPoseFromBvh(skel, flat(doc.reference), doc.reference.length) };
+}
+
+describe('FootLocker and lockSummary', () => {
+  it('lock each motion once, give a locked pose back as it is, and say what was held or why not', () => {
+    const { doc, skel, walk, ref } = creature();
+    const locker = new FootLocker(skel, doc.frame_time, 1, ref);
+    const a = locker.lock(walk), b = locker.lock({ ...walk });
+    expect(a.pose.rots).toBe(b.pose.rots); // a copy of the pose shares its lock
+    expect(locker.lock(a.pose).pose).toBe(a.pose); // a locked pose comes back as it is
+    expect(lockSummary([a.report, b.report])).toMatch(/^Lock feet: 3 feet, planted on \d+% of their frames \(2 of 2 motions\)\.$/);
+    const zUp = new FootLocker(skel, doc.frame_time, 2, ref).lock(walk);
+    expect(zUp.pose).toBe(walk);
+    expect(lockSummary([zUp.report, zUp.report])).toBe('Lock feet does not apply: the clip is Z-up (it locks Y-up clips only).');
+    expect(lockSummary([])).toBe('');
+  });
+});
+
 describe('footLock on its own', () => {
-  it('keeps a planted tip still where it landed and never writes NaN', async () => {
-    const { readFileSync } = await import('node:fs');
-    const { resolve } = await import('node:path');
-    const { VECTORS } = await import('./util');
-    const doc = JSON.parse(readFileSync(resolve(VECTORS, 'footlock.json'), 'utf8'));
-    const skel = doc.skeleton as Skeleton;
-    const walk = localPoseFromBvh(skel, flat(doc.motion), doc.motion.length);
-    const ref = localPoseFromBvh(skel, flat(doc.reference), doc.reference.length);
+  it('keeps a planted tip still where it landed and never writes NaN', () => {
+    const { doc, skel, walk, ref } = creature();
     const { pose: locked } = footLock(skel, walk, doc.frame_time, 1, ref, 100 * LEASH); // no leash: every planted tip held
     expect(locked.rots.every(Number.isFinite)).toBe(true);
     const K = skel.names.length + skel.end_sites.length, pts = posePoints(skel, locked).points;

@@ -104,6 +104,12 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "",
         *_leash_table(rows, leashes),
         "",
+        "All bars met, per leash: " + "; ".join(
+            f"{l} c: {sum(1 for r in locked if r['after'].get(l) and not misses(r['before'], r['after'][l]))} of {len(locked)}"
+            for l in leashes) + ". Skate ratio at most 1.2, per leash: " + "; ".join(
+            f"{l} c: {sum(1 for r in locked if r['after'].get(l) and not r['after'][l]['skate_ratio'] > SKATE_MAX)} of {len(locked)}"
+            for l in leashes) + ".",
+        "",
         "## A foot over time",
         "",
         f"![{info['plot_clip']}: a foot's horizontal position before and after locking]({info['plot']})",

@@ -243,12 +243,12 @@ export class FootLocker {
   }
 }
 
-/** One line for a page's info line: how many motions were locked, or (once) why none was. */
+/** One line for a page's info line: what "Lock feet" holds in the motions, or (once) why it does not apply. */
 export function lockSummary(reports: LockReport[]): string {
   const done = reports.filter((r) => r.applied);
   if (!reports.length) return '';
-  if (!done.length) return `Feet not locked: ${reports[0].message.replace(/^foot locking does not apply: /, '')}.`;
+  if (!done.length) return `Lock feet does not apply: ${reports[0].message.replace(/^foot locking does not apply: /, '')}.`;
   const share = done.reduce((s, r) => s + r.planted, 0) / done.length;
-  return `Feet locked on ${done.length} of ${reports.length} motion${reports.length > 1 ? 's' : ''} ` +
-    `(${done[0].legs} feet, planted on ${Math.round(100 * share)}% of their frames).`;
+  return `Lock feet: ${done[0].legs} feet, planted on ${Math.round(100 * share)}% of their frames ` +
+    `(${done.length} of ${reports.length} motion${reports.length > 1 ? 's' : ''}).`;
 }
