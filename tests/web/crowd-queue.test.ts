@@ -7,7 +7,7 @@ import { GenerationQueue, batchSpecs, jobWork, makeJob, planCrowd, type AgentSpe
 const diffusion = makeDiffusion({ schedule: 'cosine', timesteps: 1000, prediction: 'x0' });
 const C = 3, clipFrames = 10;
 const clip = Float32Array.from({ length: C * clipFrames }, (_, i) => i);
-const model: QueueModel = { diffusion, channels: C, frameTime: 0.1, minFrames: 5, loopPad: 4, eta: 0, clip, clipFrames };
+const model: QueueModel = { diffusion, channels: C, frameTime: 0.1, minFrames: 5, loopPad: 4, eta: 0, sampler: 'ddim', clip, clipFrames };
 
 describe('closeness (SDEdit start)', () => {
   it('0 is pure noise; 1 is 1% of T; in between t0 falls linearly', () => {
@@ -67,6 +67,15 @@ describe('crowd plan and batches', () => {
     expect(jobWork([{ ...plain, loop: true }], model)).toBe((10 + 8) * 6);
     expect(jobWork([{ ...plain, closeness: 0.5 }], model)).toBeLessThan(10 * 6); // only the steps below t0
     expect(() => makeJob(specs, { ...model, clip: null })).toThrow(/needs the training clip/);
+  });
+
+  it('jobs use the model\'s sampler: DPM-Solver++(2M) makes its steps\' calls from an SDEdit start too', () => {
+    const solver: QueueModel = { ...model, sampler: 'dpmpp2m' };
+    const specs = planCrowd({ ...settings, minSeconds: 1, maxSeconds: 1, closeness: 0.5 }, solver).slice(0, 1);
+    expect(makeJob(specs, solver).mode).toBe('dpmpp2m');
+    expect(makeJob(specs, model).mode).toBe('ddim');
+    expect(jobWork(specs, solver)).toBe(10 * 6); // 6 calls from t0, where DDIM runs only the steps below it
+    expect(jobWork(specs, model)).toBeLessThan(10 * 6);
   });
 });
 

@@ -3,7 +3,7 @@ import { resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import {
-  clipOffset, clipWindow, ddim_step, dpmpp2m_step, fillNoise, half_log_snr, loopNet, makeDiffusion, ortNet, parseManifest, q_sample,
+  clipOffset, clipWindow, ddim_step, defaultSampler, dpmpp2m_step, fillNoise, half_log_snr, loopNet, makeDiffusion, ortNet, parseManifest, q_sample,
   sample, sampleSeed, sampleTimesteps, solver_timesteps, varietyStep, type Net,
 } from '../../web/src/core';
 import { expectClose, flat, goldenSuite, VECTORS } from './util';
@@ -56,6 +56,15 @@ describe('DPM-Solver++(2M) with a stub network', () => {
     const plain = await sample(circular, diff, C, { batch: 2, frames: L, steps: 8, mode: 'dpmpp2m', seed: 2 });
     const looped = await sample(loopNet(circular, 2), diff, C, { batch: 2, frames: L, steps: 8, mode: 'dpmpp2m', seed: 2 });
     expectClose(looped, plain, 0, 'looped');
+  });
+});
+
+describe('the model\'s default sampler (trainer/learn/sample.py default_sampler)', () => {
+  it('is the calibrated sampler and steps; another sampler gets 50; without a calibration DDIM 50', () => {
+    expect(defaultSampler({ sampling: { sampler: 'dpmpp2m', steps: 8 } })).toEqual({ mode: 'dpmpp2m', steps: 8 });
+    expect(defaultSampler({ sampling: { sampler: 'dpmpp2m', steps: 8 } }, 'ddim')).toEqual({ mode: 'ddim', steps: 50 });
+    expect(defaultSampler({ sampling: { steps: 20 } })).toEqual({ mode: 'ddim', steps: 20 });
+    expect(defaultSampler({})).toEqual({ mode: 'ddim', steps: 50 });
   });
 });
 

@@ -58,6 +58,16 @@ export function sampleTimesteps(diff: Diffusion, opts: Pick<SampleOptions, 'step
   return t0 === undefined ? ts : [t0, ...ts.filter((t) => t < t0)];
 }
 
+/**
+ * The model's default sampler and step count: manifest sampling.sampler and sampling.steps
+ * (calibrated by trainer/learn/calibrate_steps.py), 'ddim' and 50 without them; a sampler other
+ * than the model's gets 50 steps (trainer/learn/sample.py default_sampler).
+ */
+export function defaultSampler(m: Pick<Manifest, 'sampling'>, mode?: SamplerMode): { mode: SamplerMode; steps: number } {
+  const own = m.sampling?.sampler ?? 'ddim', chosen = mode ?? own;
+  return { mode: chosen, steps: chosen === own ? (m.sampling?.steps ?? 50) : 50 };
+}
+
 function abortError(): Error {
   return new DOMException('sampling was cancelled', 'AbortError');
 }

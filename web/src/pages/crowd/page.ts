@@ -11,7 +11,7 @@
  * (timeline.ts, crowdDuration); shorter agents repeat within it, and at its end the whole crowd
  * starts over together (the transport's Loop) or stops.
  */
-import { FootLocker, ManifestError, closenessStep, decode, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
+import { FootLocker, ManifestError, closenessStep, decode, defaultSampler, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
 import type { Cycle, LockReport, Manifest, Placement } from '../../core/index';
 import { agentBvh, agentFileName, crowdZip, type ExportAgent } from '../../export/crowd';
 import { saveText } from '../../export/download';
@@ -180,8 +180,11 @@ export class CrowdPage {
         clip ? decode(m, denormalize(m, clip, 1, clipFrames), clipFrames, m.start) : undefined);
       this.queueModel = {
         diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
-        loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames,
+        loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: defaultSampler(m).mode,
       };
+      // Every agent as good as a variation in the single view: the model's calibrated sampler and
+      // step count (trainer/learn/calibrate_steps.py) are the default, never fewer.
+      $<HTMLInputElement>('steps').value = String(defaultSampler(m).steps);
       this.queue = new GenerationQueue(this.queueModel, (job, onStep) => this.engine.generate(job, onStep).then((r) => {
         this.runBatches++;
         this.runNetCalls += r.timings.netCalls;
@@ -371,7 +374,7 @@ export class CrowdPage {
         count: s.count, steps: s.steps, wallMs, batches: this.runBatches, netCalls: this.runNetCalls, loop: s.loop, closeness: s.closeness,
         seconds: this.agents.map((g) => g!.spec.frames * this.manifest!.frame_time),
       };
-      $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.runBatches} batches, ${s.steps} steps` +
+      $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.runBatches} batches, ${s.steps} ${this.queueModel!.sampler} steps` +
         `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}). ` +
         lockSummary(this.agents.flatMap((g) => (g ? [g.lock] : [])));
       // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).

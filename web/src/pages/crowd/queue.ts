@@ -11,7 +11,7 @@
  * network call costs, so the bar moves evenly over batches of different lengths.
  */
 import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps } from '../../core/index';
-import type { Diffusion } from '../../core/index';
+import type { Diffusion, SamplerMode } from '../../core/index';
 import type { AgentSpec } from '../../export/crowd';
 import type { GenerateParams, PoseData } from '../../runtime/protocol';
 
@@ -39,6 +39,8 @@ export interface QueueModel {
   /** Frames of circular padding loopNet adds on each side (loopPad(manifest)). */
   loopPad: number;
   eta: number;
+  /** The sampler every agent uses: the model's calibrated one (core defaultSampler). */
+  sampler: SamplerMode;
   /** Normalized clip features (C, clipFrames), or null when the model folder has none. */
   clip: Float32Array | null;
   clipFrames: number;
@@ -82,7 +84,7 @@ export function batchSpecs(specs: AgentSpec[], maxBatch: number): AgentSpec[][] 
 export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
   const first = batch[0], B = batch.length, L = first.frames, C = model.channels;
   const job: GenerateParams = {
-    batch: B, frames: L, steps: first.steps, mode: 'ddim', eta: model.eta, loop: first.loop,
+    batch: B, frames: L, steps: first.steps, mode: model.sampler, eta: model.eta, loop: first.loop,
     seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0,
   };
   const t0 = closenessStep(first.closeness, model.diffusion.T);
@@ -102,7 +104,7 @@ export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
 /** Cost of a batch in frame-steps. */
 export function jobWork(batch: AgentSpec[], model: QueueModel): number {
   const s = batch[0];
-  const steps = sampleTimesteps(model.diffusion, { steps: s.steps, mode: 'ddim', startStep: closenessStep(s.closeness, model.diffusion.T) }).length;
+  const steps = sampleTimesteps(model.diffusion, { steps: s.steps, mode: model.sampler, startStep: closenessStep(s.closeness, model.diffusion.T) }).length;
   return batch.length * (s.frames + (s.loop ? 2 * model.loopPad : 0)) * steps;
 }
 

@@ -4,8 +4,8 @@
  * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { FootLocker, ManifestError, lockSummary, parseManifest, varietyStep } from '../../core/index';
-import type { Manifest } from '../../core/index';
+import { FootLocker, ManifestError, defaultSampler, lockSummary, parseManifest, varietyStep } from '../../core/index';
+import type { Manifest, SamplerMode } from '../../core/index';
 import { bvhFileName, bvhText, saveBytes, saveText } from '../../export/download';
 import { zipFiles } from '../../export/zip';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
@@ -191,8 +191,10 @@ export class App {
   }
 
   private applyDefaults(m: Manifest): void {
-    const steps = m.sampling?.steps;
-    if (steps) $<HTMLInputElement>('steps').value = String(steps);
+    const { mode, steps } = defaultSampler(m); // the calibrated sampler and steps (trainer/learn/calibrate_steps.py)
+    $<HTMLSelectElement>('mode').value = mode;
+    $<HTMLInputElement>('steps').value = String(steps);
+    $<HTMLInputElement>('steps').disabled = false;
     $<HTMLInputElement>('steps').max = String(m.diffusion.timesteps);
     const minSeconds = m.model.min_frames * m.frame_time;
     $<HTMLInputElement>('length').min = String(Math.ceil(minSeconds * 10) / 10);
@@ -420,7 +422,10 @@ export class App {
     });
     $('cancel').addEventListener('click', () => this.engine.cancel());
     $<HTMLSelectElement>('mode').addEventListener('change', () => {
-      $<HTMLInputElement>('steps').disabled = $<HTMLSelectElement>('mode').value === 'ancestral';
+      const mode = $<HTMLSelectElement>('mode').value as SamplerMode;
+      $<HTMLInputElement>('steps').disabled = mode === 'ancestral';
+      // the model's calibrated count for its own sampler, 50 (the reference) for DDIM otherwise
+      if (this.model && mode !== 'ancestral') $<HTMLInputElement>('steps').value = String(defaultSampler(this.model.manifest, mode).steps);
     });
     $<HTMLSelectElement>('model-select').addEventListener('change', (ev) => {
       const path = (ev.target as HTMLSelectElement).value;
