@@ -12,7 +12,7 @@ export async function generate(page, { n = 3, seconds = 10, steps = 50, mode = '
   await page.fill('#n-variations', String(n));
   await page.fill('#length', String(seconds));
   await page.selectOption('#mode', mode);
-  if (mode === 'ddim') await page.fill('#steps', String(steps));
+  if (mode !== 'ancestral') await page.fill('#steps', String(steps));
   await page.fill('#seed', String(seed));
   await page.evaluate(() => { window.__before = window.__herd.lastTimings; });
   await page.click('#generate');

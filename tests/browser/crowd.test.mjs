@@ -199,7 +199,7 @@ export const tests = [
     },
   },
   {
-    name: 'closeness starts at the model\'s calibrated default; a seed gives the same crowd; closeness starts from the noised clip and runs only the steps below t0',
+    name: 'closeness and steps start at the model\'s calibrated defaults; a seed gives the same crowd; closeness starts from the noised clip and runs only the steps below t0',
     async run(ctx) {
       const page = await openCrowd(ctx);
       const index = await (await page.request.get(`${ctx.url}models/index.json`)).json();
@@ -207,6 +207,7 @@ export const tests = [
       assert.equal(Number(await page.inputValue('#closeness')), Math.round((1 - manifest.sampling.variety) * 100),
         'closeness = 1 - the calibrated variety');
       assert.match(await page.innerText('#closeness-text'), /from the clip noised to step/);
+      assert.equal(Number(await page.inputValue('#steps')), manifest.sampling.steps, 'the crowd starts at the calibrated steps');
       const full = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 0 });
       assert.equal(full.netCalls, full.batches * 8);
       // A seed gives the same crowd: the same placements again.
@@ -215,8 +216,9 @@ export const tests = [
       assert.deepEqual(await page.evaluate(() => window.__crowd.placements()), placed);
       const near = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 90 });
       assert.equal(near.closeness, 0.9);
-      // t0 = 10 + 989 * 0.1 = 109: the start step plus the respaced entries below it (only t = 0 of 8).
-      assert.equal(near.netCalls, near.batches * 2);
+      // t0 = 10 + 989 * 0.1 = 109: DDIM runs the start step plus the respaced entries below it (only
+      // t = 0 of 8); DPM-Solver++(2M), the calibrated sampler, its 8 calls from t0 down.
+      assert.equal(near.netCalls, near.batches * ((manifest.sampling.sampler ?? 'ddim') === 'dpmpp2m' ? 8 : 2));
       assert.match(await page.innerText('#gen-info'), /from the clip at step 109/);
       assert.equal(await page.evaluate(() => window.__crowd.shown), 4);
       assert.deepEqual(page.problems, []);

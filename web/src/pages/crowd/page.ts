@@ -11,8 +11,8 @@
  * (timeline.ts, crowdDuration); shorter agents repeat within it, and at its end the whole crowd
  * starts over together (the transport's Loop) or stops.
  */
-import { FootLocker, ManifestError, closenessStep, decode, defaultSampler, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
-import type { Cycle, LockReport, Manifest, Placement } from '../../core/index';
+import { FootLocker, ManifestError, SAMPLER_MODES, closenessStep, decode, defaultSampler, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
+import type { Cycle, LockReport, Manifest, Placement, SamplerMode } from '../../core/index';
 import { agentBvh, agentFileName, crowdZip, type ExportAgent } from '../../export/crowd';
 import { saveText } from '../../export/download';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
@@ -73,6 +73,13 @@ export interface CrowdState {
   hidden(): number[];
   /** Show n agents reusing the motions generated so far (cycling through them), newly placed: for rendering benchmarks. */
   replicate(n: number): void;
+}
+
+/** The crowd's sampler and its default steps: the model's calibrated ones, or ?sampler=NAME
+ *  (benchmarks compare it with DDIM: scripts/bench-steps.mjs). */
+function crowdSampler(m: Manifest): { mode: SamplerMode; steps: number } {
+  const asked = new URLSearchParams(location.search).get('sampler');
+  return defaultSampler(m, SAMPLER_MODES.includes(asked as SamplerMode) && asked !== 'ancestral' ? asked as SamplerMode : undefined);
 }
 
 export class CrowdPage {
@@ -180,11 +187,11 @@ export class CrowdPage {
         clip ? decode(m, denormalize(m, clip, 1, clipFrames), clipFrames, m.start) : undefined);
       this.queueModel = {
         diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
-        loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: defaultSampler(m).mode,
+        loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: crowdSampler(m).mode,
       };
       // Every agent as good as a variation in the single view: the model's calibrated sampler and
       // step count (trainer/learn/calibrate_steps.py) are the default, never fewer.
-      $<HTMLInputElement>('steps').value = String(defaultSampler(m).steps);
+      $<HTMLInputElement>('steps').value = String(crowdSampler(m).steps);
       this.queue = new GenerationQueue(this.queueModel, (job, onStep) => this.engine.generate(job, onStep).then((r) => {
         this.runBatches++;
         this.runNetCalls += r.timings.netCalls;
