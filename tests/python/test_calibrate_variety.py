@@ -90,9 +90,9 @@ def test_training_writes_the_variety_and_sampling_uses_it(setup, model_dir, tmp_
 def test_sample_command_defaults_to_the_manifest_variety_and_says_so(model_dir, tmp_path, capsys):  # noqa: F811
     d, m = copy_with_variety(model_dir, tmp_path, 0.25)
     assert main(["sample", str(d), "--n", "1", "--steps", "5", "--out", str(tmp_path / "o")]) == 0
-    assert "(variety 0.25)" in capsys.readouterr().out
+    assert "(variety 0.25, " in capsys.readouterr().out
     assert main(["sample", str(d), "--n", "1", "--mode", "ancestral", "--out", str(tmp_path / "a")]) == 0
-    assert "(variety 1)" in capsys.readouterr().out  # ancestral sampling has no SDEdit start
+    assert "(variety 1, " in capsys.readouterr().out  # ancestral sampling has no SDEdit start
 
 
 def test_a_folder_without_clip_features_starts_from_noise_whatever_the_manifest_says(model_dir, tmp_path, capsys):  # noqa: F811
@@ -103,7 +103,7 @@ def test_a_folder_without_clip_features_starts_from_noise_whatever_the_manifest_
     b = generate(d, 1, 40, 8, 3, progress=False, smoothing=0, variety=1.0)
     assert np.array_equal(a[0].data, b[0].data)
     assert main(["sample", str(d), "--n", "1", "--steps", "5", "--out", str(tmp_path / "o")]) == 0
-    assert "(variety 1)" in capsys.readouterr().out
+    assert "(variety 1, " in capsys.readouterr().out
 
 
 def test_calibrate_command_redoes_the_variety_when_its_settings_changed(model_dir, tmp_path, capsys):  # noqa: F811
