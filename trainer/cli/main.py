@@ -19,6 +19,7 @@ COMMANDS = {
     "calibrate": ("trainer.learn.calibrate", "choose a model folder's output smoothing again (manifest.sampling.smoothing)"),
     "eval": ("trainer.cli.cmd_eval", "sample a model and score the samples against the training clip"),
     "evaluate": ("trainer.evaluation.evaluate", "train and score the default config, baselines and the ablation on several clips"),
+    "steps-eval": ("trainer.evaluation.steps_eval", "quality against network calls, DDIM and DPM-Solver++(2M): docs/steps.md"),
     "bench": ("trainer.evaluation.bench", "measure training and sampling speed, write docs/benchmarks.md"),
     "vectors": ("trainer.contract.vectors", "write the golden test vectors in shared/vectors/"),
 }
