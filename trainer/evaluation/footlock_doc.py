@@ -35,17 +35,18 @@ def misses(before: dict, after: dict) -> list[str]:
 
 
 def _main_table(rows: list[dict], leash: str) -> list[str]:
-    out = ["| clip | joints | fps | feet | skate | coverage | global diversity | jitter | deepest below the clip's ground | lock ms / sample | bars missed |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| clip | joints | fps | feet | tips' low frames planted | skate | coverage | global diversity | jitter | deepest below the clip's ground | lock ms / sample | bars missed |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         b, a = r["before"], r["after"].get(leash)
         if a is None:
-            out.append(f"| {r['clip']} | {r['joints']} | {r['fps']:g} | - | {_f(b['skate_ratio'])} | {_f(b['coverage'], 3)} | "
+            out.append(f"| {r['clip']} | {r['joints']} | {r['fps']:g} | - | - | {_f(b['skate_ratio'])} | {_f(b['coverage'], 3)} | "
                        f"{_f(b['global_diversity'], 4)} | {_f(b['jitter_ratio'])} | {_f(b['penetration'], 4)} | - | "
                        f"not locked: {r['message'].replace('foot locking does not apply: ', '')} |")
             continue
         miss = misses(b, a)
-        out.append(f"| {r['clip']} | {r['joints']} | {r['fps']:g} | {r['legs']} | {_f(b['skate_ratio'])} -> {_f(a['skate_ratio'])} | "
+        low = "-" if r.get("low_planted") is None else f"{100 * r['low_planted']:.0f} %"
+        out.append(f"| {r['clip']} | {r['joints']} | {r['fps']:g} | {r['legs']} | {low} | {_f(b['skate_ratio'])} -> {_f(a['skate_ratio'])} | "
                    f"{_f(b['coverage'], 3)} -> {_f(a['coverage'], 3)} | {_f(b['global_diversity'], 4)} -> {_f(a['global_diversity'], 4)} | "
                    f"{_f(b['jitter_ratio'])} -> {_f(a['jitter_ratio'])} | {_f(b['penetration'], 4)} -> {_f(a['penetration'], 4)} | "
                    f"{a['lock_ms']:.0f} | {'; '.join(miss) if miss else 'none'} |")
@@ -84,7 +85,12 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "scored by `trainer.motion.metrics.score` against the model folder's `clip.bvh` as generated, then locked "
         "(`foot_lock`, the clip as the reference for the feet and their floors) and scored again. "
         "Depth below the ground: the deepest joint or End Site under the clip's own lowest point, in rest sizes "
-        "(the clip itself: 0). Lock time: Python, per sample, on this machine.",
+        "(the clip itself: 0). Lock time: Python, per sample, on this machine. Tips' low frames planted: of the "
+        "samples' frames where a foot's tip is within 0.25 c of its floor (what the skate metric counts as planted), "
+        "the share the landing and staying rules plant (the rest move faster than 4 c per second as they come down); "
+        "where it is high and the skate ratio stays high, the leash is what lets the feet slide.",
+        "",
+        "Model folders (read only): " + ", ".join(f"`{r['model']}`" for r in rows) + ".",
         "",
         f"## At the default leash ({default} c)",
         "",
@@ -116,6 +122,11 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "",
         f"{info['plot_clip']}, sample 0: the tip of the foot at {info['plot_foot']}, its two horizontal coordinates "
         "over time, as generated (red) and locked (blue); shaded frames are planted.",
+        "",
+        f"![{info['plot_clip']}: poses of the clip, a sample and the sample locked](footlock/filmstrip.png)",
+        "",
+        "The first 2 s of the clip, of that sample as generated and of it with its feet locked, root-centred and seen "
+        "from the side (the legs bend to reach the held feet; the knees keep their side).",
         "",
         "## Reproduce",
         "",

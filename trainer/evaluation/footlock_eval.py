@@ -21,7 +21,7 @@ import numpy as np
 
 from ..io_utils import atomic_write_text
 from ..motion.bvh import read_bvh
-from ..motion.contacts import find_feet, planted_frames
+from ..motion.contacts import ENTER_HEIGHT, find_feet, planted_frames
 from ..motion.fk import motion_positions
 from ..motion.footlock import LEASH, foot_lock
 from ..motion.metrics import score
@@ -32,13 +32,16 @@ KEYS = ("skate_ratio", "coverage", "global_diversity", "jitter_ratio")
 
 
 def default_models() -> list[Path]:
-    """Training-seed-0 models of runs/evaluate (one per clip), then the bundled spider."""
-    out = []
+    """One model per clip of runs/evaluate: the oldest trained with training seed 0 (the
+    evaluation's; later ones are other sessions' experiments), then the bundled spider."""
+    first: dict[str, tuple[str, Path]] = {}
     for d in sorted((ROOT / "runs" / "evaluate").glob("*/model")):
         m = json.loads((d / "manifest.json").read_text()) if (d / "manifest.json").is_file() else None
         if m and (d / "model.onnx").is_file() and (d / "clip.bvh").is_file() and m["training"]["config"].get("seed", 0) == 0:
-            out.append(d)
-    return out + [ROOT / "web" / "public" / "models" / "spider"]
+            key, date = m["training"]["source_file"], m["training"].get("date", "")
+            if key not in first or date < first[key][0]:
+                first[key] = (date, d)
+    return [d for _, (_, d) in sorted(first.items())] + [ROOT / "web" / "public" / "models" / "spider"]
 
 
 def load_samples(model_dir: Path, n: int, seed: int, cache: Path) -> list[Motion]:
@@ -64,6 +67,23 @@ def penetration(clip: Motion, motions: list[Motion], up: int) -> float:
     return float(max(0.0, ground - low) / clip.skeleton.rest_size())
 
 
+def low_frames_planted(clip: Motion, motions: list[Motion], up: int) -> float | None:
+    """Of the frames where a foot's tip is within ENTER_HEIGHT c of its floor (the skate metric's
+    rule for a planted point), the share the hysteresis plants, over the motions' tips; None
+    without feet."""
+    feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps)
+    if feet is None:
+        return None
+    low = planted = 0
+    for m in motions:
+        pos = motion_positions(m)
+        for leg, mask in zip(feet.legs, planted_frames(pos, feet, m.fps)):
+            near = pos[:, leg.points, up] - np.asarray(leg.floors) <= ENTER_HEIGHT * feet.threshold
+            low += int(near.sum())
+            planted += int((near & mask).sum())
+    return planted / low if low else None
+
+
 def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Path) -> dict:
     """One model's row: its numbers before locking and after, per leash, and what locking said."""
     manifest = json.loads((model_dir / "manifest.json").read_text())
@@ -75,7 +95,7 @@ def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Pat
     row = {"clip": label, "model": str(model_dir.relative_to(ROOT)),
            "joints": clip.skeleton.num_joints, "frames": clip.num_frames, "fps": round(clip.fps, 3),
            "before": {**pick(score(clip, samples, up)), "penetration": penetration(clip, samples, up)},
-           "after": {}, "clip_penetration": 0.0}
+           "after": {}, "low_planted": low_frames_planted(clip, samples, up) if up == 1 else None}
     for leash in leashes:
         t = time.perf_counter()
         out = [foot_lock(m, clip, up, leash) for m in samples]
@@ -121,6 +141,22 @@ def plot_foot(model_dir: Path, n: int, seed: int, cache: Path, path: Path, leash
     return name
 
 
+def filmstrip_locked(model_dir: Path, n: int, seed: int, cache: Path, path: Path, seconds: float = 2.0,
+                     leash: float = LEASH) -> None:
+    """The first `seconds` of the clip, of sample 0 as generated and of it locked, 8 poses each
+    (trainer.evaluation.plots.filmstrip: root-centred, seen from the side): the legs' bend."""
+    from .plots import filmstrip
+
+    manifest = json.loads((model_dir / "manifest.json").read_text())
+    clip = read_bvh(model_dir / "clip.bvh")
+    raw = load_samples(model_dir, n, seed, cache)[0]
+    locked, _ = foot_lock(raw, clip, int(manifest["features"]["up_axis"]), leash)
+    F = max(2, int(round(seconds * raw.fps)))
+    cut = lambda m: Motion(m.skeleton, m.data[:F], m.frame_time)  # noqa: E731
+    filmstrip([("clip", cut(clip)), ("as generated", cut(raw)), ("feet locked", cut(locked))], path,
+              title=f"{manifest['training']['source_file']}: the first {seconds:g} s, sample 0")
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--models", nargs="*", default=None, help="model folders (default: runs/evaluate seed-0 models and the spider)")
     p.add_argument("--n", type=int, default=5, help="samples per model")
@@ -145,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
     figs = out.parent / "footlock"
     plotted = next((d for d in models if (d.parent.name if d.name == "model" else d.name).startswith(args.plot)), models[0])
     foot = plot_foot(plotted, args.n, args.seed, cache, figs / "foot_position.png")
+    filmstrip_locked(plotted, args.n, args.seed, cache, figs / "filmstrip.png")
     machine = f"{platform.machine()}, {__import__('os').cpu_count()} cores, no GPU, Python {platform.python_version()}"
     write_doc(rows, out, {"n": args.n, "seed": args.seed, "leashes": args.leash, "machine": machine,
                           "minutes": (time.time() - started) / 60, "plot": f"footlock/foot_position.png",
