@@ -14,6 +14,8 @@ from trainer.motion.footlock import foot_lock
 from trainer.motion.ik import chain_rotations, fabrik, keep_bend, swing
 from trainer.motion.motion import Motion
 
+from conftest import CORPUS_NAMES, corpus_motion
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -175,3 +177,34 @@ def test_eval_command_scores_the_samples_as_generated_and_with_their_feet_locked
                                                          ("model, feet locked", "1x"), ("model, feet locked", "2x")]
     assert rows[2]["skate_ratio"] != rows[0]["skate_ratio"]
     assert "foot locking: 8 feet" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", CORPUS_NAMES)
+def test_every_corpus_clip_locked_against_itself_stays_finite_and_slides_no_more(name):
+    """Any skeleton and frame rate of ../shared/bvh (a crab, a chicken, humans at 30 to 120 fps, a
+    one-joint cup): the clip locked against itself keeps its root and every joint off the legs, has
+    no NaN, and its feet slide no more than before (the skate metric, locked over as it was)."""
+    from trainer.motion.features import detect_up_axis
+    from trainer.motion.metrics import metric_positions, skate_ratio
+
+    clip = corpus_motion(name)
+    if clip.num_frames < 2:
+        pytest.skip("a clip of one frame has no motion to lock")
+    locked, report = foot_lock(clip, clip)
+    assert np.all(np.isfinite(locked.data)) and "\n" not in report.message
+    if not report.applied:
+        assert locked is clip
+        return
+    up = detect_up_axis(clip)
+    feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps)
+    legs = {j for leg in feet.legs for j in leg.chain}
+    starts = clip.skeleton.channel_offsets()
+    for j in range(clip.skeleton.num_joints):
+        if j not in legs:
+            cols = slice(starts[j], starts[j] + len(clip.skeleton.channels[j]))
+            assert np.array_equal(locked.data[:, cols], clip.data[:, cols])
+    if clip.fps < 10:  # traj-example.bvh, 1 fps: no animation rate (the trainer refuses it); 30-fps resampling blurs a lock
+        return
+    before = metric_positions(clip)
+    ratio = skate_ratio(before, [metric_positions(locked)], up)
+    assert np.isnan(ratio) or ratio <= 1.0 + 1e-6, f"{name}: {report.message}; skate {ratio:.3f}"
