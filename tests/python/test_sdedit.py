@@ -51,5 +51,5 @@ def test_a_variety_run_of_the_tiny_model_matches_its_golden_vector():
     assert np.abs(plain - z).max() > 1e-2  # the clip start changes the result
     with pytest.raises(UserError, match="lacks"):
         sample_features(manifest, OnnxNet(onnx), 1, 16, 5, 0, variety=0.5)
-    with pytest.raises(UserError, match="--mode ddim"):
+    with pytest.raises(UserError, match="needs --sampler ddim or dpmpp2m"):
         sample_features(manifest, OnnxNet(onnx), 1, 16, 5, 0, mode="ancestral", variety=0.5, clip=np.asarray(run["clip"]))
