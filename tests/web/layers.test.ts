@@ -14,7 +14,7 @@ const ALLOWED: Record<string, { layers: string[]; packages: RegExp }> = {
   core: { layers: [], packages: /^ajv(\/|$)/ },
   runtime: { layers: ['core'], packages: /^onnxruntime-web/ },
   view: { layers: ['core'], packages: /^three(\/|$)/ },
-  export: { layers: ['core'], packages: /^fflate$/ },
+  export: { layers: ['core'], packages: /^(fflate$|three(\/|$))/ },
   page: { layers: ['core', 'runtime', 'view', 'export'], packages: /^$/ },
 };
 

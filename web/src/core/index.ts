@@ -22,3 +22,5 @@ export * from './sdedit';
 export * from './contacts';
 export * from './ik';
 export * from './footlock';
+export * from './resample';
+export * from './exportOptions';
