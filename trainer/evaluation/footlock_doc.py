@@ -69,6 +69,14 @@ def _leash_table(rows: list[dict], leashes: list[str]) -> list[str]:
     return out
 
 
+def _corpus_table(rows: list[dict]) -> list[str]:
+    out = ["| clip | joints | frames | fps | legs (joints each) | locking | skate, locked / clip | ms |", "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        out.append(f"| {r['clip']} | {r['joints']} | {r['frames']} | {r['fps']:g} | {', '.join(map(str, r['chains'])) or '-'} | "
+                   f"{r['message']} | {_f(r['skate']) if r['skate'] is not None else '-'} | {_f(r.get('ms'), 0) if r.get('ms') is not None else '-'} |")
+    return out
+
+
 def write_doc(rows: list[dict], path: Path, info: dict) -> None:
     leashes = [str(l) for l in info["leashes"]]
     default = str(LEASH) if str(LEASH) in leashes else leashes[0]
@@ -127,6 +135,14 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "",
         "The first 2 s of the clip, of that sample as generated and of it with its feet locked, root-centred and seen "
         "from the side (the legs bend to reach the held feet; the knees keep their side).",
+        "",
+        "## Every clip of the corpus, locked against itself",
+        "",
+        "Each file of `../shared/bvh` at its own frame rate, its own reference (no model): the feet found (joints per "
+        "leg, top to foot joint), what locking said, and the skate ratio of the locked clip over the clip (below 1: "
+        "the clip's own feet slid while down, and locking holds them). Python, on this machine.",
+        "",
+        *_corpus_table(info.get("corpus", [])),
         "",
         "## Reproduce",
         "",

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import time
 from pathlib import Path
@@ -110,6 +111,32 @@ def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Pat
     return row
 
 
+def corpus_rows(corpus: Path) -> list[dict]:
+    """Every clip of the corpus (../shared/bvh) at its own frame rate, locked against itself: what
+    locking says, the legs' lengths in joints, and the skate ratio of the locked clip over the clip."""
+    from ..motion.features import detect_up_axis
+    from ..motion.metrics import metric_positions, skate_ratio
+
+    rows = []
+    for path in sorted(corpus.rglob("*.bvh")):
+        clip = read_bvh(path)
+        row = {"clip": str(path.relative_to(corpus)), "joints": clip.skeleton.num_joints, "frames": clip.num_frames,
+               "fps": round(clip.fps, 3)}
+        if clip.num_frames < 2:
+            rows.append({**row, "message": "one frame: nothing to lock", "skate": None, "chains": []})
+            continue
+        t = time.perf_counter()
+        locked, report = foot_lock(clip, clip)
+        row["ms"] = 1000 * (time.perf_counter() - t)
+        up = detect_up_axis(clip)
+        feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps) if up == 1 else (None, "")
+        row["chains"] = [len(leg.chain) for leg in feet.legs] if feet else []
+        row["message"] = report.message
+        row["skate"] = float(skate_ratio(metric_positions(clip), [metric_positions(locked)], up)) if report.applied else None
+        rows.append(row)
+    return rows
+
+
 def plot_foot(model_dir: Path, n: int, seed: int, cache: Path, path: Path, leash: float = LEASH) -> str:
     """A foot tip's horizontal position over time in sample 0, as generated and locked, its
     planted frames shaded; returns the foot's name."""
@@ -182,11 +209,14 @@ def run(args: argparse.Namespace) -> int:
     plotted = next((d for d in models if (d.parent.name if d.name == "model" else d.name).startswith(args.plot)), models[0])
     foot = plot_foot(plotted, args.n, args.seed, cache, figs / "foot_position.png")
     filmstrip_locked(plotted, args.n, args.seed, cache, figs / "filmstrip.png")
-    machine = f"{platform.machine()}, {__import__('os').cpu_count()} cores, no GPU, Python {platform.python_version()}"
-    write_doc(rows, out, {"n": args.n, "seed": args.seed, "leashes": args.leash, "machine": machine,
-                          "minutes": (time.time() - started) / 60, "plot": f"footlock/foot_position.png",
-                          "plot_clip": rows[models.index(plotted)]["clip"], "plot_foot": foot})
-    atomic_write_text(figs / "results.json", json.dumps(rows, indent=1))
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, no GPU, Python {platform.python_version()}"
+    info = {"n": args.n, "seed": args.seed, "leashes": args.leash, "machine": machine,
+            "minutes": (time.time() - started) / 60, "plot": "footlock/foot_position.png",
+            "plot_clip": rows[models.index(plotted)]["clip"], "plot_foot": foot}
+    corpus = ROOT.parent / "shared" / "bvh"
+    info["corpus"] = corpus_rows(corpus) if corpus.is_dir() else []
+    write_doc(rows, out, info)
+    atomic_write_text(figs / "results.json", json.dumps({"models": rows, "corpus": info["corpus"]}, indent=1))
     print(f"wrote {out} and {figs}")
     return 0
 
