@@ -13,11 +13,12 @@
  * HERD_MODELS=folder benchmarks another models folder (index.json + model folders).
  */
 import { spawnSync } from 'node:child_process';
-import { existsSync, readFileSync, renameSync, writeFileSync } from 'node:fs';
+import { existsSync, readFileSync } from 'node:fs';
 import { cpus, loadavg } from 'node:os';
 import { join, resolve } from 'node:path';
 import { chromium } from 'playwright-core';
 import { CHROMIUM_ARGS_LIST, ROOT, serve } from '../tests/browser/server.mjs';
+import { writeSection } from './doc-section.mjs';
 
 const SECTION = '## Web (browser)';
 const args = process.argv.slice(2);
@@ -66,12 +67,15 @@ const info = await openApp('');
 const index = await (await page.request.get(`${server.url}models/index.json`)).json();
 const modelDir = join(process.env.HERD_MODELS ? resolve(process.env.HERD_MODELS) : join(ROOT, 'dist', 'models'), index.default);
 const manifest = JSON.parse(readFileSync(join(modelDir, 'manifest.json'), 'utf8'));
+// Row 4: the model's calibrated default (manifest sampling.sampler and sampling.steps, trainer/learn/calibrate_steps.py).
+const calibrated = { mode: manifest.sampling?.sampler ?? 'ddim', steps: manifest.sampling?.steps ?? 50 };
+CASES.push({ name: `1 variation, ${SECONDS} s, ${calibrated.steps} ${calibrated.mode} calls (the model's calibrated default)`, n: 1, ...calibrated, repeats });
 
 async function browserRun(c, seed) {
   await page.fill('#n-variations', String(c.n));
   await page.fill('#length', String(SECONDS));
   await page.selectOption('#mode', c.mode);
-  if (c.mode === 'ddim') await page.fill('#steps', String(c.steps));
+  if (c.mode !== 'ancestral') await page.fill('#steps', String(c.steps));
   await page.fill('#seed', String(seed));
   await page.evaluate(() => { window.__before = window.__herd.lastTimings; });
   await page.click('#generate');
@@ -152,7 +156,7 @@ const body = `Measured by \`npm run bench:web\` (scripts/bench-web.mjs) on ${new
 Model \`${info.model}\`${process.env.HERD_MODELS ? ` from HERD_MODELS=${process.env.HERD_MODELS}, not the bundled one,` : ' (the bundled default)'} (${manifest.model.parameters.toLocaleString('en')} parameters, ${manifest.features.num_channels} feature channels, ${manifest.skeleton.names.length} joints); ${SECONDS} s = ${frames} frames at ${(1 / manifest.frame_time).toFixed(1)} fps.
 Browser: headless Chromium ${chrome}, onnxruntime-web ${ortWeb}, WASM backend in the app's Web Worker, ${pl(th)} (the app's default on this machine; page cross-origin isolated: ${info.crossOriginIsolated}), driven through the page's own form with playback paused, after the app's load-time warm-up and 2 more warm-up generations.
 Python: onnxruntime ${python[th].ort} CPU, trainer.learn.sample.sample_features with trainer.learn.sample.OnnxNet (same sampler, noise and frames), after one warm-up.
-Seconds. "sampling": the worker's whole sampling loop; "in session.run": its network calls; "click to result": adds decoding, transfer and the page update. Median of ${repeats} runs for the first row, one run for the others.
+Seconds. "sampling": the worker's whole sampling loop; "in session.run": its network calls; "click to result": adds decoding, transfer and the page update. Median of ${repeats} runs for rows 1 and 4, one run for the others.
 
 | case | browser sampling | in session.run | click to result | Python ORT, ${pl(th)} |${other ? ` Python ORT, ${pl(webMore.threads)} |` : ''} browser / Python (${pl(th)}) |
 |---|---|---|---|---|${other ? '---|' : ''}---|
@@ -161,14 +165,10 @@ ${rows.join('\n')}
 - The first generation after the page opened (before V8 tiered the WASM code up): ${f2(web.cold)} s for row 1.
 - Per variation in the 16-batch: browser ${f2(web.res[2].sample / 16)} s, Python ${f2(P[2] / 16)} s (one alone: ${f2(web.res[0].sample)} s / ${f2(P[0])} s).
 ${webMore ? `- Row 1 with ${pl(webMore.threads)} in the browser: ${f2(webMore.res[0].sample)} s (first generation ${f2(webMore.cold)} s); Python with ${pl(webMore.threads)}: ${f2(other[0])} s.\n` : ''}- Goal "one ${SECONDS}-second variation with 50 steps in <= 1 s": ${web.res[0].sample <= 1 ? 'met' : 'not met'} (${f2(web.res[0].sample)} s).
-- Goal "browser no more than 2x slower than Python onnxruntime": ${ratio.every((r) => r <= 2) ? 'met' : 'not met'} (${ratio.map((r) => `${r.toFixed(2)}x`).join(', ')} for the three rows, same thread count).
+- Goal "one ${SECONDS}-second variation at the calibrated count in <= 0.15 s" (issue 16): ${web.res[3].sample <= 0.15 ? 'met' : 'not met'} (${f2(web.res[3].sample)} s with ${calibrated.steps} ${calibrated.mode} calls, against ${f2(web.res[0].sample)} s with 50 DDIM steps in the same run).
+- Goal "browser no more than 2x slower than Python onnxruntime": ${ratio.every((r) => r <= 2) ? 'met' : 'not met'} (${ratio.map((r) => `${r.toFixed(2)}x`).join(', ')} for the ${ratio.length} rows, same thread count).
 `;
 console.log(body);
 
-const text = existsSync(out) ? readFileSync(out, 'utf8') : '# Benchmarks\n';
-const block = `${SECTION}\n\n${body.trim()}\n`;
-const re = new RegExp(`^${SECTION.replace(/[()]/g, '\\$&')}\\n[\\s\\S]*?(?=^## |(?![\\s\\S]))`, 'm');
-const next = re.test(text) ? text.replace(re, `${block}\n`).trimEnd() + '\n' : `${text.trimEnd()}\n\n${block}`;
-writeFileSync(`${out}.tmp`, next);
-renameSync(`${out}.tmp`, out);
+writeSection(out, SECTION, body);
 log(`[bench] wrote ${out}`);

@@ -1,0 +1,99 @@
+/**
+ * node scripts/bench-steps.mjs: the crowd at the model's calibrated sampler and steps against the
+ * crowd as it was (8 DDIM steps), in one run; writes the "## Crowd: calibrated steps" section of
+ * docs/benchmarks.md (issue 16).
+ *
+ * usage: node scripts/bench-steps.mjs [--no-build] [--out docs/benchmarks.md]
+ * For each setting, a fresh crowd page (the production build in headless Chromium,
+ * tests/browser/server.mjs) generates 50 and then 200 agents of 10 s each (seamless loops, the
+ * page's default closeness, i.e. the model's calibrated variety, seed 1), click to last agent
+ * shown (window.__crowd.lastRun.wallMs), after a warm-up crowd of 8 on the same page. "before": crowd.html?sampler=ddim with 8 steps; "now":
+ * crowd.html with its defaults (manifest sampling.sampler and sampling.steps). The 2 CPU cores
+ * of this machine are shared with other work; the load average is reported.
+ */
+import { spawnSync } from 'node:child_process';
+import { cpus, loadavg } from 'node:os';
+import { join, resolve } from 'node:path';
+import { chromium } from 'playwright-core';
+import { CHROMIUM_ARGS_LIST, ROOT, serve } from '../tests/browser/server.mjs';
+import { writeSection } from './doc-section.mjs';
+
+const SECTION = '## Crowd: calibrated steps';
+const args = process.argv.slice(2);
+const opt = (name, dflt) => { const i = args.indexOf(name); return i >= 0 ? args[i + 1] : dflt; };
+const out = resolve(opt('--out', join(ROOT, 'docs', 'benchmarks.md')));
+const SECONDS = 10;
+const log = (s) => process.stderr.write(`${s}\n`);
+const load = () => loadavg().map((v) => v.toFixed(1)).join(' / ');
+
+if (!args.includes('--no-build')) {
+  const r = spawnSync('npx', ['vite', 'build', '--logLevel', 'warn'], { cwd: ROOT, stdio: 'inherit' });
+  if (r.status !== 0) throw new Error('vite build failed');
+}
+const server = await serve();
+const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: CHROMIUM_ARGS_LIST });
+
+/** A crowd page opened with `query`, its default steps replaced by `steps` when given. */
+async function openCrowd(query) {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
+  page.on('pageerror', (e) => log(`[page error] ${e.message}`));
+  await page.goto(`${server.url}crowd.html${query}`);
+  await page.waitForFunction(() => ['ready', 'error'].includes(window.__crowd?.status), null, { timeout: 120_000 });
+  if ((await page.evaluate(() => window.__crowd.status)) !== 'ready') throw new Error(`the crowd page did not open: ${await page.innerText('#errors')}`);
+  return page;
+}
+
+/** Generate `count` agents of SECONDS each on `page`; returns window.__crowd.lastRun. */
+async function generate(page, count) {
+  await page.fill('#count', String(count));
+  await page.fill('#min-length', String(SECONDS));
+  await page.fill('#max-length', String(SECONDS));
+  await page.fill('#seed', '1');
+  await page.setChecked('#loop', true);
+  await page.evaluate(() => { window.__before = window.__crowd.lastRun; });
+  await page.click('#generate');
+  await page.waitForFunction(() => (window.__crowd.status === 'ready' && window.__crowd.lastRun !== window.__before)
+    || !document.getElementById('errors').hidden, null, { timeout: 900_000, polling: 200 });
+  const err = await page.evaluate(() => (document.getElementById('errors').hidden ? '' : document.getElementById('errors').innerText));
+  if (err) throw new Error(`generation failed: ${err}`);
+  return page.evaluate(() => window.__crowd.lastRun);
+}
+
+const loadBefore = load();
+const settings = [{ label: 'before: DDIM, 8 steps', query: '?sampler=ddim', steps: 8 }, { label: 'now: the calibrated default', query: '' }];
+const rows = [];
+for (const s of settings) {
+  const page = await openCrowd(s.query);
+  if (s.steps) await page.fill('#steps', String(s.steps));
+  const steps = Number(await page.inputValue('#steps')), closeness = Number(await page.inputValue('#closeness'));
+  const info = await page.innerText('#model-info');
+  await generate(page, 8); // warm-up: V8 tiers the WASM code up only after it ran a while
+  const res = {};
+  for (const n of [50, 200]) {
+    const r = await generate(page, n);
+    res[n] = r;
+    log(`[bench-steps] ${s.label}: ${n} agents, ${steps} steps: ${(r.wallMs / 1000).toFixed(1)} s, ${r.netCalls} network calls in ${r.batches} batches`);
+  }
+  const sampler = (await page.innerText('#gen-info')).match(/batches, \d+ (\w+) steps/)?.[1] ?? '?';
+  rows.push({ ...s, steps, closeness, sampler, res, info });
+  await page.close();
+}
+await browser.close();
+await server.close();
+
+const f1 = (ms) => (ms / 1000).toFixed(1);
+const [before, now] = rows;
+const body = `Measured by \`node scripts/bench-steps.mjs\` on ${new Date().toISOString().slice(0, 16).replace('T', ' ')} UTC: ${cpus().length} CPU cores (${cpus()[0]?.model ?? '?'}), no GPU, load average ${loadBefore} (1 / 5 / 15 min) at the start and ${load()} at the end; other work shares the cores.
+Model: ${now.info.split(';')[0]}. Agents of ${SECONDS} s, seamless loops, closeness ${now.closeness} (the model's calibrated variety), seed 1; click to last agent shown, both settings in this one run.
+
+| setting | sampler | steps | 50 agents (s) | network calls | 200 agents (s) | network calls |
+|---|---|---|---|---|---|---|
+${rows.map((r) => `| ${r.label} | ${r.sampler} | ${r.steps} | ${f1(r.res[50].wallMs)} | ${r.res[50].netCalls} | ${f1(r.res[200].wallMs)} | ${r.res[200].netCalls} |`).join('\n')}
+
+- Goal "50 agents of ${SECONDS} s at full quality in <= 4 s": ${now.res[50].wallMs <= 4000 ? 'met' : 'not met'} (${f1(now.res[50].wallMs)} s; ${f1(before.res[50].wallMs)} s before).
+- Goal "200 agents in <= 15 s": ${now.res[200].wallMs <= 15000 ? 'met' : 'not met'} (${f1(now.res[200].wallMs)} s; ${f1(before.res[200].wallMs)} s before).
+- Full quality: the calibrated count keeps the model's samples within tolerance of 50-step DDIM (docs/steps.md); 8 DDIM steps do not on the bundled spider.
+`;
+console.log(body);
+writeSection(out, SECTION, body);
+log(`[bench-steps] wrote ${out}`);
