@@ -167,6 +167,21 @@ def test_minutes_bounds_the_whole_run_and_calibration_yields_when_no_time_is_lef
     assert m["sampling"]["smoothing"] == DEFAULT_SMOOTHING and "smoothing_calibration" not in m["training"]
 
 
+def test_a_budget_too_short_to_calibrate_trains_instead(clips, tmp_path, capsys, monkeypatch):
+    """A calibration that would take more than half of what --minutes leaves is left for later:
+    the run trains for its whole budget rather than exporting an untrained model."""
+    from trainer.learn.train import Trainer
+
+    monkeypatch.setattr(Trainer, "calibration_seconds", lambda self: 60.0)  # more than half of 0.15 min
+    assert main(["train", str(clips[0]), "--out", str(tmp_path / "a"), "--minutes", "0.15", *TINY]) == 0
+    out = capsys.readouterr().out
+    assert "calibrating the export would take about 60 s of them, so it is left for later" in out
+    assert "not calibrated" in out and "python -m trainer calibrate" in out
+    m = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    assert m["training"]["steps"] > 0 and m["training"]["seconds"] > 0.15 * 60 * 0.5
+    assert "smoothing_calibration" not in m["training"]
+
+
 def _star_bvh(joints: int, frames: int, frame_time: float = 1 / 30) -> str:
     """A root with joints - 1 children, every channel a sine: a skeleton of any size."""
     lines = ["HIERARCHY", "ROOT Hips", "{", "OFFSET 0 0 0",

@@ -139,13 +139,25 @@ def run(args: argparse.Namespace) -> int:
         lock.release()
 
 
+CALIBRATION_SHARE = 0.5  # a calibration that would take more of the training time than this is left for later
+
+
 def share_budget(trainer: Trainer, started: float) -> tuple[float, str]:
     """Set the trainer's budget to what --minutes leaves once the time spent so far (loading) and
-    the calibration's estimate are taken off; (that estimate, one line saying so)."""
+    the calibration's estimate are taken off; (that estimate, one line saying so). When the
+    calibration would take more than CALIBRATION_SHARE of what is left (a budget of a minute or
+    two), the whole of it goes to training and the export is not calibrated (`trainer calibrate`
+    does it later): a model that calibrated instead of learning would be no use."""
     calib = trainer.calibration_seconds()
     spent = time.monotonic() - started
     total = trainer.cfg.minutes * 60
-    train = max(0.0, total - trainer.elapsed - spent - calib)
+    left = max(0.0, total - trainer.elapsed - spent)
+    if calib > CALIBRATION_SHARE * left:
+        trainer.budget_s = trainer.elapsed + left
+        return calib, (f"budget {total / 60:g} min for the whole run: loading took {spent:.0f} s, {left / 60:.1f} min "
+                       f"are left for training; calibrating the export would take about {calib:.0f} s of them, so it "
+                       f"is left for later")
+    train = left - calib
     trainer.budget_s = trainer.elapsed + train
     return calib, (f"budget {total / 60:g} min for the whole run: loading took {spent:.0f} s, about {calib:.0f} s are "
                    f"kept for calibrating the export, {train / 60:.1f} min are left for training")
