@@ -214,8 +214,13 @@ def _train(args: argparse.Namespace, out: Path, staging: Path, started: float) -
 
         print(describe(manifest["training"]["smoothing_calibration"]))
         print(describe_variety(manifest["training"]["variety_calibration"], manifest["sampling"]["variety"]))
+        from ..learn.calibrate_steps import describe as describe_steps
+
+        print(describe_steps(manifest["training"]["steps_calibration"], manifest["sampling"]["sampler"],
+                             manifest["sampling"]["steps"]))
     else:
-        print(f"output smoothing and variety: the default sigma {DEFAULT_SMOOTHING:g} and variety 1 (from noise), "
+        print(f"output smoothing, variety and steps: the default sigma {DEFAULT_SMOOTHING:g}, variety 1 (from noise) "
+              f"and 50 DDIM steps, "
               f"not calibrated: --minutes left "
               f"{max(0.0, left):.0f} s of the {calib:.0f} s it takes (python -m trainer calibrate {out} does it later)")
     print(f"wrote {out}/model.onnx, manifest.json, clip.bvh, clip.f32 after {trainer.step_count} steps "
