@@ -1,14 +1,18 @@
 /**
  * Crowd export: each agent as a BVH on the training skeleton with its placement baked into the
  * root (frame 0 at its spot on the ground, turned to its heading), and the whole crowd as one
- * compressed zip of those files plus placements.json describing every agent.
+ * compressed zip of those files plus placements.json describing every agent. The export options
+ * (core exportOptions.ts: frame rate, in place) apply to each agent's own motion before its
+ * placement is baked in, so an agent in place stays on its spot; export/crowdGlb.ts writes the same
+ * zip with one GLB per agent.
  *
  * Baking: the placement is a rigid motion of the ground plane (turn about the up axis, then a
  * ground offset); applied to the root's translation and rotation of every frame, it moves the
  * whole skeleton, since every other joint is relative to the root. The height is unchanged.
  */
-import { axis_angle_matrix, groundIndices, matmul3, sampleSeed, writeBvh } from '../core/index';
-import type { Cycle, LocalPose, Manifest, Placement } from '../core/index';
+import { axis_angle_matrix, DEFAULT_EXPORT, groundIndices, matmul3, sampleSeed, writeBvh } from '../core/index';
+import type { Cycle, ExportOptions, LocalPose, Manifest, Placement } from '../core/index';
+import { exportedPose, taggedName } from './download';
 import { zipFiles, type ZipEntry } from './zip';
 
 /** How one agent of a crowd was generated: what its file name and placements.json record. */
@@ -53,26 +57,38 @@ function safeName(s: string): string {
   return s.replace(/[^A-Za-z0-9_-]+/g, '_') || 'model';
 }
 
-/** "spider_agent007_seed1_v7_10.3s.bvh" (the index padded to the crowd's digits). */
-export function agentFileName(model: string, spec: AgentSpec, frameTime: number, crowdSize: number): string {
+/**
+ * "spider_agent007_seed1_v7_10.3s.bvh" (the index padded to the crowd's digits; frameTime the
+ * generated motion's), with the export options' tag ("_30fps_inplace") before the extension.
+ */
+export function agentFileName(model: string, spec: AgentSpec, frameTime: number, crowdSize: number, ext: 'bvh' | 'glb' = 'bvh', opts: ExportOptions = DEFAULT_EXPORT): string {
   const digits = String(Math.max(1, crowdSize - 1)).length;
   const sec = (spec.frames * frameTime).toFixed(1);
-  return `${safeName(model)}_agent${String(spec.index).padStart(digits, '0')}_seed${spec.seed}_v${spec.variant}_${sec}s${spec.loop ? '_loop' : ''}.bvh`;
+  return taggedName(`${safeName(model)}_agent${String(spec.index).padStart(digits, '0')}_seed${spec.seed}_v${spec.variant}_${sec}s${spec.loop ? '_loop' : ''}.${ext}`, opts);
+}
+
+/** One agent's motion as exported: the options applied to its own motion, then its placement baked in; seconds per frame. */
+export function agentExportPose(m: Manifest, agent: ExportAgent, opts: ExportOptions = DEFAULT_EXPORT): { pose: LocalPose; frameTime: number } {
+  const out = exportedPose(m, agent.pose, opts);
+  return { pose: bakePlacement(out.pose, m.features.up_axis, agent.placement), frameTime: out.frameTime };
 }
 
 /** BVH text of one agent with its placement baked in. */
-export function agentBvh(m: Manifest, agent: ExportAgent): string {
-  return writeBvh(m.skeleton, bakePlacement(agent.pose, m.features.up_axis, agent.placement), m.frame_time);
+export function agentBvh(m: Manifest, agent: ExportAgent, opts: ExportOptions = DEFAULT_EXPORT): string {
+  const { pose, frameTime } = agentExportPose(m, agent, opts);
+  return writeBvh(m.skeleton, pose, frameTime);
 }
 
-/** placements.json: what each file of the zip is and where its agent stands. */
-export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: number): object {
+/** placements.json: what each file of the zip is and where its agent stands; frame_time and frames are the files'. */
+export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: number, ext: 'bvh' | 'glb' = 'bvh', opts: ExportOptions = DEFAULT_EXPORT): object {
   const up = m.features.up_axis, [ia, ib] = groundIndices(up);
+  const ft = opts.fps === 'clip' ? m.frame_time : 1 / opts.fps;
   return {
     format: 'herd-crowd',
     version: 1,
     model: m.name,
-    frame_time: m.frame_time,
+    frame_time: ft,
+    export: { format: ext, fps: opts.fps === 'clip' ? 1 / m.frame_time : opts.fps, in_place: opts.inPlace, heading: opts.inPlace ? opts.heading : 'keep' },
     up_axis: up,
     ground_axes: [ia, ib],
     note: 'position: the root of frame 0 on the ground (file units, the up coordinate 0); heading: turn about the up axis, ' +
@@ -84,11 +100,11 @@ export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: nu
       pos[ib] = g.placement.b;
       return {
         index: g.spec.index,
-        file: agentFileName(m.name, g.spec, m.frame_time, crowdSize),
+        file: agentFileName(m.name, g.spec, m.frame_time, crowdSize, ext, opts),
         seed: g.spec.seed,
         variant: g.spec.variant,
         sample_seed: sampleSeed(g.spec.seed, g.spec.variant),
-        frames: g.spec.frames,
+        frames: opts.fps === 'clip' ? g.spec.frames : Math.round((g.spec.frames - 1) * m.frame_time / ft) + 1,
         seconds: Number((g.spec.frames * m.frame_time).toFixed(6)),
         steps: g.spec.steps,
         loop: g.spec.loop,
@@ -101,11 +117,21 @@ export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: nu
   };
 }
 
-/** The zip of the whole crowd: one BVH per agent (in index order) and placements.json. */
-export function crowdZip(m: Manifest, agents: ExportAgent[], crowdSize: number, date?: Date): Uint8Array {
+/** The agents in index order. */
+export function byIndex(agents: ExportAgent[]): ExportAgent[] {
+  return [...agents].sort((x, y) => x.spec.index - y.spec.index);
+}
+
+/** The zip of `files` (one per agent, in index order) and the placements.json that describes them. */
+export function agentsZip(m: Manifest, sorted: ExportAgent[], files: Uint8Array[], crowdSize: number, ext: 'bvh' | 'glb', opts: ExportOptions, date?: Date): Uint8Array {
   const enc = new TextEncoder();
-  const sorted = [...agents].sort((x, y) => x.spec.index - y.spec.index);
-  const entries: ZipEntry[] = sorted.map((g) => ({ name: agentFileName(m.name, g.spec, m.frame_time, crowdSize), data: enc.encode(agentBvh(m, g)) }));
-  entries.push({ name: 'placements.json', data: enc.encode(JSON.stringify(placementsJson(m, sorted, crowdSize), null, 1) + '\n') });
+  const entries: ZipEntry[] = sorted.map((g, i) => ({ name: agentFileName(m.name, g.spec, m.frame_time, crowdSize, ext, opts), data: files[i] }));
+  entries.push({ name: 'placements.json', data: enc.encode(JSON.stringify(placementsJson(m, sorted, crowdSize, ext, opts), null, 1) + '\n') });
   return zipFiles(entries, date);
+}
+
+/** The zip of the whole crowd: one BVH per agent (in index order) and placements.json. */
+export function crowdZip(m: Manifest, agents: ExportAgent[], crowdSize: number, date?: Date, opts: ExportOptions = DEFAULT_EXPORT): Uint8Array {
+  const enc = new TextEncoder(), sorted = byIndex(agents);
+  return agentsZip(m, sorted, sorted.map((g) => enc.encode(agentBvh(m, g, opts))), crowdSize, 'bvh', opts, date);
 }

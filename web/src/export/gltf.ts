@@ -18,7 +18,8 @@
 import * as THREE from 'three';
 import { GLTFExporter } from 'three/examples/jsm/exporters/GLTFExporter.js';
 import { matrix_to_quat, quat_continuous } from '../core/index';
-import type { LocalPose, Skeleton } from '../core/index';
+import type { ExportOptions, LocalPose, Manifest, Skeleton } from '../core/index';
+import { exportedPose } from './download';
 import { boneBody } from './gltfBody';
 
 export interface GlbMotion {
@@ -104,4 +105,10 @@ export async function glbBytes(m: GlbMotion): Promise<ArrayBuffer> {
 /** "spider_seed7_10.0s.glb" from the BVH file name of the same motion. */
 export function glbFileName(bvhName: string): string {
   return bvhName.replace(/\.bvh$/i, '') + '.glb';
+}
+
+/** The GLB of one motion of the model (at m.frame_time) with the export options applied, named `name`. */
+export async function motionGlb(m: Manifest, pose: LocalPose, name: string, opts: ExportOptions): Promise<ArrayBuffer> {
+  const out = exportedPose(m, pose, opts);
+  return glbBytes({ skeleton: m.skeleton, pose: out.pose, frameTime: out.frameTime, upAxis: m.features.up_axis, name });
 }

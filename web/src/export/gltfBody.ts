@@ -5,7 +5,7 @@
  * joint spheres 1.6 times as wide, 12 x 8 segments), built in the rest pose (every OFFSET,
  * identity rotations) in file units.
  *
- * Skinning is rigid, one joint per vertex with weight 1: a bone's cylinder follows the joint it
+ * Each vertex has a position and a normal (no texture coordinates). Skinning is rigid, one joint per vertex with weight 1: a bone's cylinder follows the joint it
  * hangs from, except that the far ring follows the child when the child has position channels
  * (its offset changes, and the cylinder stretches to it); a sphere follows its joint, an End
  * Site's sphere its joint. Skin joint indices: 0..J-1 the joints, J + e the End Site e (they
@@ -83,6 +83,7 @@ export function boneBody(sk: Skeleton): THREE.BufferGeometry {
     const joint = n < J ? n : sk.end_sites[n - J].parent;
     parts.push(skinned(geo, () => joint));
   }
+  for (const g of parts) g.deleteAttribute('uv'); // no texture: texture coordinates would only add bytes
   const body = mergeGeometries(parts);
   if (!body) throw new Error('could not merge the bone geometry');
   for (const g of parts) g.dispose();

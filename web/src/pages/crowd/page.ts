@@ -14,7 +14,8 @@
 import { FootLocker, ManifestError, SAMPLER_MODES, closenessStep, decode, defaultSampler, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
 import type { Cycle, LockReport, Manifest, Placement, SamplerMode } from '../../core/index';
 import { agentBvh, agentFileName, crowdZip, type ExportAgent } from '../../export/crowd';
-import { saveText } from '../../export/download';
+import { crowdGlbZip, agentGlb } from '../../export/crowdGlb';
+import { saveBytes, saveText } from '../../export/download';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
 import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { PoseData, RuntimeInfo } from '../../runtime/protocol';
@@ -24,6 +25,7 @@ import type { PosedAgent } from '../../view/poser';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
 import { VIEWS, type ViewName } from '../../view/stage';
 import { $, bindFileDrop, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
+import { bindExportControls, exportOptions } from '../../view/exportControls';
 import { Viewer } from '../../view/viewer';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
@@ -137,6 +139,7 @@ export class CrowdPage {
     $<HTMLSelectElement>('model-select').disabled = busy;
     $<HTMLInputElement>('file-input').disabled = busy;
     $<HTMLButtonElement>('download-zip').disabled = busy || !this.agents.some((g) => g);
+    $<HTMLButtonElement>('download-zip-glb').disabled = busy || !this.agents.some((g) => g);
     $<HTMLButtonElement>('agent-regenerate').disabled = s === 'loading';
   }
 
@@ -208,6 +211,7 @@ export class CrowdPage {
       this.renderer.controls.addEventListener('change', () => this.playback?.invalidate());
       this.playback ??= this.startPlayback();
       this.playback.frameTime = m.frame_time;
+      bindExportControls(m.frame_time);
       this.detail?.renderer.dispose();
       this.detail = null;
       $('detail-view').replaceChildren();
@@ -502,7 +506,8 @@ export class CrowdPage {
     const i = this.state.selected, agent = i === null ? null : this.agents[i];
     if (!agent || !this.manifest) return;
     try {
-      saveText(agentBvh(this.manifest, agent), agentFileName(this.manifest.name, agent.spec, this.manifest.frame_time, this.agents.length));
+      const opts = exportOptions();
+      saveText(agentBvh(this.manifest, agent, opts), agentFileName(this.manifest.name, agent.spec, this.manifest.frame_time, this.agents.length, 'bvh', opts));
     } catch (e) {
       this.fail('Could not write the BVH file', e);
     }
@@ -513,7 +518,7 @@ export class CrowdPage {
     if (!m) return;
     try {
       const agents = this.agents.filter((g): g is Agent => !!g);
-      const bytes = crowdZip(m, agents, this.agents.length);
+      const bytes = crowdZip(m, agents, this.agents.length, undefined, exportOptions());
       const url = URL.createObjectURL(new Blob([bytes as BlobPart], { type: 'application/zip' }));
       const a = document.createElement('a');
       a.href = url;
@@ -524,6 +529,30 @@ export class CrowdPage {
       setTimeout(() => URL.revokeObjectURL(url), 10_000);
     } catch (e) {
       this.fail('Could not write the crowd zip', e);
+    }
+  }
+
+  /** As GLB: the selected agent (one file), or with `whole` the crowd (a zip of one per agent, export/crowdGlb.ts). */
+  private async downloadGlb(whole: boolean): Promise<void> {
+    const m = this.manifest, i = this.state.selected, opts = exportOptions();
+    if (!m) return;
+    const btn = $<HTMLButtonElement>(whole ? 'download-zip-glb' : 'agent-download-glb'), label = btn.textContent;
+    btn.disabled = true;
+    btn.textContent = 'Writing…';
+    try {
+      if (whole) {
+        const agents = this.agents.filter((g): g is Agent => !!g);
+        const name = `${m.name.replace(/[^A-Za-z0-9_-]+/g, '_')}_crowd_seed${agents[0]?.spec.seed ?? 0}_${agents.length}_glb.zip`;
+        saveBytes(await crowdGlbZip(m, agents, this.agents.length, opts) as BlobPart, name, 'application/zip');
+      } else {
+        const agent = i === null ? null : this.agents[i];
+        if (agent) saveBytes(await agentGlb(m, agent, this.agents.length, opts), agentFileName(m.name, agent.spec, m.frame_time, this.agents.length, 'glb', opts), 'model/gltf-binary');
+      }
+    } catch (e) {
+      this.fail(whole ? 'Could not write the crowd GLB zip' : 'Could not write the GLB file', e);
+    } finally {
+      btn.textContent = label;
+      btn.disabled = false;
     }
   }
 
@@ -558,6 +587,9 @@ export class CrowdPage {
     $('download-zip').addEventListener('click', () => this.downloadZip());
     $('agent-regenerate').addEventListener('click', () => this.regenerate());
     $('agent-download').addEventListener('click', () => this.downloadAgent());
+    $('agent-download-glb').addEventListener('click', () => void this.downloadGlb(false));
+    $('download-zip-glb').addEventListener('click', () => void this.downloadGlb(true));
+    bindExportControls(null);
     $('agent-close').addEventListener('click', () => this.select(null));
     $('agent-hide').addEventListener('click', () => this.toggleHidden());
     $('agent-solo').addEventListener('click', () => this.solo());

@@ -6,7 +6,8 @@
  */
 import { FootLocker, ManifestError, defaultSampler, lockSummary, parseManifest, varietyStep } from '../../core/index';
 import type { Manifest, SamplerMode } from '../../core/index';
-import { bvhFileName, bvhText, saveBytes, saveText } from '../../export/download';
+import { bvhFileName, bvhText, saveBytes, saveText, taggedName } from '../../export/download';
+import { glbFileName, motionGlb } from '../../export/gltf';
 import { zipFiles } from '../../export/zip';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
 import { ModelFileError, TRAIN_HINT, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
@@ -14,6 +15,7 @@ import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from '../
 import { Playback, type PlaybackSnapshot } from '../../view/playback';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
 import { $, bindFileDrop, clearError, formatSeconds, showError, typingIn } from '../../view/ui';
+import { bindExportControls, exportOptions } from '../../view/exportControls';
 import type { ViewName } from '../../view/stage';
 import { Viewer, type Actor } from '../../view/viewer';
 import { clipActor } from './clip';
@@ -172,6 +174,7 @@ export class App {
       this.state.info = info;
       this.state.points = rig.points;
       this.state.frameTime = manifest.frame_time;
+      bindExportControls(manifest.frame_time);
       this.viewer.setRig(rig);
       this.applyDefaults(manifest);
       $('gen-info').textContent = '';
@@ -301,9 +304,26 @@ export class App {
     this.playback.invalidate();
   }
 
-  private variationBvh(i: number): { name: string; text: string } {
+  /** Variation i's BVH file name, with the export options' tag. */
+  private variationName(i: number): string {
     const v = this.variations[i], m = this.model!.manifest;
-    return { name: bvhFileName(m.name, v.seed, v.seconds, v.index), text: bvhText(m, v.pose) };
+    return taggedName(bvhFileName(m.name, v.seed, v.seconds, v.index), exportOptions());
+  }
+
+  private variationBvh(i: number): { name: string; text: string } {
+    return { name: this.variationName(i), text: bvhText(this.model!.manifest, this.variations[i].pose, exportOptions()) };
+  }
+
+  /** Variation i as GLB (export/gltf.ts), with the export options. */
+  private async downloadGlb(i: number): Promise<void> {
+    const v = this.variations[i], m = this.model?.manifest;
+    if (!v || !m) return;
+    try {
+      const name = glbFileName(this.variationName(i));
+      saveBytes(await motionGlb(m, v.pose, name.replace(/\.glb$/, ''), exportOptions()), name, 'model/gltf-binary');
+    } catch (e) {
+      this.fail('Could not write the GLB file', e, false);
+    }
   }
 
   /** List and draw the motions; `frame`: frame them all (false keeps the user's camera). */
@@ -315,7 +335,7 @@ export class App {
     const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked;
     this.state.shown = actors.map((a, i) => {
       const isClip = !!clip && i === 0;
-      return { label: a.label, frames: a.frames, kind: isClip ? 'clip' : 'variation', file: isClip ? null : this.variationBvh(i - (clip ? 1 : 0)).name, visible: !this.hidden.has(a) };
+      return { label: a.label, frames: a.frames, kind: isClip ? 'clip' : 'variation', file: isClip ? null : this.variationName(i - (clip ? 1 : 0)), visible: !this.hidden.has(a) };
     });
     const list = $('variation-list');
     list.replaceChildren();
@@ -351,14 +371,14 @@ export class App {
     if (this.model?.clip) row(this.model.clip, 'clip');
     this.variations.forEach((v, i) => {
       const li = row(v.actor, 'variation');
-      li.appendChild(button('BVH', 'download', `Download ${this.variationBvh(i).name}`, () => {
+      li.append(button('BVH', 'download', `Download ${this.variationName(i)}`, () => {
         try {
           const { name, text } = this.variationBvh(i);
           saveText(text, name);
         } catch (e) {
           this.fail('Could not write the BVH file', e, false);
         }
-      }));
+      }), button('GLB', 'glb', `Download ${glbFileName(this.variationName(i))}`, () => void this.downloadGlb(i)));
     });
     $<HTMLButtonElement>('download-all').disabled = !this.variations.length || this.state.status === 'generating';
   }
@@ -434,6 +454,7 @@ export class App {
     $<HTMLInputElement>('show-clip').addEventListener('change', () => this.model && this.showMotions(false));
     $<HTMLInputElement>('lock-feet').addEventListener('change', (ev) => this.showLocked((ev.target as HTMLInputElement).checked));
     $('download-all').addEventListener('click', () => this.downloadAll());
+    bindExportControls(null);
     $('variety').addEventListener('input', () => this.showVariety());
     const frameAll = () => {
       this.viewer.frameAll(this.playback.time);
