@@ -12,6 +12,10 @@ count that passes by luck of one set of samples is not taken; when none does, th
 itself: manifest sampling.sampler "ddim", sampling.steps 50.
 
     python -m trainer calibrate DIR   # redoes it with the smoothing and the variety, in place
+
+trainer.learn.calibrate.is_current does not look at this calibration (is_current here does), so
+models calibrated before it existed are not recalibrated by the evaluation; they sample with 50
+DDIM steps (no sampling.sampler) until `calibrate` is run on them.
 """
 from __future__ import annotations
 
