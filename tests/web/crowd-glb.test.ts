@@ -8,7 +8,7 @@ import { resolve } from 'node:path';
 import { unzipSync } from 'fflate';
 import { describe, expect, it } from 'vitest';
 import { groundIndices, localPoseFromBvh, parseBvh, parseManifest, posePositions, type ExportOptions } from '../../web/src/core';
-import { agentExportPose, type ExportAgent } from '../../web/src/export/crowd';
+import { agentExportPose, crowdZip, placementsJson, type ExportAgent } from '../../web/src/export/crowd';
 import { crowdGlbZip } from '../../web/src/export/crowdGlb';
 import { restPoints } from '../../web/src/export/gltfBody';
 import { readBackJoints, validationIssues } from './glb';
@@ -58,4 +58,21 @@ describe('crowd GLB zip', () => {
       }
     });
   }
+
+  it('the BVH zip follows the same options, and placements.json says a looped agent in place does not travel', () => {
+    const opts: ExportOptions = { fps: 24, inPlace: true, heading: 'keep' };
+    const agents = [agent(0, 0, 61), { ...agent(1, 10, 40), cycle: { yaw: 0.3, da: 5, db: -2 } }];
+    const files = unzipSync(crowdZip(m, agents, 2, undefined, opts));
+    const pl = JSON.parse(new TextDecoder().decode(files['placements.json']));
+    for (const a of pl.agents) {
+      expect(a.file).toMatch(/_24fps_inplace\.bvh$/);
+      const back = parseBvh(new TextDecoder().decode(files[a.file]));
+      expect(back.frameTime).toBe(1 / 24);
+      expect(back.frames).toBe(a.frames);
+    }
+    expect(pl.agents[0].frames).toBe(Math.round(60 * m.frame_time * 24) + 1);
+    expect(pl.agents[1].cycle).toEqual({ turn_degrees: Number((0.3 * 180 / Math.PI).toFixed(6)), move: [0, 0] });
+    const travels = placementsJson(m, agents, 2) as { agents: { cycle: unknown }[] };
+    expect(travels.agents[1].cycle).toEqual({ turn_degrees: Number((0.3 * 180 / Math.PI).toFixed(6)), move: [5, -2] });
+  });
 });

@@ -10,7 +10,7 @@
  * ground offset); applied to the root's translation and rotation of every frame, it moves the
  * whole skeleton, since every other joint is relative to the root. The height is unchanged.
  */
-import { axis_angle_matrix, DEFAULT_EXPORT, groundIndices, matmul3, sampleSeed, writeBvh } from '../core/index';
+import { axis_angle_matrix, DEFAULT_EXPORT, exportFrameTime, groundIndices, matmul3, sampleSeed, writeBvh } from '../core/index';
 import type { Cycle, ExportOptions, LocalPose, Manifest, Placement } from '../core/index';
 import { exportedPose, taggedName } from './download';
 import { zipFiles, type ZipEntry } from './zip';
@@ -82,7 +82,7 @@ export function agentBvh(m: Manifest, agent: ExportAgent, opts: ExportOptions = 
 /** placements.json: what each file of the zip is and where its agent stands; frame_time and frames are the files'. */
 export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: number, ext: 'bvh' | 'glb' = 'bvh', opts: ExportOptions = DEFAULT_EXPORT): object {
   const up = m.features.up_axis, [ia, ib] = groundIndices(up);
-  const ft = opts.fps === 'clip' ? m.frame_time : 1 / opts.fps;
+  const ft = exportFrameTime(opts, m.frame_time);
   return {
     format: 'herd-crowd',
     version: 1,
@@ -111,7 +111,11 @@ export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: nu
         closeness: g.spec.closeness,
         position: pos,
         heading_degrees: Number((g.placement.heading * 180 / Math.PI).toFixed(6)),
-        cycle: g.cycle ? { turn_degrees: Number((g.cycle.yaw * 180 / Math.PI).toFixed(6)), move: [g.cycle.da, g.cycle.db] } : null,
+        // In place the files' repetitions do not move on the ground (and with no turning, do not turn).
+        cycle: g.cycle ? {
+          turn_degrees: opts.inPlace && opts.heading === 'remove' ? 0 : Number((g.cycle.yaw * 180 / Math.PI).toFixed(6)),
+          move: opts.inPlace ? [0, 0] : [g.cycle.da, g.cycle.db],
+        } : null,
       };
     }),
   };
