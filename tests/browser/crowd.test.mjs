@@ -58,7 +58,7 @@ function overlaps(placements) {
 }
 
 /** An agent whose root is on screen and at least `gap` px from every other agent's root. */
-async function lonelyAgent(page, gap = 40, skip = -1) {
+export async function lonelyAgent(page, gap = 40, skip = -1) {
   return page.evaluate(([gap, skip]) => {
     const c = window.__crowd, pts = [];
     for (let i = 0; i < c.count; i++) pts.push(c.screenOf(i));

@@ -9,7 +9,7 @@ import assert from 'node:assert/strict';
 import { unzipSync } from 'fflate';
 import validator from 'gltf-validator';
 import { generate } from './app.test.mjs';
-import { generateCrowd, openCrowd } from './crowd.test.mjs';
+import { generateCrowd, lonelyAgent, openCrowd } from './crowd.test.mjs';
 
 /** The bytes of a download. */
 async function bytesOf(download) {
@@ -103,7 +103,7 @@ export const tests = [
     },
   },
   {
-    name: 'the crowd\'s GLB zip: one valid GLB per agent at the export frame rate, named in placements.json, each placed',
+    name: 'the crowd\'s GLB zip: one valid GLB per agent at the export frame rate, named in placements.json, each placed; a clicked agent\'s GLB is its file',
     async run(ctx) {
       const page = await openCrowd(ctx);
       await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 4, seed: 3, loop: false, closeness: 0 });
@@ -125,6 +125,17 @@ export const tests = [
         assert.ok(Math.abs(back.positions[ia] - a.position[ia]) < 1e-3 && Math.abs(back.positions[ib] - a.position[ib]) < 1e-3,
           `${a.file}: root at ${back.positions.slice(0, 3)}, placed at ${a.position}`);
       }
+
+      // A clicked agent's own GLB: the same file as in the zip.
+      await page.click('#play');
+      const target = await lonelyAgent(page, 20);
+      assert.ok(target, 'no agent stands apart on screen to click');
+      await page.mouse.click(target.x, target.y);
+      assert.equal(await page.evaluate(() => window.__crowd.selected), target.i, 'the click did not select the agent under it');
+      const [one] = await Promise.all([page.waitForEvent('download'), page.click('#agent-download-glb')]);
+      const entry = pl.agents.find((a) => a.index === target.i);
+      assert.equal(one.suggestedFilename(), entry.file);
+      assert.deepEqual(await bytesOf(one), files[entry.file], 'the agent\'s GLB differs from its file in the zip');
       assert.deepEqual(page.problems, []);
     },
   },
