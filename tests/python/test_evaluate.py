@@ -302,12 +302,13 @@ def test_a_variety_sweep_scores_the_main_model_from_the_noised_clip_without_retr
     report = json.loads((tmp_path / "out" / "evaluation" / "results.json").read_text())
     sweep = [r for r in report["results"] if r["job"]["group"] == "variety"]
     assert [r["job"]["variety"] for r in sweep] == list(ev.VARIETIES)
-    assert all([row["length"] for row in r["rows"]] == ["1x"] and r["rows"][0]["variety"] == r["job"]["variety"] for r in sweep)
+    assert all([row["length"] for row in r["rows"]] == ["1x", "2x"] and r["rows"][0]["variety"] == r["job"]["variety"]
+               for r in sweep)
     main_row = next(r for r in report["results"] if r["job"]["group"] == "main")["rows"][0]
     assert len({r["rows"][0]["coverage"] for r in sweep} | {main_row["coverage"]}) > 1 or \
         len({r["rows"][0]["global_diversity"] for r in sweep}) > 1  # the start changes the samples
     doc = (tmp_path / "out" / "evaluation.md").read_text()
-    assert "## Variety at sampling time" in doc and "variety 0.5" in doc
+    assert "## Variety at sampling time" in doc and "variety 0.5" in doc and "At 2x the clip's length:" in doc
 
 
 def test_the_sampling_seed_is_an_option_and_changes_the_samples_not_the_model(clip, tmp_path, counted):

@@ -276,15 +276,15 @@ def plan(clips: list[str], base: TrainConfig, minutes: float, ablation_minutes: 
          steps: int = 50, varieties: tuple[float, ...] = ()) -> list[Job]:
     """The peer, baselines and main models (at their calibrated variety) first, then the main models at each variety,
     then the step counts on the main models, then the ablation one config at a time over all
-    clips (so a run stopped by --time-limit has whole rows); the varieties, the step counts and
-    the ablation are scored at 1x only."""
+    clips (so a run stopped by --time-limit has whole rows); the varieties at every length, the
+    step counts and the ablation at 1x only."""
     from .corpus import peer_files
 
     b = base.to_json()
     jobs = [Job("peer", c, config="GenMM", base=b) for c in clips if peer_files(c, 1) and peer_files(c, 2)]
     jobs += [Job("baselines", c, config="copy / re-cut", base=b) for c in clips]
     jobs += [Job("main", c, minutes=minutes, steps=steps, base=b) for c in clips]
-    jobs += [Job("variety", c, f"variety {v:g}", minutes=minutes, steps=steps, base=b, factors=(1,), variety=v)
+    jobs += [Job("variety", c, f"variety {v:g}", minutes=minutes, steps=steps, base=b, variety=v)
              for v in varieties for c in clips]
     if ablation_minutes is not None:
         jobs += [Job("steps", c, minutes=minutes, steps=k, base=b, factors=(1,)) for k in ABLATION_STEPS for c in clips]

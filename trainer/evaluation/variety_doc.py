@@ -1,7 +1,8 @@
 """evaluation.md's "Variety at sampling time" section: the main models sampled at every variety
-(--variety-sweep), the variety each model's calibration chose (trainer/learn/calibrate_variety.py),
-and how many clips would meet the goal against GenMM had the calibration kept another share of
-the best coverage (its KEEP), so the choice of KEEP is shown, not asserted."""
+(--variety-sweep), at each length, the variety each model's calibration chose
+(trainer/learn/calibrate_variety.py, at 1x), and how many clips would meet the goal against
+GenMM had the calibration kept another share of the best coverage (its KEEP), so the choice of
+KEEP is shown, not asserted."""
 from __future__ import annotations
 
 from .evaluate_doc import _clip, _peer_rows, _rows, _table
@@ -17,52 +18,59 @@ def variety_section(res: list[dict], st: dict) -> list[str]:
     if not st.get("varieties"):
         return []
     peer = _peer_rows(res)
-    by_clip: dict[str, dict[float, dict]] = {}
+    sweep: dict[tuple[str, str], dict[float, dict]] = {}  # (clip, length) -> {variety: row}
     for r, row in _rows(res, "variety"):
-        if row["length"] == "1x":
-            by_clip.setdefault(_clip(r), {})[float(row["variety"])] = row
+        sweep.setdefault((_clip(r), row["length"]), {})[float(row["variety"])] = row
     tables = {_clip(r): r.get("variety_calibration") for r in res if r["job"]["group"] == "main"}
     chosen = {_clip(r): float(row.get("variety", 1.0)) for r, row in _rows(res, "main") if row["length"] == "1x"}
+    clips = list(dict.fromkeys(c for c, _ in sweep))
+    lengths = [x for x in (f"{f}x" for f in st["factors"]) if any(k[1] == x for k in sweep)]
 
-    def met(clip: str, v: float) -> bool:
-        row, g = by_clip.get(clip, {}).get(v), peer.get((clip, "1x"))
+    def met(clip: str, length: str, v: float) -> bool:
+        row, g = sweep.get((clip, length), {}).get(v), peer.get((clip, length))
         return row is not None and g is not None and not goal_misses(row, g)
 
     levels = sorted(st["varieties"], reverse=True)
     L = ["## Variety at sampling time", "",
          "The same main models, sampled from the training clip noised to the variety's step (SDEdit, "
-         "`trainer/learn/sdedit.py`; variety 1 is the start from pure noise) at 1x, seed "
-         f"{st['seed']}. Each cell is cov / gdiv / jitter, bold where the goal against GenMM is met. *calibrated*: the "
-         "variety the trainer chose for the model after training (`trainer/learn/calibrate_variety.py`: 8 samples of "
-         f"its own seed at each of these varieties, the highest whose coverage is at least {KEEP:g} x the best one's; "
-         "it never sees GenMM), which the main tables use. *best*: the highest variety that meets the goal.", ""]
-    body = []
-    for clip, rows in by_clip.items():
-        cells = []
-        for v in levels:
-            row = rows.get(v)
-            text = "" if row is None else f"{row['coverage']:.3f} / {row['global_diversity']:.4f} / {row['jitter_ratio']:.2f}"
-            cells.append(f"**{text}**" if text and met(clip, v) else text)
-        best = next((v for v in levels if met(clip, v)), None)
-        c = chosen.get(clip)
-        body.append([clip] + cells + ["" if c is None else f"{c:g}" + (" (met)" if met(clip, c) else ""),
-                                      "none" if best is None else f"{best:g}"])
-    L += _table(["clip"] + [f"variety {v:g}" for v in levels] + ["calibrated", "best"], body) + [""]
-    n = len(by_clip)
-    best_n = sum(any(met(c, v) for v in levels) for c in by_clip)
-    L += [f"The calibrated variety meets the goal on {sum(met(c, chosen[c]) for c in by_clip if c in chosen)} of {n} "
-          f"clips at 1x; the best variety per clip, picked with GenMM's numbers in hand, would on {best_n}.", ""]
+         f"`trainer/learn/sdedit.py`; variety 1 is the start from pure noise), seed {st['seed']}. Each cell is "
+         "cov / gdiv / jitter, bold where the goal against GenMM is met. *calibrated*: the variety the trainer chose "
+         "for the model after training (`trainer/learn/calibrate_variety.py`: 8 samples of its own seed at the clip's "
+         f"length at each of these varieties, the highest whose coverage is at least {KEEP:g} x the best one's; it "
+         "never sees GenMM), which the main tables use at every length. *best*: the highest variety that meets the "
+         "goal.", ""]
+    for length in lengths:
+        body = []
+        for clip in clips:
+            rows = sweep.get((clip, length), {})
+            cells = []
+            for v in levels:
+                row = rows.get(v)
+                text = "" if row is None else f"{row['coverage']:.3f} / {row['global_diversity']:.4f} / {row['jitter_ratio']:.2f}"
+                cells.append(f"**{text}**" if text and met(clip, length, v) else text)
+            best = next((v for v in levels if met(clip, length, v)), None)
+            c = chosen.get(clip)
+            body.append([clip] + cells + ["" if c is None else f"{c:g}" + (" (met)" if met(clip, length, c) else ""),
+                                          "none" if best is None else f"{best:g}"])
+        L += [f"At {length} the clip's length:", ""]
+        L += _table(["clip"] + [f"variety {v:g}" for v in levels] + ["calibrated", "best"], body) + [""]
+        n_cal = sum(met(c, length, chosen[c]) for c in clips if c in chosen)
+        n_best = sum(any(met(c, length, v) for v in levels) for c in clips)
+        L += [f"At {length} the calibrated variety meets the goal on {n_cal} of {len(clips)} clips; the best "
+              f"variety per clip, picked with GenMM's numbers in hand, would on {n_best}.", ""]
 
-    cal = {c: t["variety_coverage"] for c, t in tables.items() if t and c in by_clip}
+    cal = {c: t["variety_coverage"] for c, t in tables.items() if t and c in clips}
     if cal:
         L += ["What the calibration would choose with another KEEP (from each model's calibration table, which used "
               "its own samples, not these), and on how many clips that variety meets the goal in the sweep above:", ""]
         body = []
         for k in KEEPS:
             picks = {c: choose(t, k) for c, t in cal.items()}
-            body.append([f"{k:g}" + (" (used)" if k == KEEP else ""), str(sum(met(c, v) for c, v in picks.items()))]
+            body.append([f"{k:g}" + (" (used)" if k == KEEP else "")]
+                        + [str(sum(met(c, x, v) for c, v in picks.items())) for x in lengths]
                         + [f"{picks[c]:g}" for c in cal])
-        L += _table(["KEEP", f"clips meeting the goal (of {len(cal)})"] + list(cal), body) + [""]
+        L += _table(["KEEP"] + [f"clips meeting the goal at {x} (of {len(cal)})" for x in lengths] + list(cal),
+                    body) + [""]
         L += ["Each model's calibration table (coverage of its 8 calibration samples at each variety):", ""]
         L += _table(["clip"] + [f"{v:g}" for v, _ in next(iter(cal.values()))],
                     [[c] + [f"{cov:.3f}" for _, cov in t] for c, t in cal.items()]) + [""]
