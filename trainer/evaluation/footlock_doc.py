@@ -89,7 +89,7 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "written by `python -m trainer.evaluation.footlock_eval` "
         f"({time.strftime('%Y-%m-%d', time.gmtime())}, {info['minutes']:.1f} minutes on this machine: {info['machine']}).",
         "",
-        f"Each model: {info['n']} samples at its clip's length from pure noise (variety 1, 50 DDIM steps, seed {info['seed']}), "
+        f"Each model: {info['n']} samples at its clip's length at the model's calibrated default variety (manifest sampling.variety; 50 DDIM steps, seed {info['seed']}), "
         "scored by `trainer.motion.metrics.score` against the model folder's `clip.bvh` as generated, then locked "
         "(`foot_lock`, the clip as the reference for the feet and their floors) and scored again. "
         "Depth below the ground: the deepest joint or End Site under the clip's own lowest point, in rest sizes "

@@ -4,8 +4,9 @@
 
 For each model folder (default: every training-seed-0 model of runs/evaluate/*/model, which
 `python -m trainer evaluate` trained, and the bundled web/public/models/spider; read only), n
-samples at the clip's length from pure noise (trainer.learn.sample.generate, variety 1, 50 DDIM
-steps), scored with trainer.motion.metrics.score against the folder's clip.bvh as generated and
+samples at the clip's length at the model's calibrated default variety (trainer.learn.sample.generate,
+manifest sampling.variety, what the app and `trainer sample` start with; 50 DDIM steps, the
+reference sampler), scored with trainer.motion.metrics.score against the folder's clip.bvh as generated and
 locked at each leash (trainer.motion.footlock.foot_lock, the clip as reference). The samples are
 cached in runs/footlock/ so that a rerun only scores.
 """
@@ -47,14 +48,17 @@ def default_models() -> list[Path]:
 
 def load_samples(model_dir: Path, n: int, seed: int, cache: Path) -> list[Motion]:
     """n samples of the model at its clip's length, from runs/footlock/ when cached there."""
-    from ..learn.sample import generate
+    from ..learn.manifest import load_model_dir
+    from ..learn.sample import clip_features, default_variety, generate
 
     clip = read_bvh(model_dir / "clip.bvh")
-    path = cache / f"{model_dir.parent.name if model_dir.name == 'model' else model_dir.name}-n{n}-s{seed}.npz"
+    manifest, _ = load_model_dir(model_dir)
+    variety = default_variety(manifest) if clip_features(model_dir, manifest) is not None else 1.0
+    path = cache / f"{model_dir.parent.name if model_dir.name == 'model' else model_dir.name}-n{n}-s{seed}-v{variety:g}.npz"
     if path.is_file():
         z = np.load(path)
         return [Motion(clip.skeleton, z["data"][b], float(z["frame_time"])) for b in range(n)]
-    motions = generate(model_dir, n, steps=50, seed=seed, progress=False, variety=1.0)
+    motions = generate(model_dir, n, steps=50, seed=seed, progress=False, variety=variety)
     cache.mkdir(parents=True, exist_ok=True)
     np.savez(path, data=np.stack([m.data for m in motions]), frame_time=motions[0].frame_time)
     return motions
