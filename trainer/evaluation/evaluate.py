@@ -142,19 +142,14 @@ def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool, va
     """generate(n, frames) -> n Motions from the model folder (trainer.learn.sample, onnxruntime);
     variety below 1 starts from the noised clip (trainer/learn/sdedit.py)."""
     from ..learn.manifest import load_model_dir
-    from ..learn.sample import OnnxNet, clip_features, sample_features, to_motion
-    from ..learn.smoothing import smooth_time
+    from ..learn.sample import OnnxNet, clip_features, sample_motions
 
     manifest, onnx_path = load_model_dir(model)
     net = OnnxNet(onnx_path, threads)
-    sigma = float(manifest.get("sampling", {}).get("smoothing", 0.0))  # as the app and `sample` apply it
-
     clip = clip_features(model, manifest) if variety < 1 else None
 
-    def generate(n: int, frames: int):
-        z = smooth_time(sample_features(manifest, net, n, frames, steps, seed, progress=progress, variety=variety,
-                                        clip=clip), sigma)
-        return [to_motion(manifest, z[b]) for b in range(n)]
+    def generate(n: int, frames: int):  # smoothed with the manifest's sigma, as the app and `sample` do
+        return sample_motions(manifest, net, n, frames, steps, seed, progress=progress, variety=variety, clip=clip)
 
     return generate
 

@@ -53,7 +53,7 @@ def load_samples(model_dir: Path, n: int, seed: int, cache: Path) -> list[Motion
 
     clip = read_bvh(model_dir / "clip.bvh")
     manifest, _ = load_model_dir(model_dir)
-    variety = default_variety(manifest) if clip_features(model_dir, manifest) is not None else 1.0
+    variety = default_variety(manifest, clip_features(model_dir, manifest) is not None)
     path = cache / f"{model_dir.parent.name if model_dir.name == 'model' else model_dir.name}-n{n}-s{seed}-v{variety:g}.npz"
     if path.is_file():
         z = np.load(path)

@@ -57,7 +57,7 @@ def measure(model_dir: Path, n: int, seed: int) -> dict:
     net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)  # read once: a folder swapped meanwhile does not matter
     clip_z = clip_features(model_dir, manifest)
     clip = read_bvh(str(Path(model_dir) / "clip.bvh"))
-    variety = default_variety(manifest) if clip_z is not None else 1.0
+    variety = default_variety(manifest, clip_z is not None)
     t0 = variety_step(variety, manifest["diffusion"]["timesteps"])
     runs = []
     for sampler in SAMPLERS:

@@ -53,13 +53,11 @@ def scores_of(manifest: dict, net, clip_motion: Motion, sampler: str, steps: int
     """coverage, global_diversity, jitter_ratio, skate_ratio (floats) of n samples of `seed` at the
     clip's length with this sampler and step count, smoothed with the manifest's sampling.smoothing."""
     from ..motion.metrics import score
-    from .sample import sample_features, to_motion
-    from .smoothing import smooth_time
+    from .sample import sample_motions
 
     frames = int(manifest["training"]["clip_frames"])
-    z = sample_features(manifest, net, n, frames, steps, seed, mode=sampler, variety=variety, clip=clip_z)
-    z = smooth_time(z, float(manifest.get("sampling", {}).get("smoothing", 0.0)))
-    s = score(clip_motion, [to_motion(manifest, z[b]) for b in range(n)], manifest["features"]["up_axis"])
+    motions = sample_motions(manifest, net, n, frames, steps, seed, mode=sampler, variety=variety, clip=clip_z)
+    s = score(clip_motion, motions, manifest["features"]["up_axis"])
     return {k: float(s[k]) for k in ("coverage", "global_diversity", "jitter_ratio", "skate_ratio")}
 
 
@@ -71,7 +69,7 @@ def calibrate_steps(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray
     candidate tried (it stops once a count and the next one pass)."""
     from .sample import default_variety
 
-    variety = default_variety(manifest) if clip_z is not None else 1.0
+    variety = default_variety(manifest, clip_z is not None)
     T = int(manifest["diffusion"]["timesteps"])
     t0 = variety_step(variety, T)
     ref = scores_of(manifest, net, clip_motion, *REFERENCE, n, seed, variety, clip_z)

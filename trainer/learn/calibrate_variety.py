@@ -53,15 +53,12 @@ def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarr
     normalized features are `clip_z` (C, clip_frames). Samples are smoothed with the manifest's
     sampling.smoothing, as the app does."""
     from ..motion.metrics import coverage
-    from .sample import sample_features, to_motion
-    from .smoothing import smooth_time
+    from .sample import sample_motions
 
     frames = int(manifest["training"]["clip_frames"])
-    sigma = float(manifest.get("sampling", {}).get("smoothing", 0.0))
     table = []
     for v in varieties:
-        z = smooth_time(sample_features(manifest, net, n, frames, steps, seed, variety=v, clip=clip_z), sigma)
-        cov = coverage(clip_motion, [to_motion(manifest, z[b]) for b in range(n)])
+        cov = coverage(clip_motion, sample_motions(manifest, net, n, frames, steps, seed, variety=v, clip=clip_z))
         table.append([float(v), round(float(np.mean(cov)), 4)])
     return choose(table, keep), table
 

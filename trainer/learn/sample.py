@@ -118,19 +118,31 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
     frames = int(frames or manifest["training"]["clip_frames"])
     clip = clip_features(model_dir, manifest)
     if variety is None:
-        variety = default_variety(manifest) if clip is not None and mode != "ancestral" else 1.0
-    z = sample_features(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress,
-                        variety=variety, clip=clip)
+        variety = default_variety(manifest, clip is not None, mode)
+    return sample_motions(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress,
+                          variety=variety, clip=clip, smoothing=smoothing, start=start)
+
+
+def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
+                   mode: str = "ddim", progress: bool = False, *, variety: float = 1.0,
+                   clip: np.ndarray | None = None, smoothing: float | None = None,
+                   start: dict | None = None) -> list[Motion]:
+    """sample_features, smoothed over time (sigma `smoothing` in frames; None = the manifest's
+    sampling.smoothing, 0 when it has none) and decoded: n Motions at the training frame rate, as
+    the app makes them."""
+    z = sample_features(manifest, net, n, frames, steps, seed, eta, mode, progress, variety=variety, clip=clip)
     if smoothing is None:
         smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
     z = smooth_time(z, smoothing)
     return [to_motion(manifest, z[b], start) for b in range(n)]
 
 
-def default_variety(manifest: dict) -> float:
+def default_variety(manifest: dict, has_clip: bool = True, mode: str = "ddim") -> float:
     """The model's default variety: manifest sampling.variety, 1 (from pure noise) when it has none.
-    (It applies only where the folder has the clip's features to start from: generate() and the
-    sample command start from noise without them.)"""
+    It applies only where there is an SDEdit start: without the clip's features (has_clip False)
+    or in ancestral mode the default is 1 whatever the manifest says."""
+    if not has_clip or mode == "ancestral":
+        return 1.0
     return float(manifest.get("sampling", {}).get("variety", 1.0))
 
 
@@ -186,9 +198,7 @@ def run(args: argparse.Namespace) -> int:
     if args.smoothing is not None and args.smoothing < 0:
         raise UserError("--smoothing must be at least 0")
     if args.variety is None:
-        args.variety = default_variety(manifest)
-        if args.variety < 1 and (args.mode == "ancestral" or clip_features(args.model_dir, manifest) is None):
-            args.variety = 1.0  # no SDEdit start (ancestral mode, or no clip.f32): the model's default cannot apply
+        args.variety = default_variety(manifest, clip_features(args.model_dir, manifest) is not None, args.mode)
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
     motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start,
