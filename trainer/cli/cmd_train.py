@@ -207,17 +207,10 @@ def _train(args: argparse.Namespace, out: Path, staging: Path, started: float) -
     left = cfg.minutes * 60 - elapsed_before - (time.monotonic() - started)
     calibrate = left >= calib
     manifest = write_model_dir(out, trainer, calibrate)
-    from ..learn.calibrate import describe
+    from ..learn.calibrate import describe_calibration
 
     if calibrate:
-        from ..learn.calibrate_variety import describe as describe_variety
-
-        print(describe(manifest["training"]["smoothing_calibration"]))
-        print(describe_variety(manifest["training"]["variety_calibration"], manifest["sampling"]["variety"]))
-        from ..learn.calibrate_steps import describe as describe_steps
-
-        print(describe_steps(manifest["training"]["steps_calibration"], manifest["sampling"]["sampler"],
-                             manifest["sampling"]["steps"]))
+        print("\n".join(describe_calibration(manifest)))
     else:
         print(f"output smoothing, variety and steps: the default sigma {DEFAULT_SMOOTHING:g}, variety 1 (from noise) "
               f"and 50 DDIM steps, "

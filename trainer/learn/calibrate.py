@@ -81,6 +81,19 @@ def describe(record: dict) -> str:
             f"(jitter ratio {ratio:.2f} of the clip's, target {target:g})")
 
 
+def describe_calibration(manifest: dict) -> list[str]:
+    """The lines the user reads after a calibration: the smoothing, the variety (where there were
+    clip features to calibrate it), the step count."""
+    from .calibrate_steps import describe as describe_steps
+    from .calibrate_variety import describe as describe_variety
+
+    tr, sampling = manifest["training"], manifest["sampling"]
+    lines = [describe(tr["smoothing_calibration"])]
+    if "variety_calibration" in tr:
+        lines.append(describe_variety(tr["variety_calibration"], sampling["variety"]))
+    return lines + [describe_steps(tr["steps_calibration"], sampling["sampler"], sampling["steps"])]
+
+
 def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:
     """Whether the manifest's smoothing (and, for a folder with clip features, its variety) was
     calibrated with the current settings."""
@@ -124,15 +137,9 @@ def run(args: argparse.Namespace) -> int:
     m = recalibrate(args.model_dir, args.target)
     table = m["training"]["smoothing_calibration"]["sigma_jitter_ratio"]
     print("  ".join(f"sigma {s:g}: {r:.2f}" for s, r in table))
-    print(describe(m["training"]["smoothing_calibration"]))
+    print("\n".join(describe_calibration(m)))
     line = f"{Path(args.model_dir) / 'manifest.json'}: sampling.smoothing = {m['sampling']['smoothing']:g}"
     if "variety_calibration" in m["training"]:
-        from .calibrate_variety import describe as describe_variety
-
-        print(describe_variety(m["training"]["variety_calibration"], m["sampling"]["variety"]))
         line += f", sampling.variety = {m['sampling']['variety']:g}"
-    from .calibrate_steps import describe as describe_steps
-
-    print(describe_steps(m["training"]["steps_calibration"], m["sampling"]["sampler"], m["sampling"]["steps"]))
     print(line + f", sampling.sampler = {m['sampling']['sampler']}, sampling.steps = {m['sampling']['steps']}")
     return 0
