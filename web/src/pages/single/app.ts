@@ -97,8 +97,6 @@ export class App {
   private variations: Variation[] = [];
   /** Shown motions the user hid (by actor, so they stay hidden when the clip is toggled). */
   private hidden = new Set<Actor>();
-  /** The Variety slider's starting value, percent: the model's calibrated default (100 without one). */
-  private defaultVariety = 100;
   readonly state: AppState;
 
   constructor() {
@@ -165,7 +163,7 @@ export class App {
       const clipFeatures = files.clipFeatures?.length === C * manifest.training.clip_frames ? files.clipFeatures : null;
       const feet = new FootLocker(manifest.skeleton, manifest.frame_time, manifest.features.up_axis, clip?.pose);
       this.model = { manifest, rig, info, clip, clipFeatures, feet };
-      this.setVarietyAvailable(clipFeatures !== null, manifest.sampling?.variety ?? 1);
+      this.setVarietyAvailable(clipFeatures !== null);
       this.variations = [];
       this.hidden.clear();
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
@@ -207,10 +205,9 @@ export class App {
 
   /** The Variety slider works only with the clip's features (clip.f32) to start from; it starts
    *  at the model's calibrated default (manifest sampling.variety, trainer/learn/calibrate_variety.py). */
-  private setVarietyAvailable(on: boolean, modelDefault: number): void {
+  private setVarietyAvailable(on: boolean): void {
     const v = $<HTMLInputElement>('variety');
-    this.defaultVariety = on ? Math.round(modelDefault * 100) : 100;
-    v.value = String(this.defaultVariety);
+    v.value = String(this.calibratedVariety() ?? 100);
     v.disabled = !on;
     v.title = on ? '' : 'This model folder has no clip.f32 (the training clip\'s features) to start from';
     this.showVariety();
@@ -220,7 +217,14 @@ export class App {
     const v = Number($<HTMLInputElement>('variety').value) / 100;
     const T = this.model?.manifest.diffusion.timesteps ?? 1000, t0 = varietyStep(v, T);
     $('variety-text').textContent = (t0 === undefined ? 'fully new (from noise)' : `from the clip noised to step ${t0} of ${T}`) +
-      (Math.round(v * 100) === this.defaultVariety && this.model?.manifest.sampling?.variety !== undefined ? ' (this model\'s calibrated default)' : '');
+      (Math.round(v * 100) === this.calibratedVariety() ? ' (this model\'s calibrated default)' : '');
+  }
+
+  /** The model's calibrated variety in percent (manifest sampling.variety), or null when it has
+   *  none or its folder has no clip features to start from (then the slider stays at 100). */
+  private calibratedVariety(): number | null {
+    const m = this.model, variety = m?.manifest.sampling?.variety;
+    return m?.clipFeatures && variety !== undefined ? Math.round(variety * 100) : null;
   }
 
   async generate(): Promise<void> {
