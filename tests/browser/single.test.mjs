@@ -61,7 +61,11 @@ export const tests = [
       const cam = await state(page, () => window.__herd.camera());
       await page.click('#show-clip');
       assert.equal((await state(page, () => window.__herd.shown)).length, 3);
-      assert.deepEqual(await state(page, () => window.__herd.camera()), cam, 'toggling the training clip moved the camera');
+      // Equal up to rounding: OrbitControls recomputes the pose from spherical coordinates each update.
+      const after = await state(page, () => window.__herd.camera());
+      assert.equal(after.length, cam.length);
+      const scale = Math.max(...cam.map(Math.abs));
+      after.forEach((v, i) => assert.ok(Math.abs(v - cam[i]) <= 1e-9 * scale, `toggling the training clip moved the camera: ${after} / ${cam}`));
       await page.click('#show-clip');
 
       // The transport's Loop box sets playback looping; the generation's Seamless loop does not.
