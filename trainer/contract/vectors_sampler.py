@@ -8,7 +8,8 @@ first 3 DDIM and ancestral steps (net output x0 and the next state), and a whole
 denormalised, decoded (root translations, local rotations as 6D) and put through FK; and
 out_dir/sdedit.json: the variety rules (trainer/learn/sdedit.py) and a whole 5-step DDIM run of the
 tiny net started from its clip noised to the step of variety 0.5; and out_dir/solver.json:
-DPM-Solver++(2M)'s vectors (trainer.contract.vectors_solver).
+DPM-Solver++(2M)'s vectors (trainer.contract.vectors_solver); and out_dir/inpaint.json:
+conditioning by inpainting (trainer.contract.vectors_inpaint).
 
 The reference net runs in float64 torch on the float32-rounded state, so the numbers are the
 same on every machine to ~1e-15 and survive rounding to 7 significant digits; onnxruntime
@@ -171,9 +172,13 @@ def write(out_dir: Path) -> list[Path]:
     from .vectors_solver import solver_vectors
 
     atomic_write_json(out_dir / "solver.json", solver_vectors(diff, ref, clip, C, SEED, BATCH, FRAMES, STEPS, _r))
+    from .vectors_inpaint import inpaint_vectors
+
+    atomic_write_json(out_dir / "inpaint.json",
+                      inpaint_vectors(diff, ref, clip, manifest, spec, SEED, BATCH, FRAMES, STEPS, _r))
     tiny = out_dir / "tiny"
     atomic_write_bytes(tiny / "model.onnx", onnx_bytes)
     atomic_write_json(tiny / "manifest.json", manifest)
     atomic_write_json(out_dir / "sampler.json", doc)
     return [tiny / "model.onnx", tiny / "manifest.json", out_dir / "sampler.json", out_dir / "sdedit.json",
-            out_dir / "solver.json"]
+            out_dir / "solver.json", out_dir / "inpaint.json"]

@@ -89,22 +89,26 @@ class Diffusion:
         return a[t][:, None, None] * x0 + s[t][:, None, None] * noise
 
     # --- one step each ---
-    def _net(self, net: Net, x: np.ndarray, t: int) -> np.ndarray:
+    def _net(self, net: Net, x: np.ndarray, t: int, inpaint=None) -> np.ndarray:
+        """x0 = net(x, t) as float64; with `inpaint` (trainer/learn/inpaint.py) its fixed values
+        replace the prediction on the mask, the step then uses that x0."""
         tt = np.full((x.shape[0],), t, dtype=np.float32)
-        return np.asarray(net(x.astype(np.float32), tt), dtype=np.float64)
+        x0 = np.asarray(net(x.astype(np.float32), tt), dtype=np.float64)
+        return x0 if inpaint is None else inpaint.apply(x0)
 
-    def p_sample(self, net: Net, x_t: np.ndarray, t: int, noise: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Ancestral posterior step t -> t-1 (Algorithm 1). Returns (x_{t-1}, x0)."""
-        x0 = self._net(net, x_t, t)
+    def p_sample(self, net: Net, x_t: np.ndarray, t: int, noise: np.ndarray | None,
+                 inpaint=None) -> tuple[np.ndarray, np.ndarray]:
+        """Ancestral posterior step t -> t-1 (Algorithm 1). Returns (x_{t-1}, x0); inpaint: see _net."""
+        x0 = self._net(net, x_t, t, inpaint)
         mean = self.posterior_mean_coef1[t] * x0 + self.posterior_mean_coef2[t] * x_t
         if t > 0:
             mean = mean + math.exp(0.5 * self.posterior_log_variance_clipped[t]) * noise
         return mean, x0
 
     def ddim_step(self, net: Net, x_t: np.ndarray, t: int, t_prev: int | None, eta: float,
-                  noise: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Respaced step t -> t_prev (None: to the clean motion). Returns (x_prev, x0)."""
-        x0 = self._net(net, x_t, t)
+                  noise: np.ndarray | None, inpaint=None) -> tuple[np.ndarray, np.ndarray]:
+        """Respaced step t -> t_prev (None: to the clean motion). Returns (x_prev, x0); inpaint: see _net."""
+        x0 = self._net(net, x_t, t, inpaint)
         ab = self.alphas_cumprod[t]
         ab_prev = 1.0 if t_prev is None else self.alphas_cumprod[t_prev]
         eps = (x_t - math.sqrt(ab) * x0) / math.sqrt(1.0 - ab)
@@ -116,28 +120,32 @@ class Diffusion:
 
     # --- loops ---
     def p_sample_loop(self, net: Net, noise_fn: NoiseFn, progress: bool = False,
-                      callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> np.ndarray:
+                      callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+                      inpaint=None) -> np.ndarray:
         """Full ancestral sampling over all T steps. noise_fn(0) is x_T, noise_fn(k) the noise of
-        the k-th step taken. callback(k, x_next, x0) after step k = 1..T. Returns (B, C, L)."""
+        the k-th step taken. callback(k, x_next, x0) after step k = 1..T. inpaint: an Inpaint
+        (trainer/learn/inpaint.py) applied to every step's x0. Returns (B, C, L)."""
         x = noise_fn(0)
         for k, t in enumerate(_progress(range(self.T - 1, -1, -1), progress, "ancestral"), start=1):
-            x, x0 = self.p_sample(net, x, t, noise_fn(k) if t > 0 else None)
+            x, x0 = self.p_sample(net, x, t, noise_fn(k) if t > 0 else None, inpaint)
             if callback:
                 callback(k, x, x0)
         return x
 
     def ddim_sample(self, net: Net, noise_fn: NoiseFn, steps: int = 50, eta: float = 0.0,
                     progress: bool = False, x_start: np.ndarray | None = None, t_start: int | None = None,
-                    callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> np.ndarray:
+                    callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+                    inpaint=None) -> np.ndarray:
         """Respaced DDIM over `steps` steps. x_start/t_start: SDEdit, begin at step t_start from
-        x_start (already noised) and visit t_start then the respaced steps below it. Returns (B, C, L)."""
+        x_start (already noised) and visit t_start then the respaced steps below it. inpaint: an
+        Inpaint (trainer/learn/inpaint.py) applied to every step's x0. Returns (B, C, L)."""
         ts = respaced_timesteps(self.T, steps)[::-1]
         if t_start is not None:
             ts = [t_start] + [t for t in ts if t < t_start]
         x = noise_fn(0) if x_start is None else x_start
         for k, t in enumerate(_progress(ts, progress, "ddim"), start=1):
             t_prev = ts[k] if k < len(ts) else None
-            x, x0 = self.ddim_step(net, x, t, t_prev, eta, noise_fn(k) if eta > 0 else None)
+            x, x0 = self.ddim_step(net, x, t, t_prev, eta, noise_fn(k) if eta > 0 else None, inpaint)
             if callback:
                 callback(k, x, x0)
         return x

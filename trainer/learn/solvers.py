@@ -61,16 +61,19 @@ def dpmpp2m_step(diff: Diffusion, x: np.ndarray, x0: np.ndarray, prev_x0: np.nda
 
 
 def dpmpp2m_loop(diff: Diffusion, net: Net, x: np.ndarray, ts: list[int],
-                 callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> np.ndarray:
+                 callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+                 inpaint=None) -> np.ndarray:
     """Solve from x (B, C, L) at ts[0] through every entry of ts (strictly decreasing), one network
     call per entry: dpmpp2m_step after each call but the last, whose x0 is returned. The first
     step and the step into the last timestep are first order: the last interval runs to
     lambda(0), so its h is large against the one before, where the second order's extrapolation
     by 1 / (2 r) would amplify the error (DPM-Solver++'s "lower order final").
-    callback(k, x_next, x0) after call k = 1..K (after the last, x_next is that x0)."""
+    callback(k, x_next, x0) after call k = 1..K (after the last, x_next is that x0). inpaint: an
+    Inpaint (trainer/learn/inpaint.py) applied to every call's x0, so D and the previous x0 are
+    the replaced ones and the returned motion holds the fixed values exactly."""
     prev_x0 = None
     for j, t in enumerate(ts):
-        x0 = diff._net(net, x, t)
+        x0 = diff._net(net, x, t, inpaint)
         if j == len(ts) - 1:
             if callback:
                 callback(j + 1, x0, x0)
@@ -85,12 +88,14 @@ def dpmpp2m_loop(diff: Diffusion, net: Net, x: np.ndarray, ts: list[int],
 
 def dpmpp2m_sample(diff: Diffusion, net: Net, noise_fn: NoiseFn, steps: int = 10,
                    x_start: np.ndarray | None = None, t_start: int | None = None,
-                   callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None) -> np.ndarray:
+                   callback: Callable[[int, np.ndarray, np.ndarray], None] | None = None,
+                   inpaint=None) -> np.ndarray:
     """DPM-Solver++(2M) over solver_timesteps(T, steps, t_start): from noise_fn(0) at T - 1, or
-    from x_start (B, C, L, already noised to t_start: SDEdit). Returns the clean motion (B, C, L)."""
+    from x_start (B, C, L, already noised to t_start: SDEdit). inpaint: see dpmpp2m_loop.
+    Returns the clean motion (B, C, L)."""
     ts = solver_timesteps(diff.T, steps, t_start)
     x = noise_fn(0) if x_start is None else x_start
-    return dpmpp2m_loop(diff, net, np.asarray(x, dtype=np.float64), ts, callback)
+    return dpmpp2m_loop(diff, net, np.asarray(x, dtype=np.float64), ts, callback, inpaint)
 
 
 def network_calls(sampler: str, T: int, steps: int, t_start: int | None = None) -> int:
