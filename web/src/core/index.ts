@@ -24,3 +24,4 @@ export * from './ik';
 export * from './footlock';
 export * from './resample';
 export * from './exportOptions';
+export * from './inpaint';

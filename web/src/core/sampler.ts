@@ -9,6 +9,7 @@
  */
 import { ddim_sigma, ddim_step, p_sample, q_sample, respaced_timesteps, type Diffusion } from './diffusion';
 import type { Manifest } from './manifest';
+import { inpaint_x0, type Known } from './inpaint';
 import { fillNoise, sampleSeed } from './rng';
 import { dpmpp2m_step, solver_timesteps } from './solver';
 
@@ -39,6 +40,10 @@ export interface SampleOptions {
   startStep?: number;
   /** SDEdit start: normalized clip features (B, C, L). Required when startStep is given. */
   startX0?: Float32Array;
+  /** Inpainting (shared/DIFFUSION.md "Conditioning by inpainting"): known values and mask, both
+   *  (B, C, L); after every network call x0 = mask * x_known + (1 - mask) * x0, and an SDEdit start
+   *  starts from mask * x_known + (1 - mask) * startX0. The network calls are the same as without it. */
+  known?: Known;
   /** Called after every step with (steps done, steps in all). */
   onStep?: (done: number, total: number) => void;
   /** Aborting stops the loop before the next step: sample() then rejects with an AbortError. */
@@ -83,6 +88,11 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
   const seeds = Array.from({ length: B }, (_, b) => sampleSeed(opts.seed >>> 0, b));
   const x = new Float32Array(n), noise = new Float32Array(n), tArr = new Float32Array(B);
   const prevX0 = opts.mode === 'dpmpp2m' ? new Float32Array(n) : null; // the solver's previous x0
+  const known = opts.known;
+  if (known && (known.x_known.length !== n || known.mask.length !== n)) {
+    throw new Error(`known has x_known of ${known.x_known.length} and mask of ${known.mask.length} values, expected B * C * L = ${n}`);
+  }
+  const fixed = known ? new Float32Array(n) : null; // the net's x0 with the known values put in
   const views = seeds.map((_, b) => noise.subarray(b * size, (b + 1) * size));
   const fill = (k: number) => {
     for (let b = 0; b < B; b++) fillNoise(views[b], seeds[b], k, C, L);
@@ -92,7 +102,7 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     if (!opts.startX0 || opts.startX0.length !== n) {
       throw new Error(`startX0 has ${opts.startX0?.length ?? 0} values, expected B * C * L = ${n} for an SDEdit start`);
     }
-    q_sample(diff, opts.startX0, ts[0], noise, x);
+    q_sample(diff, known ? inpaint_x0(opts.startX0, known, new Float32Array(n)) : opts.startX0, ts[0], noise, x);
   } else {
     x.set(noise);
   }
@@ -101,9 +111,10 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     if (opts.signal?.aborted) throw abortError();
     const t = ts[s];
     tArr.fill(t);
-    const x0 = await net(x, tArr, B, C, L);
+    const out = await net(x, tArr, B, C, L);
     if (opts.signal?.aborted) throw abortError();
-    if (x0.length !== n) throw new Error(`the network returned ${x0.length} values, expected B * C * L = ${n}`);
+    if (out.length !== n) throw new Error(`the network returned ${out.length} values, expected B * C * L = ${n}`);
+    const x0 = known ? inpaint_x0(out, known, fixed!) : out;
     const k = s + 1; // draw k is the noise of the k-th step
     if (opts.mode === 'ancestral') {
       if (t > 0) fill(k);
@@ -122,7 +133,8 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     }
     opts.onStep?.(s + 1, total);
   }
-  return x;
+  // The fixed values come back exactly (ancestral's last mean is x0 up to rounding of its coefficients).
+  return known ? inpaint_x0(x, known) : x;
 }
 
 /** x = z * std + mean per channel: (B, C, L) normalized float32 -> (B, C, L) float64 feature values. */

@@ -24,10 +24,11 @@ export class Engine {
     return msg.info;
   }
 
-  /** Sample `params.batch` motions; rejects with Cancelled after cancel(). params.startX0, when
-   *  given, is transferred. */
+  /** Sample `params.batch` motions; rejects with Cancelled after cancel(). params.startX0 and
+   *  params.known, when given, are transferred. */
   async generate(params: GenerateParams, onProgress?: OnProgress): Promise<{ poses: PoseData[]; timings: GenerateTimings }> {
-    const transfer = params.startX0 ? [params.startX0.buffer as ArrayBuffer] : [];
+    const arrays = [params.startX0, params.known?.x_known, params.known?.mask].filter((a): a is Float32Array => !!a);
+    const transfer = [...new Set(arrays.map((a) => a.buffer as ArrayBuffer))];
     const msg = await this.client.request((id) => ({ type: 'generate', id, params }), transfer,
       onProgress && ((m) => onProgress(m.done, m.total, m.elapsedMs)));
     if (msg.type !== 'result') throw new EngineError(`unexpected reply ${msg.type}`);

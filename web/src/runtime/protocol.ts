@@ -10,7 +10,7 @@
  *
  * Seeds: sample b of a request with `seed` S is sampleSeed(S, b) (shared/DIFFUSION.md).
  */
-import type { Cycle, LocalPose, SamplerMode } from '../core/index';
+import type { Cycle, Known, LocalPose, SamplerMode } from '../core/index';
 
 export type { SamplerMode };
 
@@ -35,6 +35,12 @@ export interface GenerateParams {
   startStep?: number;
   /** SDEdit start: normalized clip windows (B, C, L), required with startStep; transferred. */
   startX0?: Float32Array;
+  /** Inpainting (core/inpaint.ts): known values and mask (B, C, L), normalized; transferred. After
+   *  sampling and smoothing the fixed values are put back before decoding. */
+  known?: Known;
+  /** Per motion, the root's start state to decode from (a path's first point and heading); absent:
+   *  the origin with yaw 0. Not used by a seamless loop. */
+  starts?: { position: number[]; yaw: number }[];
 }
 
 export type ToWorker =
@@ -59,6 +65,9 @@ export interface RuntimeInfo {
  *  the next (null for a motion that does not loop). */
 export interface PoseData extends LocalPose {
   cycle: Cycle | null;
+  /** The motion's normalized features (C, L) as decoded (after smoothing, fixed values put back):
+   *  what a later edit keeps pieces of (always set by the worker). */
+  features?: Float32Array;
 }
 
 export interface GenerateTimings {

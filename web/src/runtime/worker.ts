@@ -13,7 +13,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
+import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, restore_known, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
 import type { Diffusion, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
@@ -71,7 +71,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   try {
     z = await sample(loop ? loopNet(net, loopPad(m)) : net, diffusion, C, {
       batch: B, frames: L, steps: p.steps, mode: p.mode, eta: p.eta, seed: p.seed, signal: abort.signal,
-      startStep: p.startStep, startX0: p.startX0,
+      startStep: p.startStep, startX0: p.startX0, known: p.known,
       onStep: (done: number, total: number) => {
         run.done = done;
         run.total = total;
@@ -93,20 +93,23 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   }
   const sampleMs = performance.now() - t0;
   const t1 = performance.now();
-  const x = denormalize(m, smoothTime(z, L, m.sampling?.smoothing ?? 0, loop), B, L);
+  // Smoothing runs over the whole motion, then the fixed values are put back (shared/DIFFUSION.md).
+  const smooth = smoothTime(z, L, m.sampling?.smoothing ?? 0, loop);
+  if (p.known) restore_known(smooth, p.known);
+  const x = denormalize(m, smooth, B, L);
   const poses: PoseData[] = [];
   for (let b = 0; b < B; b++) {
-    const xb = x.subarray(b * C * L, (b + 1) * C * L);
+    const xb = x.subarray(b * C * L, (b + 1) * C * L), features = smooth.slice(b * C * L, (b + 1) * C * L);
     if (loop) {
       const { pose, cycle } = decodeLoop(m, xb, L);
-      poses.push({ ...pose, cycle });
+      poses.push({ ...pose, cycle, features });
     } else {
-      poses.push({ ...decode(m, xb, L), cycle: null });
+      poses.push({ ...decode(m, xb, L, p.starts?.[b]), cycle: null, features });
     }
   }
   const decodeMs = performance.now() - t1;
   post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, netCalls: stats.calls } },
-    [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer]))] as ArrayBuffer[]);
+    [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer, q.features!.buffer]))] as ArrayBuffer[]);
 }
 
 /**

@@ -1,0 +1,347 @@
+/**
+ * Conditioning by inpainting (shared/DIFFUSION.md "Conditioning by inpainting"; the Python twin is
+ * trainer/learn/inpaint.py, same names): every edit is known values `x_known` and a mask `mask`,
+ * both (C, L) (or (B, C, L) for a batch) in normalized feature space, mask 0 (generate) or 1
+ * (fixed). The sampler (sampler.ts) replaces the network's x0 on the mask after every call.
+ *
+ * Here: the rule itself (inpaint_x0), the masks of a request (keep_mask for kept pieces of a
+ * source, joint_channels for body parts, combine_parts for the picked part of one motion with
+ * the rest of another, path_root for a root path on the ground), and what happens after sampling
+ * (the fixed values put back after smoothing, the fixed joints' rotations after foot locking).
+ * Pure functions; every error names the bad value.
+ */
+import type { LocalPose } from './features';
+import { groundAxes } from './features';
+import type { FeatureSlice, Manifest } from './manifest';
+
+/** Known values and mask, the same shape: (C, L) for one motion or (B, C, L) for a batch. */
+export interface Known {
+  x_known: Float32Array;
+  mask: Float32Array;
+}
+
+/** A kept piece, seconds: source time src_start to src_end (inclusive), written at output time out_start. */
+export interface Piece {
+  src_start: number;
+  src_end: number;
+  out_start: number;
+}
+
+const ROOT_KINDS: readonly FeatureSlice['kind'][] = ['root_height', 'root_velocity', 'yaw_rate', 'root_rotation'];
+/** A joint's own pose channels (no path, no contact). */
+const POSE_KINDS: readonly FeatureSlice['kind'][] = ['root_rotation', 'rotation', 'position'];
+
+/** Frame of a time in seconds: round(t / ft), halves up. */
+export function frameOf(seconds: number, frameTime: number): number {
+  return Math.floor(seconds / frameTime + 0.5);
+}
+
+/** x0 = mask * x_known + (1 - mask) * x0, in place (or into out); arrays of equal length. A
+ *  selection (mask > 0.5), not arithmetic, so the fixed values come back bit for bit. */
+export function inpaint_x0(x0: Float32Array, known: Known, out: Float32Array = x0): Float32Array {
+  const { x_known, mask } = known, n = x0.length;
+  if (x_known.length !== n || mask.length !== n || out.length !== n) {
+    throw new Error(`inpaint_x0: x0 has ${n} values, x_known ${x_known.length}, mask ${mask.length}; expected the same (B, C, L)`);
+  }
+  for (let i = 0; i < n; i++) out[i] = mask[i] > 0.5 ? x_known[i] : x0[i];
+  return out;
+}
+
+/** Two requests of one shape as one; where both fix a value, the second's wins. */
+export function merge(first: Known, second: Known): Known {
+  const n = first.mask.length;
+  if (second.mask.length !== n) throw new Error(`merge: requests of ${n} and ${second.mask.length} values, expected one shape`);
+  const x_known = new Float32Array(n), mask = new Float32Array(n);
+  for (let i = 0; i < n; i++) {
+    const two = second.mask[i] > 0.5;
+    x_known[i] = two ? second.x_known[i] : first.x_known[i];
+    mask[i] = Math.max(first.mask[i], second.mask[i]);
+  }
+  return { x_known, mask };
+}
+
+/** A (C, L) request repeated for B motions: (B, C, L). */
+export function tile_known(known: Known, B: number): Known {
+  if (!(Number.isInteger(B) && B >= 1)) throw new Error(`tile_known: batch is ${B}, expected a whole number >= 1`);
+  const n = known.mask.length, x_known = new Float32Array(B * n), mask = new Float32Array(B * n);
+  for (let b = 0; b < B; b++) {
+    x_known.set(known.x_known, b * n);
+    mask.set(known.mask, b * n);
+  }
+  return { x_known, mask };
+}
+
+/** Whether any value of the mask is fixed. */
+export function any_fixed(mask: ArrayLike<number>): boolean {
+  for (let i = 0; i < mask.length; i++) if (mask[i] !== 0) return true;
+  return false;
+}
+
+/** Joint index of each name, or an error naming the unknown one and a few known ones. */
+function jointIndices(m: Pick<Manifest, 'skeleton'>, names: string[]): number[] {
+  const all = m.skeleton.names;
+  return names.map((name) => {
+    const j = all.indexOf(name);
+    if (j < 0) throw new Error(`joint ${JSON.stringify(name)} is not in the skeleton (its joints: ${all.slice(0, 6).join(', ')}${all.length > 6 ? ', …' : ''})`);
+    return j;
+  });
+}
+
+/** Per joint, whether it is in the union of the subtrees of `roots` (joint indices). */
+export function subtree(parents: ArrayLike<number>, roots: number[]): boolean[] {
+  const inside = Array.from({ length: parents.length }, () => false);
+  for (const r of roots) inside[r] = true;
+  for (let j = 0; j < parents.length; j++) if (parents[j] >= 0 && inside[parents[j]]) inside[j] = true; // parents come first
+  return inside;
+}
+
+/** Channels (C) of the slices of the given joints: root slices when the joint is the root, else the joint's own slices. */
+function channelsOfJoints(m: Pick<Manifest, 'features'>, joints: (j: number) => boolean): Uint8Array {
+  const ch = new Uint8Array(m.features.num_channels);
+  for (const s of m.features.slices) {
+    if (joints(ROOT_KINDS.includes(s.kind) ? 0 : (s.joint ?? 0))) ch.fill(1, s.offset, s.offset + s.size);
+  }
+  return ch;
+}
+
+/**
+ * The channels (C, 1 = fixed) a body-part piece fixes: the slices whose joint is in the union of
+ * the named joints' subtrees; the root's slices only when the root itself is named.
+ */
+export function joint_channels(m: Pick<Manifest, 'skeleton' | 'features'>, names: string[]): Uint8Array {
+  if (!names.length) throw new Error('joint_channels: no joints named');
+  const inside = subtree(m.skeleton.parents, jointIndices(m, names));
+  return channelsOfJoints(m, (j) => inside[j]);
+}
+
+/**
+ * The request of kept pieces of a source (normalized features (C, S) on the model's layout): each
+ * piece copies source frames a = round(src_start / ft) .. b = round(src_end / ft) to output frames
+ * o = round(out_start / ft) .. o + b - a of an output of L frames. `channels` (C, 1 = fixed, from
+ * joint_channels): the channels a piece fixes (default: all).
+ */
+export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number,
+  channels: Uint8Array | null = null): Known {
+  const C = m.features.num_channels, ft = m.frame_time, L = frames;
+  if (!(Number.isInteger(L) && L >= 1)) throw new Error(`the output length is ${L} frames, expected a whole number >= 1`);
+  if (source.length % C !== 0 || source.length === 0) throw new Error(`the source has ${source.length} values, not a whole number of frames of ${C} channels`);
+  if (channels && channels.length !== C) throw new Error(`the joint channels have ${channels.length} entries, the model has ${C} channels`);
+  if (!pieces.length) throw new Error('no piece to keep');
+  const S = source.length / C;
+  const x_known = new Float32Array(C * L), mask = new Float32Array(C * L);
+  const used: [number, number, number][] = [];
+  const sec = (t: number) => `${Number(t.toFixed(3))} s`;
+  pieces.forEach((p, k) => {
+    const name = `piece ${k + 1} (${sec(p.src_start)} to ${sec(p.src_end)} at ${sec(p.out_start)})`;
+    if (![p.src_start, p.src_end, p.out_start].every(Number.isFinite)) throw new Error(`${name}: its times must be numbers`);
+    const a = frameOf(p.src_start, ft), b = frameOf(p.src_end, ft), o = frameOf(p.out_start, ft);
+    if (a < 0 || b < a || b >= S) {
+      throw new Error(`${name}: source frames ${a} to ${b}, the source has frames 0 to ${S - 1} (${sec((S - 1) * ft)}) and a piece must not end before it starts`);
+    }
+    if (o < 0 || o + b - a >= L) {
+      throw new Error(`${name}: output frames ${o} to ${o + b - a}, the output has frames 0 to ${L - 1} (${sec((L - 1) * ft)}): too short for the piece`);
+    }
+    for (const [q, lo, hi] of used) {
+      if (o <= hi && o + b - a >= lo) throw new Error(`${name} overlaps piece ${q} in the output (frames ${Math.max(o, lo)} to ${Math.min(o + b - a, hi)})`);
+    }
+    used.push([k + 1, o, o + b - a]);
+    for (let c = 0; c < C; c++) {
+      if (channels && !channels[c]) continue;
+      for (let i = a; i <= b; i++) {
+        x_known[c * L + o + i - a] = source[c * S + i];
+        mask[c * L + o + i - a] = 1;
+      }
+    }
+  });
+  return { x_known, mask };
+}
+
+/** Where a picked part meets the rest: the picked subtrees' top joints (named joints not inside
+ *  another named joint's subtree) and their parents, sorted. */
+export function meeting_joints(m: Pick<Manifest, 'skeleton'>, names: string[]): number[] {
+  const joints = jointIndices(m, names), parents = m.skeleton.parents;
+  const tops = joints.filter((j) => !joints.some((k) => k !== j && subtree(parents, [k])[j]));
+  return [...new Set([...tops, ...tops.filter((j) => parents[j] >= 0).map((j) => parents[j])])].sort((a, b) => a - b);
+}
+
+/**
+ * The picked part of motion A with the rest of motion B, both normalized (C, L): A's values on
+ * the picked joints' channels (joint_channels), B's on the others, every frame fixed except the
+ * pose channels (rotation, position; root_rotation for the root, never the root's path) of the
+ * meeting joints, which the network generates to harmonize the join.
+ */
+export function combine_parts(m: Pick<Manifest, 'skeleton' | 'features'>, a: Float32Array, b: Float32Array, names: string[]): Known {
+  const C = m.features.num_channels;
+  if (a.length !== b.length || a.length % C !== 0 || !a.length) {
+    throw new Error(`combining parts needs two motions of one length: they have ${a.length / C} and ${b.length / C} frames of ${C} channels`);
+  }
+  const L = a.length / C;
+  const picked = joint_channels(m, names), meet = new Set(meeting_joints(m, names));
+  const free = new Uint8Array(C);
+  for (const s of m.features.slices) {
+    if (POSE_KINDS.includes(s.kind) && meet.has(s.joint ?? 0)) free.fill(1, s.offset, s.offset + s.size);
+  }
+  const x_known = new Float32Array(C * L), mask = new Float32Array(C * L);
+  for (let c = 0; c < C; c++) {
+    x_known.set((picked[c] ? a : b).subarray(c * L, (c + 1) * L), c * L);
+    if (!free[c]) mask.fill(1, c * L, (c + 1) * L);
+  }
+  return { x_known, mask };
+}
+
+/** z = mask * x_known + (1 - mask) * z in place: the fixed values put back after smoothing. */
+export const restore_known = (z: Float32Array, known: Known): Float32Array => inpaint_x0(z, known, z);
+
+/**
+ * After foot locking, fixed values win again: on every frame, the local rotations of the joints
+ * whose rotation channels are all fixed there (mask (C, L) of this motion) are restored from `raw`
+ * (the motion before locking, decoded from the fixed values). Returns a new pose.
+ */
+export function restore_fixed_rotations(m: Pick<Manifest, 'features'>, raw: LocalPose, locked: LocalPose, mask: Float32Array): LocalPose {
+  const L = raw.frames, J = raw.joints, C = m.features.num_channels;
+  if (mask.length !== C * L || locked.frames !== L || locked.joints !== J) {
+    throw new Error(`restore_fixed_rotations: mask of ${mask.length} values for ${L} frames of ${C} channels, poses of ${raw.frames} and ${locked.frames} frames`);
+  }
+  const rots = locked.rots.slice();
+  for (const s of m.features.slices) {
+    if (s.kind !== 'rotation' && s.kind !== 'root_rotation') continue;
+    const j = s.kind === 'root_rotation' ? 0 : (s.joint as number);
+    for (let f = 0; f < L; f++) {
+      let all = true;
+      for (let k = 0; k < s.size; k++) all &&= mask[(s.offset + k) * L + f] > 0.5;
+      if (!all) continue;
+      const r = (f * J + j) * 9;
+      rots.set(raw.rots.subarray(r, r + 9), r);
+    }
+  }
+  return { frames: L, joints: J, trans: locked.trans, rots };
+}
+
+// ---- path --------------------------------------------------------------------------------------
+
+/** A circle is this many equal chords, closed. */
+export const CIRCLE_SEGMENTS = 128;
+/** A clip whose net travel is under this x its mean ground speed does not travel: phi = 0. */
+export const STILL = 0.1;
+
+/**
+ * The clip's own travel from its normalized features (C, F): `perFrame`, the mean over frames
+ * 0..F-2 of |root_velocity| (file units per frame; divide by frame_time for the default speed),
+ * and `phi`, its mean travel direction in the heading frame, atan2(mean side, mean forward), 0
+ * when the mean velocity is under STILL x the mean speed (the clip does not travel).
+ */
+export function clip_travel(m: Pick<Manifest, 'features' | 'normalization'>, clip: Float32Array): { perFrame: number; phi: number } {
+  const C = m.features.num_channels, F = clip.length / C;
+  if (!Number.isInteger(F) || F < 1) throw new Error(`the clip has ${clip.length} values, not a whole number of frames of ${C} channels`);
+  const vel = m.features.slices.find((s) => s.kind === 'root_velocity');
+  if (!vel) throw new Error('features/slices: has no root_velocity slice');
+  if (F < 2) return { perFrame: 0, phi: 0 };
+  const { mean, std } = m.normalization, c0 = vel.offset, c1 = vel.offset + 1, n = F - 1;
+  let sum = 0, ms = 0, mf = 0;
+  for (let i = 0; i < n; i++) {
+    const vs = clip[c0 * F + i] * std[c0] + mean[c0], vf = clip[c1 * F + i] * std[c1] + mean[c1];
+    sum += Math.hypot(vs, vf);
+    ms += vs;
+    mf += vf;
+  }
+  const perFrame = sum / n;
+  ms /= n;
+  mf /= n;
+  return { perFrame, phi: perFrame > 0 && Math.hypot(ms, mf) >= STILL * perFrame ? Math.atan2(ms, mf) : 0 };
+}
+
+/** A straight path ahead: (0, 0) to (0, length). */
+export function line_points(length: number): number[][] {
+  if (!(length > 0 && Number.isFinite(length))) throw new Error(`the line's length is ${length}, expected a number > 0`);
+  return [[0, 0], [0, length]];
+}
+
+/** A closed circle of `radius` through the origin, starting along forward0 and turning toward
+ *  side: p_k = (R (1 - cos(2 pi k / N)), R sin(2 pi k / N)), k = 0..N (p_N = p_0). */
+export function circle_points(radius: number, segments = CIRCLE_SEGMENTS): number[][] {
+  if (!(radius > 0 && Number.isFinite(radius))) throw new Error(`the circle's radius is ${radius}, expected a number > 0`);
+  const pts: number[][] = [];
+  for (let k = 0; k < segments; k++) {
+    const a = (2 * Math.PI * k) / segments;
+    pts.push([radius * (1 - Math.cos(a)), radius * Math.sin(a)]);
+  }
+  pts.push([...pts[0]]);
+  return pts;
+}
+
+/** The points with repeated consecutive ones dropped; an error when fewer than two distinct remain or a value is not a number. */
+export function clean_points(points: number[][]): number[][] {
+  points.forEach((p, k) => {
+    if (p.length !== 2 || !p.every(Number.isFinite)) throw new Error(`path point ${k + 1} is ${JSON.stringify(p)}, expected two numbers (a, b)`);
+  });
+  const out = points.filter((p, k) => k === 0 || p[0] !== points[k - 1][0] || p[1] !== points[k - 1][1]);
+  if (out.length < 2) throw new Error(`a path needs at least two distinct points, it has ${out.length}`);
+  return out;
+}
+
+/** Total length of a polyline of (a, b) points. */
+export function path_length(points: number[][]): number {
+  let s = 0;
+  for (let k = 1; k < points.length; k++) s += Math.hypot(points[k][0] - points[k - 1][0], points[k][1] - points[k - 1][1]);
+  return s;
+}
+
+/** The ground point at arc length s along the polyline (closed: s wraps around its length; open: clamped to it). */
+export function point_at(points: number[][], cum: number[], s: number, closed: boolean): [number, number] {
+  const total = cum[cum.length - 1];
+  s = closed ? s - total * Math.floor(s / total) : Math.min(Math.max(s, 0), total);
+  let k = 0; // the segment k..k+1 with cum[k] <= s < cum[k + 1] (numpy searchsorted, side right)
+  while (k < points.length - 2 && cum[k + 1] <= s) k++;
+  const u = (s - cum[k]) / (cum[k + 1] - cum[k]);
+  return [points[k][0] + u * (points[k + 1][0] - points[k][0]), points[k][1] + u * (points[k + 1][1] - points[k][1])];
+}
+
+const wrapAngle = (x: number) => Math.atan2(Math.sin(x), Math.cos(x));
+
+/**
+ * The root of an L-frame motion walking a ground path (points (a, b) along side and forward0, file
+ * units; at least 2 distinct) at `speed` file units per second: frame i at arc length
+ * s_i = speed * ft * i (a `closed` path wraps; an open one must be long enough). phi: the clip's
+ * mean travel direction in its heading frame (clip_travel). Returns the request (root_velocity and
+ * yaw_rate fixed on every frame, nothing else) and the start state {position: p_0, yaw: theta_0}.
+ */
+export function path_root(m: Pick<Manifest, 'features' | 'normalization' | 'frame_time'>, points: number[][], frames: number,
+  speed: number, phi = 0, closed = false): Known & { start: { position: number[]; yaw: number } } {
+  const ft = m.frame_time, L = frames, C = m.features.num_channels, heading = m.features.root_encoding === 'heading';
+  const p = clean_points(points);
+  if (!(speed > 0 && Number.isFinite(speed))) throw new Error(`the speed is ${speed}, expected a number above 0 (file units per second)`);
+  if (!(Number.isInteger(L) && L >= 2)) throw new Error(`a path needs at least 2 frames, the motion has ${L}`);
+  const step = speed * ft, need = step * (L - 1), have = path_length(p);
+  if (!closed && need > have * (1 + 1e-9)) {
+    throw new Error(`${L} frames at speed ${Number(speed.toPrecision(4))} per second cover ${Number(need.toPrecision(4))} units, ` +
+      `the path is only ${Number(have.toPrecision(4))} long: lower the speed, shorten the motion or draw a longer path`);
+  }
+  const cum = [0];
+  for (let k = 1; k < p.length; k++) cum.push(cum[k - 1] + Math.hypot(p[k][0] - p[k - 1][0], p[k][1] - p[k - 1][1]));
+  const pts = Array.from({ length: L }, (_, i) => point_at(p, cum, step * i, closed));
+  // d_i = p_{i+1} - p_i and theta_i = psi_i - phi for i < L - 1; frame L - 1 repeats L - 2's.
+  const d = Array.from({ length: L - 1 }, (_, i) => [pts[i + 1][0] - pts[i][0], pts[i + 1][1] - pts[i][1]]);
+  const theta = d.map(([da, db]) => Math.atan2(da, db) - phi);
+  theta.push(theta[L - 2]);
+  const { mean, std } = m.normalization;
+  const x_known = new Float32Array(C * L), mask = new Float32Array(C * L);
+  const put = (c: number, i: number, v: number) => {
+    x_known[c * L + i] = (v - mean[c]) / std[c];
+    mask[c * L + i] = 1;
+  };
+  for (const sl of m.features.slices) {
+    for (let i = 0; i < L; i++) {
+      const q = Math.min(i, L - 2);
+      if (sl.kind === 'root_velocity') {
+        const [da, db] = d[q], c = Math.cos(theta[q]), s = Math.sin(theta[q]);
+        put(sl.offset, i, heading ? c * da - s * db : da); // R_up(-theta) d, (side, forward)
+        put(sl.offset + 1, i, heading ? s * da + c * db : db);
+      } else if (sl.kind === 'yaw_rate') {
+        put(sl.offset, i, wrapAngle(theta[q + 1] - theta[q]));
+      }
+    }
+  }
+  const { side, forward } = groundAxes(m.features.up_axis);
+  const position = [0, 1, 2].map((k) => pts[0][0] * side[k] + pts[0][1] * forward[k]);
+  return { x_known, mask, start: { position, yaw: heading ? theta[0] : 0 } };
+}
