@@ -1,12 +1,14 @@
 import { readFileSync } from 'node:fs';
 import { resolve } from 'node:path';
+import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import {
   circle_points, clean_points, clip_travel, combine_parts, decode, denormalize, inpaint_x0, joint_channels, keep_mask, line_points, loopNet,
-  makeDiffusion, meeting_joints, merge, parseManifest, path_length, path_root, restore_fixed_rotations, sample, tile_known,
+  clipOffset, clipWindow, fillNoise, makeDiffusion, meeting_joints, merge, ortNet, parseManifest, path_length, path_root, q_sample,
+  restore_fixed_rotations, sample, sampleSeed, tile_known, varietyStep,
   type Known, type LocalPose, type Net, type SamplerMode,
 } from '../../web/src/core';
-import { expectClose, VECTORS } from './util';
+import { expectClose, flat, goldenSuite, VECTORS } from './util';
 
 const m = parseManifest(JSON.parse(readFileSync(resolve(VECTORS, 'tiny', 'manifest.json'), 'utf8')), 'tiny/manifest.json');
 const C = m.features.num_channels, ft = m.frame_time;
@@ -226,5 +228,94 @@ describe('after foot locking', () => {
     for (let f = 0; f < L; f++) {
       for (let j = 0; j < J; j++) expect(out.rots[(f * J + j) * 9]).toBe(j === 3 && (f === 1 || f === 2) ? 1 : 2);
     }
+  });
+});
+
+goldenSuite('inpaint.json', (doc) => {
+  const clip = Float32Array.from(flat(JSON.parse(readFileSync(resolve(VECTORS, 'sdedit.json'), 'utf8')).run.clip));
+  const F = clip.length / C;
+  const piecesOf = (ps: number[][]) => ps.map(([a, b, o]) => ({ src_start: a, src_end: b, out_start: o }));
+  const channelList = (ch: Uint8Array) => Array.from(ch).flatMap((v, c) => (v ? [c] : []));
+
+  it('keep_mask gives Python\'s masks and known values, and refuses what Python refuses', () => {
+    expect(doc.frame_time).toBe(ft);
+    for (const k of doc.keep) {
+      const r = keep_mask(m, clip, piecesOf(k.pieces), k.frames, k.joints ? joint_channels(m, k.joints) : null);
+      expect(Array.from(r.mask)).toEqual(flat(k.mask));
+      expectClose(r.x_known, flat(k.x_known), 1e-6, `x_known of ${JSON.stringify(k.pieces)}`);
+    }
+    for (const r of doc.refused) expect(() => keep_mask(m, clip, piecesOf(r.pieces), r.frames), r.why).toThrow();
+  });
+
+  it('joint_channels and the meeting joints\' free channels match Python', () => {
+    for (const j of doc.joint_sets) {
+      expect(channelList(joint_channels(m, j.joints))).toEqual(j.channels);
+      // combine_parts leaves exactly the meeting channels free
+      const k = combine_parts(m, clip, clip, j.joints);
+      expect(Array.from({ length: C }, (_, c) => c).filter((c) => k.mask[c * F] === 0)).toEqual(j.meeting_channels);
+    }
+  });
+
+  it('inpaint_x0, clip_travel and path_root match Python', () => {
+    const t = doc.inpaint_x0;
+    expectClose(inpaint_x0(Float32Array.from(flat(t.x0)), { x_known: Float32Array.from(flat(t.x_known)), mask: Float32Array.from(flat(t.mask)) }),
+      flat(t.out), 1e-6, 'inpaint_x0');
+    const travel = clip_travel(m, clip), p = doc.paths;
+    expect(travel.perFrame).toBeCloseTo(p.clip_travel.speed_per_frame, 5);
+    expect(travel.phi).toBeCloseTo(p.clip_travel.phi, 5);
+    for (const c of p.cases) {
+      // the file rounds points to 7 digits: the line and the circle are made again exactly (a frame
+      // landing next to a vertex would otherwise change segment), and compared with the file's
+      const pts = c.path === 'line' ? line_points(c.speed * ft * (c.frames - 1)) : c.path === 'circle:20' ? circle_points(20) : c.points;
+      expectClose(pts.flat(), flat(c.points), 1e-4, `${c.path} points`);
+      const r = path_root(m, pts, c.frames, c.speed, c.phi, c.closed);
+      const L = c.frames;
+      expect(Array.from({ length: C }, (_, q) => q).filter((q) => r.mask[q * L] === 1)).toEqual(c.mask_channels);
+      // within 1e-4 of the value's size: the file holds 7 significant digits, and a normalized yaw rate reaches thousands
+      const got = p.channels.flatMap((q: number) => Array.from(r.x_known.subarray(q * L, (q + 1) * L))), want = flat(c.x_known);
+      expectClose(got.map((v: number, i: number) => v / Math.max(1, Math.abs(want[i]))), want.map((v) => v / Math.max(1, Math.abs(v))), 1e-4, `${c.path} x_known`);
+      expectClose(r.start.position, c.start.position, 1e-5, `${c.path} start`);
+      expect(r.start.yaw).toBeCloseTo(c.start.yaw, 6);
+    }
+    expect(path_root(m, line_points(p.clip_travel.speed_per_second * ft * 15), 16, p.clip_travel.speed_per_second, travel.phi).start.yaw).toBeCloseTo(-travel.phi, 9);
+  });
+
+  describe('runs of the tiny model with the mask match Python within 1e-4', async () => {
+    const r = doc.runs, B = r.batch, L = r.frames;
+    const whole = keep_mask(m, clip, piecesOf(r.mask_pieces.whole), L);
+    const part = keep_mask(m, clip, piecesOf(r.mask_pieces.joints.pieces), L, joint_channels(m, r.mask_pieces.joints.names));
+    const one = merge(whole, part);
+    const known = tile_known(one, B);
+    const tiny = async () => {
+      ort.env.wasm.numThreads = 1;
+      const session = await ort.InferenceSession.create(readFileSync(resolve(VECTORS, 'tiny', 'model.onnx')));
+      return ortNet(ort, session, m);
+    };
+
+    it('the request is Python\'s', () => {
+      expect(Array.from(one.mask)).toEqual(flat(r.mask));
+      expectClose(one.x_known, flat(r.x_known), 1e-6, 'x_known');
+    });
+
+    for (const mode of ['ddim', 'dpmpp2m'] as const) {
+      it(`${mode}, ${r.steps} network calls`, async () => {
+        const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode, seed: r.seed, known });
+        expectClose(z, flat(r[mode].final), 1e-4, `${mode} final`);
+        expect(fixedValues(z, known).differ).toBe(0);
+      });
+    }
+
+    it('DDIM from an SDEdit start at variety 0.5', async () => {
+      const t0 = varietyStep(r.sdedit.variety, m.diffusion.timesteps)!;
+      expect(t0).toBe(r.sdedit.t0);
+      const x0 = new Float32Array(B * C * L), noise = new Float32Array(B * C * L);
+      for (let b = 0; b < B; b++) {
+        clipWindow(clip, C, F, L, clipOffset(sampleSeed(r.seed, b), F), x0, b * C * L);
+        fillNoise(noise.subarray(b * C * L, (b + 1) * C * L), sampleSeed(r.seed, b), 0, C, L);
+      }
+      expectClose(q_sample(diff, inpaint_x0(x0, known, new Float32Array(x0.length)), t0, noise), flat(r.sdedit.x_start), 1e-5, 'x_start');
+      const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode: 'ddim', seed: r.seed, startStep: t0, startX0: x0, known });
+      expectClose(z, flat(r.sdedit.final), 1e-4, 'sdedit final');
+    });
   });
 });
