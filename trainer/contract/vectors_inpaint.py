@@ -84,12 +84,14 @@ def _paths(manifest: dict, clip: np.ndarray, r) -> dict:
     channels = [c for s in rows for c in range(s["offset"], s["offset"] + s["size"])]
     out = {"clip_travel": {"speed_per_frame": float(f"{speed:.12g}"), "phi": float(f"{phi:.12g}"),
                            "speed_per_second": float(f"{u:.12g}")}, "channels": channels, "cases": []}
-    for name, pts, closed, frames in [("line", line_points(u * FT * 15), False, 16),
+    u = float(f"{u:.7g}")  # as written, so the web side starts from the same numbers
+    for name, pts, closed, frames in [("line", line_points(u * FT * 15 + 1.0), False, 16),  # 1 unit to spare
                                       ("circle:20", circle_points(20.0), True, 16),
                                       ("points", np.array([[0.0, 0.0], [3.0, 4.0], [3.0, 30.0]]), False, 12)]:
         xk, mask, start = path_root(pts, frames, FT, u, feats, norm, phi, closed)
         out["cases"].append({"path": name, "points": r(pts), "closed": closed, "frames": frames, "speed": u,
                              "phi": float(f"{phi:.12g}"), "x_known": r(xk[channels]),
+                             "values": r((xk * np.asarray(norm["std"])[:, None] + np.asarray(norm["mean"])[:, None])[channels]),
                              "mask_channels": [int(c) for c in np.flatnonzero(mask.max(axis=1) > 0)],
                              "start": {"position": r(start["position"]), "yaw": float(f"{start['yaw']:.12g}")}})
     return out
@@ -125,7 +127,7 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
                   "joint_channels(joints) or all) -> mask and x_known (C x frames); refused: requests keep_mask "
                   "must refuse; joint_channels / meeting_channels: channel indices; paths: path_root(points, frames, "
                   "frame_time, speed, features, normalization, phi, closed) -> x_known on `channels` (root_velocity "
-                  "then yaw_rate rows, normalized), mask_channels, start; inpaint_x0: x0, x_known, mask, out (2 x 3 x 4); "
+                  "then yaw_rate rows, normalized; values: the same denormalized, file units and radians per frame; a circle's points are from its definition, the rounded ones here are for reading), mask_channels, start; inpaint_x0: x0, x_known, mask, out (2 x 3 x 4); "
                   "runs: seed 7, B = 2, 16 frames, the mask below on every sample: ddim (5 steps, eta 0), dpmpp2m "
                   "(5 calls), sdedit (variety 0.5 -> t0, 5 DDIM steps from q_sample(inpaint_x0(clip windows), t0, "
                   "draw 0)); final: the returned normalized motion (B x C x L)"),

@@ -102,7 +102,7 @@ def path_root(points, frames: int, frame_time: float, speed: float, features: di
         raise UserError(f"a path needs at least 2 frames, got {frames}")
     step = speed * frame_time
     need, have = step * (frames - 1), path_length(p)
-    if not closed and need > have * (1 + 1e-9):
+    if not closed and need > have * (1 + 1e-6):
         raise UserError(f"--path: {frames} frames at --speed {speed:g} cover {need:.4g} units, the path is only "
                         f"{have:.4g} long; ask for a lower --speed, fewer --seconds or a longer path")
     pts = points_at(p, step * np.arange(frames), closed)

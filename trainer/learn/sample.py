@@ -2,6 +2,11 @@
 
     python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E] [--variety V]
                                  [--sampler dpmpp2m|ddim|ancestral] [--at-clip-start] --out OUTDIR
+                                 [--source FILE.bvh] [--keep SRC_START:SRC_END@OUT_START ...]
+                                 [--joints NAME,...] [--path line|circle:R|points:FILE.json] [--speed U]
+
+--keep, --joints, --path: directed generation by inpainting (shared/DIFFUSION.md "Conditioning by
+inpainting", trainer/learn/inpaint.py, the request built by trainer/learn/edit_request.py).
 
 --variety defaults to the model's calibrated manifest sampling.variety (trainer.learn.calibrate_variety),
 --sampler and --steps to its sampling.sampler and sampling.steps (trainer.learn.calibrate_steps).
@@ -19,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .diffusion import Diffusion
+from .inpaint import Inpaint, fixed_joints, restore_fixed, start_clean
 from ..errors import UserError
 from ..motion.features import FeatureSpec, decode
 from .manifest import load_model_dir
@@ -52,33 +58,39 @@ class OnnxNet:
 
 def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
                     mode: str = "ddim", progress: bool = False, callback=None, variety: float = 1.0,
-                    clip: np.ndarray | None = None) -> np.ndarray:
+                    clip: np.ndarray | None = None, inpaint: Inpaint | None = None) -> np.ndarray:
     """Normalised features (n, C, frames) float64 of samples 0..n-1 of `seed`. variety below 1:
     start from the normalized clip features `clip` (C, clip_frames) noised to the variety's step
-    (trainer/learn/sdedit.py); ddim mode only."""
+    (trainer/learn/sdedit.py); not in ancestral mode. inpaint: (n, C, frames) fixed values and
+    mask, applied after every network call; an SDEdit start noises the clip with the fixed values
+    put in (trainer/learn/inpaint.py)."""
     C = manifest["features"]["num_channels"]
     lo = manifest["model"]["min_frames"]
     if frames < lo:
         raise UserError(f"asked for {frames} frames; this model needs at least {lo} (model.min_frames)")
     if mode not in MODES:
         raise UserError(f"--sampler: expected one of {', '.join(MODES)}, got {mode!r}")
+    if inpaint is not None and inpaint.mask.shape != (n, C, frames):
+        raise ValueError(f"inpaint: mask {inpaint.mask.shape}, the samples are {(n, C, frames)}")
     diff = Diffusion.from_json(manifest["diffusion"])
     noise_fn = lambda k: batch_noise(seed, k, n, C, frames)  # noqa: E731
     t0 = variety_step(variety, diff.T)
     if t0 is not None and mode == "ancestral":
         raise UserError("--variety below 1 needs --sampler ddim or dpmpp2m")
     if mode == "ancestral":
-        return diff.p_sample_loop(net, noise_fn, progress=progress, callback=callback)
+        return diff.p_sample_loop(net, noise_fn, progress=progress, callback=callback, inpaint=inpaint)
     x_start = None
     if t0 is not None:
         if clip is None or clip.shape[0] != C:
             raise UserError("--variety below 1 starts from the training clip's features (manifest clip.features, "
                             "clip.f32), which this model folder lacks")
-        x_start = diff.q_sample(start_windows(clip, seed, n, frames), np.full(n, t0), noise_fn(0))
+        x_start = diff.q_sample(start_clean(start_windows(clip, seed, n, frames), inpaint), np.full(n, t0),
+                                noise_fn(0))
     if mode == "dpmpp2m":  # trainer/learn/solvers.py; deterministic, eta does not apply
-        return dpmpp2m_sample(diff, net, noise_fn, steps, x_start=x_start, t_start=t0, callback=callback)
+        return dpmpp2m_sample(diff, net, noise_fn, steps, x_start=x_start, t_start=t0, callback=callback,
+                              inpaint=inpaint)
     return diff.ddim_sample(net, noise_fn, steps=steps, eta=eta, progress=progress, callback=callback,
-                            x_start=x_start, t_start=t0)
+                            x_start=x_start, t_start=t0, inpaint=inpaint)
 
 
 def clip_features(model_dir, manifest: dict) -> np.ndarray | None:
@@ -107,34 +119,66 @@ def to_motion(manifest: dict, z: np.ndarray, start: dict | None = None) -> Motio
 
 def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed: int = 0, eta: float = 0.0,
              mode: str = "ddim", progress: bool = True, start: dict | None = None,
-             smoothing: float | None = None, variety: float | None = None) -> list[Motion]:
+             smoothing: float | None = None, variety: float | None = None,
+             inpaint: Inpaint | None = None) -> list[Motion]:
     """n new motions from the model folder; frames defaults to the training clip's length.
     smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
     sampling.smoothing (0 when it has none). variety: 1 = from pure noise, below 1 = from the
     noised clip (trainer/learn/sdedit.py); None = the manifest's sampling.variety (calibrated by
     trainer.learn.calibrate_variety; 1 when it has none, in ancestral mode or without clip.f32).
-    mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py) or "ancestral"."""
+    mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py) or "ancestral".
+    inpaint: fixed values and mask (n, C, frames) (trainer/learn/inpaint.py, built from a request by
+    trainer/learn/edit_request.py); its start state is used when `start` is None."""
     manifest, onnx_path = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
     clip = clip_features(model_dir, manifest)
     if variety is None:
         variety = default_variety(manifest, clip is not None, mode)
     return sample_motions(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress,
-                          variety=variety, clip=clip, smoothing=smoothing, start=start)
+                          variety=variety, clip=clip, smoothing=smoothing, start=start, inpaint=inpaint)
 
 
 def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
                    mode: str = "ddim", progress: bool = False, *, variety: float = 1.0,
                    clip: np.ndarray | None = None, smoothing: float | None = None,
-                   start: dict | None = None) -> list[Motion]:
+                   start: dict | None = None, inpaint: Inpaint | None = None) -> list[Motion]:
     """sample_features, smoothed over time (sigma `smoothing` in frames; None = the manifest's
     sampling.smoothing, 0 when it has none) and decoded: n Motions at the training frame rate, as
-    the app makes them."""
-    z = sample_features(manifest, net, n, frames, steps, seed, eta, mode, progress, variety=variety, clip=clip)
+    the app makes them. inpaint: the fixed values are put back after smoothing, and the motions
+    start at its start state when `start` is None."""
+    z = sample_features(manifest, net, n, frames, steps, seed, eta, mode, progress, variety=variety, clip=clip,
+                        inpaint=inpaint)
     if smoothing is None:
         smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
-    z = smooth_time(z, smoothing)
+    z = restore_fixed(smooth_time(z, smoothing), inpaint)
+    if start is None and inpaint is not None:
+        start = inpaint.start
     return [to_motion(manifest, z[b], start) for b in range(n)]
+
+
+def restore_locked(locked: list[Motion], generated: list[Motion], manifest: dict,
+                   inpaint: Inpaint | None) -> list[Motion]:
+    """After foot locking: on every fixed frame, the local rotations of the joints whose rotation
+    channels are fixed are taken back from the motion as generated (whose fixed values are the
+    source's), so the fixed values win over locking."""
+    if inpaint is None:
+        return locked
+    from ..motion.footlock import with_rotations
+    from ..motion.motion import local_transforms
+
+    spec = FeatureSpec.from_json(manifest["features"])
+    out = []
+    for b, (m, g) in enumerate(zip(locked, generated)):
+        fixed = fixed_joints(inpaint.mask[b], spec)
+        if not fixed or m is g:
+            out.append(m)
+            continue
+        _, rots = local_transforms(m)
+        _, gen = local_transforms(g)
+        for j, frames in fixed:
+            rots[frames, j] = gen[frames, j]
+        out.append(with_rotations(m, rots, sorted(j for j, _ in fixed)))
+    return out
 
 
 def default_variety(manifest: dict, has_clip: bool = True, mode: str = "ddim") -> float:
@@ -179,6 +223,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--at-clip-start", action="store_true", help="start where the training clip starts (default: origin, yaw 0)")
     p.add_argument("--no-foot-lock", action="store_true",
                    help="write the motions as generated, without holding planted feet (shared/FOOTLOCK.md)")
+    p.add_argument("--source", default=None, metavar="FILE.bvh",
+                   help="the motion --keep copies from: a BVH on the model's skeleton (default: the model's own clip, clip.f32)")
+    p.add_argument("--keep", action="append", default=None, metavar="SRC_START:SRC_END@OUT_START",
+                   help="copy the source's seconds SRC_START..SRC_END into the output at OUT_START and generate the "
+                        "rest around it (repeatable: two make an in-between, one of a single frame a keyframe)")
+    p.add_argument("--joints", default=None, metavar="NAME[,NAME...]",
+                   help="--keep fixes only these joints and their subtrees (the root's channels only when the root is named)")
+    p.add_argument("--path", default=None, metavar="line|circle:RADIUS|points:FILE.json",
+                   help="the root follows this ground path (points: JSON [[side, forward], ...] in the clip's units)")
+    p.add_argument("--speed", type=float, default=None, metavar="UNITS_PER_S",
+                   help="speed along --path in the clip's units per second (default: the clip's own mean ground speed)")
     p.add_argument("--out", required=True, help="folder for sample_00.bvh ...")
 
 
@@ -191,10 +246,15 @@ def run(args: argparse.Namespace) -> int:
 
     manifest = check_request(args)  # every option, the model and --out, before any work
     args.mode, args.steps = default_sampler(manifest, args.mode, args.steps)
-    frames = None
+    edit = getattr(args, "edit", None)  # the inpainting request check_request built (trainer/learn/edit_request.py)
+    frames = edit.frames if edit is not None else None
     if args.seconds is not None:
         frames = max(1, int(round(args.seconds / manifest["frame_time"])))
     start = manifest["start"] if args.at_clip_start else None
+    inpaint = edit.inpaint(args.n) if edit is not None else None
+    if inpaint is not None:
+        start = inpaint.start
+        print(edit.line)
     if args.smoothing is not None and args.smoothing < 0:
         raise UserError("--smoothing must be at least 0")
     if args.variety is None:
@@ -202,11 +262,12 @@ def run(args: argparse.Namespace) -> int:
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
     motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start,
-                       args.smoothing, args.variety)
+                       args.smoothing, args.variety, inpaint)
     if not args.no_foot_lock:  # shared/FOOTLOCK.md
         from .footlock_samples import clip_reference, lock_samples
 
-        motions, said = lock_samples(motions, clip_reference(args.model_dir, manifest), manifest["features"]["up_axis"])
+        locked, said = lock_samples(motions, clip_reference(args.model_dir, manifest), manifest["features"]["up_axis"])
+        motions = restore_locked(locked, motions, manifest, inpaint)
         print(said)
     out = Path(args.out)
     for b, m in enumerate(motions):

@@ -64,6 +64,26 @@ def check_out(out: str) -> None:
             d.rmdir()
 
 
+def check_edit(args: argparse.Namespace, manifest: dict):
+    """The inpainting request of --keep/--joints/--path/--speed/--source (trainer/learn/edit_request.py),
+    None without one; UserError for a piece outside the source, an unknown joint, a bad path, a
+    length too short for the pieces, overlapping pieces or a source on another skeleton."""
+    from .edit_request import build_request
+    from .sample import clip_features
+
+    keep, path = getattr(args, "keep", None), getattr(args, "path", None)
+    joints, speed, source = getattr(args, "joints", None), getattr(args, "speed", None), getattr(args, "source", None)
+    if not keep and path is None and joints is None and speed is None and source is None:
+        return None
+    frames = None if args.seconds is None else max(1, round(args.seconds / manifest["frame_time"]))
+    lo = manifest["model"]["min_frames"]
+    if frames is not None and frames < lo:
+        raise UserError(f"--seconds {args.seconds:g} is {frames} frames; this model needs at least {lo} (model.min_frames)")
+    clip = clip_features(args.model_dir, manifest)
+    return build_request(manifest, clip, frames, keep, joints, path, speed, source,
+                         getattr(args, "at_clip_start", False))
+
+
 def check_request(args: argparse.Namespace) -> dict:
     """The model folder's manifest once every option, the model and --out have been checked."""
     _finite("--seconds", args.seconds, 0.0, strict=True)
@@ -77,6 +97,9 @@ def check_request(args: argparse.Namespace) -> dict:
     frames = manifest["training"]["clip_frames"]
     if args.seconds is not None:
         frames = max(1, round(args.seconds / manifest["frame_time"]))
+    args.edit = check_edit(args, manifest)
+    if args.edit is not None:
+        frames = args.edit.frames
     C = manifest["features"]["num_channels"]
     if args.n * frames * C > MAX_VALUES:
         most = MAX_VALUES // (frames * C)
