@@ -126,3 +126,26 @@ def test_automatic_drop_path_follows_the_clip_length_in_receptive_fields():
     net.eval()(torch.randn(1, 7, 9), torch.tensor([3.0]))  # sampling never needs it
     with pytest.raises(ValueError, match="resolved"):
         net.train()(torch.randn(1, 7, 9), torch.tensor([3.0]))
+
+
+def test_eager_ops_compute_what_the_exported_graph_computes(monkeypatch):
+    """Training runs the per-frame MLP and norms with fused ops on (B, T, W); the ONNX export
+    traces the written-out ones. Same outputs and same gradients (float64, so up to rounding)."""
+    torch.manual_seed(3)
+    net = Denoiser(9, dataclasses.replace(SMALL, drop_path=0.0)).double().train()
+    x = torch.randn(4, 9, 23, dtype=torch.float64)
+    t = torch.tensor([0.0, 5.0, 400.0, 999.0], dtype=torch.float64)
+
+    def output_and_grads():
+        net.zero_grad()
+        y = net(x, t)
+        (y * torch.linspace(-1, 1, y.numel(), dtype=torch.float64).view_as(y)).sum().backward()
+        return y.detach().clone(), [p.grad.clone() for p in net.parameters()]
+
+    fused, fused_grads = output_and_grads()
+    monkeypatch.setattr(torch.onnx, "is_in_onnx_export", lambda: True)
+    written, written_grads = output_and_grads()
+    assert torch.allclose(fused, written, rtol=0, atol=1e-12)
+    assert fused.abs().max() > 0.1  # a real output, not zeros
+    for a, b in zip(fused_grads, written_grads):
+        assert torch.allclose(a, b, rtol=1e-9, atol=1e-12)

@@ -12,6 +12,13 @@ SiLU by default, as in OpenAI's improved-diffusion: the erf of the exact GELU is
 WASM. The timings of both choices: docs/benchmarks.md, "Web (browser): notes" and "Network
 variants" (scripts/bench_network.py).
 
+Two spellings of one function: the ONNX export (torch.onnx.is_in_onnx_export()) traces the ops
+above on (B, W, T); eager torch (training, and any torch evaluation) runs the per-frame norm and
+MLP with torch's fused layer_norm and one matrix product over all B * T frames on (B, T, W), which
+makes a training step about 1.3x faster on CPU (docs/benchmarks.md, "A cheaper training step").
+The weights are the same; tests/python/test_model.py checks that both give the same output and
+gradients.
+
 The normalisation is per frame (over channels only), never over time, so one output frame
 depends on exactly `receptive_field(cfg) = depth * (kernel - 1) + 1` input frames: a single
 example model gets its diversity from a receptive field much shorter than the clip.
@@ -102,10 +109,16 @@ class ChannelNorm(nn.Module):
         self.eps = eps
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
+        if not torch.onnx.is_in_onnx_export():  # eager torch: the same function, fused (frames_last)
+            return self.frames_last(h.transpose(1, 2)).transpose(1, 2)
         mu = h.mean(dim=1, keepdim=True)
         d = h - mu
         var = (d * d).mean(dim=1, keepdim=True)
         return d / torch.sqrt(var + self.eps) * self.weight + self.bias
+
+    def frames_last(self, h: torch.Tensor) -> torch.Tensor:
+        """The same normalisation of (B, T, W), over the last axis, as torch's fused layer_norm."""
+        return F.layer_norm(h, (h.shape[-1],), self.weight[:, 0], self.bias[:, 0], self.eps)
 
 
 ACTIVATIONS = {"silu": nn.SiLU, "gelu": nn.GELU, "gelu_tanh": lambda: nn.GELU(approximate="tanh")}  # name -> module
@@ -114,6 +127,11 @@ ACTIVATIONS = {"silu": nn.SiLU, "gelu": nn.GELU, "gelu_tanh": lambda: nn.GELU(ap
 def pointwise(conv: nn.Conv1d, h: torch.Tensor) -> torch.Tensor:
     """A kernel-1 Conv1d as a matrix product: (out, in) @ (B, in, T) + bias -> (B, out, T)."""
     return torch.matmul(conv.weight.squeeze(-1), h) + conv.bias[:, None]
+
+
+def pointwise_frames_last(conv: nn.Conv1d, h: torch.Tensor) -> torch.Tensor:
+    """The same layer on (B, T, in) -> (B, T, out): one matrix product over all B * T frames."""
+    return F.linear(h, conv.weight[:, :, 0], conv.bias)
 
 
 class Block(nn.Module):
@@ -136,7 +154,12 @@ class Block(nn.Module):
     def forward(self, h: torch.Tensor, emb: torch.Tensor) -> torch.Tensor:
         y = F.pad(h, (self.pad, self.pad), mode="replicate") if self.pad else h
         y = self.dwconv(y) + self.temb(emb)[:, :, None]
-        y = pointwise(self.pw2, self.act(pointwise(self.pw1, self.norm(y))))
+        if torch.onnx.is_in_onnx_export():
+            y = pointwise(self.pw2, self.act(pointwise(self.pw1, self.norm(y))))
+        else:  # eager torch (training): the same per-frame MLP on (B, T, W), see frames_last
+            y = y.transpose(1, 2)
+            y = pointwise_frames_last(self.pw2, self.act(pointwise_frames_last(self.pw1, self.norm.frames_last(y))))
+            y = y.transpose(1, 2)
         if self.training and self.drop_path != 0:  # stochastic depth: skip the block for some crops
             if self.drop_path < 0:
                 raise ValueError("drop_path -1 (auto) in training: use cfg.resolved(clip_frames, repetition) first")
@@ -180,7 +203,10 @@ class Denoiser(nn.Module):
         h = pointwise(self.stem, x)
         for block in self.blocks:
             h = block(h, emb)
-        out = pointwise(self.head, self.head_norm(h))
+        if torch.onnx.is_in_onnx_export():
+            out = pointwise(self.head, self.head_norm(h))
+        else:
+            out = pointwise_frames_last(self.head, self.head_norm.frames_last(h.transpose(1, 2))).transpose(1, 2)
         if not self.skip:
             return out
         i = t.long().clamp(0, self.sqrt_ab.shape[0] - 1)

@@ -163,7 +163,10 @@ class Trainer:
         self.diffusion = Diffusion(cfg.schedule, cfg.timesteps)
         self.net = Denoiser(C, cfg, self.diffusion.alphas_cumprod).to(device)
         self.ema = copy.deepcopy(self.net).requires_grad_(False)
-        self.opt = torch.optim.AdamW(self.net.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+        self.params, self.ema_params = list(self.net.parameters()), list(self.ema.parameters())
+        # fused: one kernel for every parameter's update instead of a Python loop of small ops
+        # (docs/benchmarks.md, "A cheaper training step"); the same update up to float rounding.
+        self.opt = torch.optim.AdamW(self.params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
         self.gen = torch.Generator().manual_seed(cfg.seed)
         for block in self.net.blocks:  # drop path draws from the checkpointed generator: resume is exact
             block.generator = self.gen
@@ -221,13 +224,12 @@ class Trainer:
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if self.cfg.grad_clip:
-            torch.nn.utils.clip_grad_norm_(self.net.parameters(), self.cfg.grad_clip)
+            torch.nn.utils.clip_grad_norm_(self.params, self.cfg.grad_clip, foreach=True)
         self.opt.step()
         self.step_count += 1
         d = min(self.cfg.ema_decay, (1 + self.step_count) / (10 + self.step_count))
-        with torch.no_grad():
-            for pe, p in zip(self.ema.parameters(), self.net.parameters()):
-                pe.mul_(d).add_(p.detach(), alpha=1 - d)
+        with torch.no_grad():  # ema = d * ema + (1 - d) * net, all parameters at once
+            torch._foreach_lerp_(self.ema_params, self.params, 1 - d)
         self.last_loss = float(loss.detach())
         return self.last_loss
 
