@@ -1,0 +1,156 @@
+"""docs/editing.md and docs/editing/*.png from the numbers trainer/evaluation/editing_eval.py measured."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .plots import _figure, _save, filmstrip
+
+GOAL_FIDELITY, GOAL_JITTER, GOAL_PATH = 1e-3, 1.2, 0.05
+
+
+def _f(v, fmt=".3g") -> str:
+    return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
+
+
+def render(setup: dict, results: list[dict]) -> str:
+    L = ["# Directed generation: what inpainting keeps, how it joins, how natural the rest is",
+         "",
+         "Written by `nice -n 10 python -m trainer.evaluation.editing_eval` (trainer/evaluation/editing_eval.py; "
+         "the rule is shared/DIFFUSION.md \"Conditioning by inpainting\"). "
+         f"Measured on {setup['machine']}, onnxruntime CPU with {setup['threads']} thread(s), load about "
+         f"{setup['load']:.1f} at the end, {setup['n']} samples per edit, seed {setup['seed']}, "
+         f"{setup['seconds']} s in all. Each model samples as `trainer sample` does (its calibrated sampler, "
+         "steps, variety and smoothing; foot locking with the fixed values restored after it), and each edit "
+         "is built by the command's own code (trainer/learn/edit_request.py). Positions are FK positions of "
+         "joints and End Sites in rest sizes.",
+         "",
+         "Edits: **in-between** (the clip's first and last second kept where they are, the middle generated), "
+         "**extension** (the whole clip kept, up to 3 s generated before and after), **keyframes** (three "
+         "single source frames, 3/4, 1/4 and 1/2 of the clip, pinned at 1/4, 1/2 and 3/4 of the output), "
+         "**body part** (one limb's subtree kept from the clip on every frame, the rest generated), **path** "
+         "(the root on a straight line and on a half circle at the clip's own speed).",
+         "",
+         "## Models",
+         "",
+         "| clip | frames | fps | sampler | steps | variety | smoothing | root speed (units/s) | net travel (units) |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        L.append(f"| {r['clip']} | {r['frames']} | {r['fps']:g} | {r['sampler']} | {r['steps']} | {r['variety']:g} | "
+                 f"{r['smoothing']:g} | {_f(r['speed'])} | {_f(r['net_travel'])} |")
+    L += ["", "## Fidelity", "",
+          f"Largest error over every sample and every kept frame (goal: at most {GOAL_FIDELITY:g} rest sizes). "
+          "Pose: joints about the root with the heading removed; root path: the piece's root positions from its "
+          "first frame after aligning that frame's ground position and heading with the source's (the documented "
+          "realignment). Body part: the subtree's points about its top joint in its parent's frame. Measured on "
+          "the motions as written (after foot locking and the restore).", "",
+          "| clip | edit | pose error | root path error | meets |", "|---|---|---|---|---|"]
+    met = total = 0
+    for r in results:
+        for e in r["edits"]:
+            if "pose_error" not in e:
+                continue
+            errs = [e["pose_error"], e.get("path_error", 0.0)]
+            ok = max(errs) <= GOAL_FIDELITY
+            met, total = met + ok, total + 1
+            L.append(f"| {r['clip']} | {e['name']} | {_f(e['pose_error'], '.2e')} | {_f(e.get('path_error'), '.2e')} | "
+                     f"{'yes' if ok else '**no**'} |")
+    L += ["", f"{met} of {total} edits meet the fidelity goal.", "", "## Joins", "",
+          "Frame-to-frame change of joint positions (mean over points of |p(t+1) - p(t)|, rest sizes) at each "
+          "step between a kept and a generated frame, against the clip's own 95th percentile of that change; "
+          "naive cut-and-paste: the same pieces pasted into the unconditioned samples of the same seed. As "
+          "generated (before foot locking).", "",
+          "| clip | edit | clip p95 | joins within p95 | median join | naive within p95 | naive median |",
+          "|---|---|---|---|---|---|---|"]
+    jm = jt = nm = 0
+    for r in results:
+        for e in r["edits"]:
+            if "joins" not in e or not e["joins"]:
+                continue
+            j, nv, p = np.array(e["joins"]), np.array(e["naive_joins"]), r["p95_change"]
+            jm, jt, nm = jm + int((j <= p).sum()), jt + len(j), nm + int((nv <= p).sum())
+            L.append(f"| {r['clip']} | {e['name']} | {p:.3g} | {(j <= p).sum()} of {len(j)} | {np.median(j):.3g} | "
+                     f"{(nv <= p).sum()} of {len(nv)} | {np.median(nv):.3g} |")
+    L += ["", f"In all, {jm} of {jt} joins are within the clip's 95th percentile; naive cut-and-paste: {nm} of {jt}.",
+          "", "![joins](editing/joins.png)", "", "![in-between filmstrip](editing/inbetween.png)", "",
+          "## The generated part", "",
+          "Coverage and global diversity (trainer/motion/metrics.py `score`, whole outputs against the clip) "
+          "beside unconditioned samples of the same length and seed; jitter ratio of the generated frames "
+          "(accelerations centred on frames with nothing fixed; body part and path: every frame) against the "
+          f"clip's, beside the unconditioned samples' (goal: the edit's at most {GOAL_JITTER:g} x the "
+          "unconditioned one's).", "",
+          "| clip | edit | coverage | plain coverage | global div. | plain global div. | jitter (gen.) | plain jitter | ratio | meets |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
+    gm = gt = 0
+    for r in results:
+        for e in r["edits"]:
+            jg = e.get("jitter_generated")
+            ratio = jg / e["plain_jitter"] if jg is not None and e["plain_jitter"] > 0 else None
+            ok = ratio is not None and ratio <= GOAL_JITTER
+            gm, gt = gm + ok, gt + (ratio is not None)
+            L.append(f"| {r['clip']} | {e['name']} | {e['coverage']:.2f} | {e['plain_coverage']:.2f} | "
+                     f"{e['global_diversity']:.3f} | {e['plain_global_diversity']:.3f} | {_f(jg)} | "
+                     f"{_f(e['plain_jitter'])} | {_f(ratio)} | {'yes' if ok else '**no**'} |")
+    L += ["", f"{gm} of {gt} edits meet the jitter goal.", "", "## Path following", "",
+          "Mean distance of the root (ground plane) from the asked path over the path's length (goal: at most "
+          f"{GOAL_PATH:.0%}), and the skate ratio (trainer/motion/metrics.py: planted points' sliding against "
+          "the clip's; 1 = as planted as the clip) as generated and after foot locking, beside the unconditioned "
+          "samples'. The root's channels are fixed on every frame, so the root is on the path by construction "
+          "(up to the chords of the circle's polyline); what the table tests is whether the body's feet follow "
+          "it without sliding.", "",
+          "| clip | path | length (units) | mean distance / length | skate | skate locked | plain skate | plain locked | meets |",
+          "|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        for e in r["edits"]:
+            if "path_distance" not in e:
+                continue
+            ok = e["path_distance"] <= GOAL_PATH
+            L.append(f"| {r['clip']} | {e['name']} | {e['path_length']:.3g} | {e['path_distance']:.2e} | "
+                     f"{_f(e['skate'])} | {_f(e['skate_locked'])} | {_f(e['plain_skate'])} | "
+                     f"{_f(e['plain_skate_locked'])} | {'yes' if ok else '**no**'} |")
+    L += ["", "![paths](editing/paths.png)", "", "## Network calls", "",
+          "| clip | edit | calls | unconditioned calls |", "|---|---|---|---|"]
+    same = True
+    for r in results:
+        for e in r["edits"]:
+            same &= e["calls"] == e["plain_calls"]
+            L.append(f"| {r['clip']} | {e['name']} | {e['calls']} | {e['plain_calls']} |")
+    L += ["", "Every edit made exactly the network calls of the unconditioned variation of its length." if same else
+          "**Some edits made more network calls than the unconditioned variation.**", "",
+          "Browser times are not measured here (the web side is another piece of issue 18)."]
+    return "\n".join(L) + "\n"
+
+
+def write_plots(plots: dict, folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    if "joins_data" in plots:
+        name, edit, naive, p95, fixed = plots["joins_data"]
+        plt, (fig, ax) = _figure(figsize=(8, 3))
+        t = np.arange(len(edit)) + 0.5
+        ax.plot(t, naive, color="tab:red", linewidth=1, label="naive cut-and-paste")
+        ax.plot(t, edit, color="tab:blue", linewidth=1.2, label="inpainted")
+        ax.axhline(p95, color="0.4", linestyle="--", linewidth=0.8, label="clip's 95th percentile")
+        for f in np.flatnonzero(fixed):
+            ax.axvspan(f - 0.5, f + 0.5, color="0.9", linewidth=0)
+        ax.set_xlabel("frame")
+        ax.set_ylabel("joint position change per frame (rest sizes)")
+        ax.set_title(f"{name}: in-between, sample 0 (grey: kept frames)", fontsize=9)
+        ax.legend(fontsize=7)
+        _save(plt, fig, folder / "joins.png")
+    if "strip" in plots:
+        name, src, edit, naive = plots["strip"]
+        filmstrip([("clip", src), ("inpainted", edit), ("naive", naive)], folder / "inbetween.png", frames=8,
+                  title=f"{name}: in-between (first and last second kept)")
+    if plots.get("paths_data"):
+        rows = plots["paths_data"]
+        plt, (fig, axes) = _figure(1, len(rows), figsize=(3 * len(rows), 3.2), squeeze=False)
+        for ax, (name, edit, poly, grounds) in zip(axes[0], rows):
+            ax.plot(poly[:, 0], poly[:, 1], color="0.6", linewidth=3, label="path")
+            for g in grounds:
+                ax.plot(g[:, 0], g[:, 1], linewidth=0.8)
+            ax.set_aspect("equal")
+            ax.set_title(f"{name}: {edit}", fontsize=8)
+            ax.set_xlabel("side")
+            ax.set_ylabel("forward")
+        _save(plt, fig, folder / "paths.png")
