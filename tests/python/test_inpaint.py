@@ -319,7 +319,7 @@ def test_cli_refuses_bad_paths_and_sources(model_dir, tmp_path, capsys):
 def test_cli_path_follows_a_circle(model_dir, tmp_path, capsys):
     out = tmp_path / "p"
     assert _cli(model_dir, out, "--path", "circle:20", "--speed", "30", "--seconds", "1") == 0
-    assert "the root follows the path" in capsys.readouterr().out
+    assert "inpainting: the root follows the path circle:20 on all 30 frames" in capsys.readouterr().out
     for f in out.glob("*.bvh"):
         m = read_bvh(f)
         ground = m.data[:, [0, 2]]  # the root's X and Z position channels

@@ -159,11 +159,12 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
     if pieces:
         x_known, mask = keep_mask(src, pieces, ft, frames, channels)
         start = src_start if at_clip_start else None
+    keep_only = mask.copy()
     if path is not None:
         travel = clip_z if clip_z is not None else src
         if travel is None:
             raise UserError(f"--path {path}: needs the model's clip (clip.f32) for its speed and travel direction")
         px, pm, start = path_request(manifest, path, speed, frames, travel)
         x_known, mask = merge((x_known, mask), (px, pm))
-    line = describe(mask, spec, manifest["skeleton"]["names"], path is not None)
+    line = describe(keep_only, spec, manifest["skeleton"]["names"], path)
     return EditRequest(x_known, mask, frames, start, line)

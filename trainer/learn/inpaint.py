@@ -148,14 +148,15 @@ def fixed_joints(mask: np.ndarray, spec) -> list[tuple[int, np.ndarray]]:
     return out
 
 
-def describe(mask: np.ndarray, spec, names: list[str], path: bool = False) -> str:
-    """One line saying what a (C, L) mask fixes: frames, joints and the path."""
+def describe(mask: np.ndarray, spec, names: list[str], path: str | None = None) -> str:
+    """One line saying what a request fixes: the kept pieces' mask (C, L) as frames and joints, and
+    the path the root follows."""
     frames = int((mask.max(axis=0) > 0.5).sum())
     whole = int((mask.min(axis=0) > 0.5).sum())
     joints = [names[j] for j, on in fixed_joints(mask, spec)]
-    parts = [f"{frames} of {mask.shape[1]} frames fixed ({whole} whole)"]
+    parts = [f"{frames} of {mask.shape[1]} frames fixed ({whole} whole)"] if frames or path is None else []
     if joints and len(joints) < len(names):
         parts.append(f"joints {', '.join(joints[:8])}{' ...' if len(joints) > 8 else ''}")
     if path:
-        parts.append("the root follows the path")
+        parts.append(f"the root follows the path {path} on all {mask.shape[1]} frames")
     return "inpainting: " + "; ".join(parts)
