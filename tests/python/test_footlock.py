@@ -28,6 +28,10 @@ def test_committed_vectors_match_the_code():
     assert committed["unchanged"] == fresh["unchanged"]
     for key in ("offsets", "locked_points", "locked_rotations_6d"):
         np.testing.assert_allclose(np.array(committed[key]), np.array(fresh[key]), rtol=1e-8, atol=1e-8, err_msg=key)
+    assert committed["z_up"]["report"] == fresh["z_up"]["report"]
+    for key in ("reference", "motion", "locked_points"):
+        np.testing.assert_allclose(np.array(committed["z_up"][key]), np.array(fresh["z_up"][key]), rtol=1e-8, atol=1e-8,
+                                   err_msg=f"z_up {key}")
 
 
 def _chain(n, seed=0):
@@ -121,11 +125,26 @@ def test_bad_cases_say_why_and_leave_the_motion_unchanged():
         (walk, folded_reference(), {}, "no limb end comes near the ground"),
         (walk, walk, {}, "stands still"),
         (flying, ref, {}, "no foot is ever planted"),
-        (walk, ref, {"up_axis": 2}, "Z-up"),
     ]:
         out, report = foot_lock(motion, reference, **kw)
         assert out is motion and not report.applied
         assert words in report.message and "\n" not in report.message
+
+
+def test_a_z_up_clip_locks_as_the_same_clip_turned_y_up():
+    """Heights along the up axis, everything else vectors: the creature turned Z-up (offsets, root
+    path and every rotation turned) locked with up axis 2 is the Y-up lock turned the same way."""
+    from trainer.contract.vectors_footlock import Z_UP, turned_z_up
+
+    ref, walk = creature_motion(False), creature_motion(True)
+    locked, report = foot_lock(walk, ref, up_axis=1)
+    locked_z, report_z = foot_lock(turned_z_up(walk), turned_z_up(ref), up_axis=2)
+    assert report_z.applied and report_z.message == report.message
+    after, after_z = motion_positions(locked), motion_positions(locked_z)
+    assert np.abs(after - motion_positions(walk)).max() > 1.0  # the lock moved the legs ...
+    assert np.abs(after_z - after @ Z_UP.T).max() < 1e-9  # ... and the Z-up one moved them the same, turned
+    wrong, _ = foot_lock(turned_z_up(walk), turned_z_up(ref), up_axis=1)  # heights along Y: other feet
+    assert np.abs(motion_positions(wrong) - after_z).max() > 1.0
 
 
 def test_toes_on_one_foot_make_one_foot_whose_leg_bends_above_the_ankle():

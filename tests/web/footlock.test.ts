@@ -77,10 +77,9 @@ goldenSuite('footlock.json', (doc) => {
     }
   });
 
-  it('says why and returns the motion unchanged: no feet, never planted, Z-up', () => {
+  it('says why and returns the motion unchanged: no feet, never planted', () => {
     const cases: [string, LocalPose, LocalPose, 1 | 2][] = [
       ['sliding_reference', walk, walk, 1],
-      ['z_up', walk, ref, 2],
     ];
     for (const [name, motion, reference, up] of cases) {
       const out = footLock(skel, motion, doc.frame_time, up, reference);
@@ -94,6 +93,15 @@ goldenSuite('footlock.json', (doc) => {
     const out = footLock(skel, flying, doc.frame_time, 1, ref);
     expect(out.report.message).toBe(doc.unchanged.never_planted);
     expect(out.pose).toBe(flying);
+  });
+
+  it('locks the creature turned Z-up (up axis 2) as Python does', () => {
+    const z = doc.z_up, zs = z.skeleton as Skeleton;
+    const zPose = (rows: number[][]): LocalPose => localPoseFromBvh(zs, flat(rows), rows.length);
+    const { pose: locked, report } = footLock(zs, zPose(z.motion), doc.frame_time, 2, zPose(z.reference));
+    expect(report.applied).toBe(z.report.applied);
+    expect(report.message).toBe(z.report.message);
+    expectClose(posePoints(zs, locked).points, flat(z.locked_points), 1e-6, 'Z-up locked points');
   });
 });
 
@@ -113,9 +121,10 @@ describe('FootLocker and lockSummary', () => {
     expect(a.pose.rots).toBe(b.pose.rots); // a copy of the pose shares its lock
     expect(locker.lock(a.pose).pose).toBe(a.pose); // a locked pose comes back as it is
     expect(lockSummary([a.report, b.report])).toMatch(/^Lock feet: 3 feet, planted on \d+% of their frames \(2 of 2 motions\)\.$/);
-    const zUp = new FootLocker(skel, doc.frame_time, 2, ref).lock(walk);
-    expect(zUp.pose).toBe(walk);
-    expect(lockSummary([zUp.report, zUp.report])).toBe('Lock feet does not apply: the clip is Z-up (it locks Y-up clips only).');
+    const sliding = new FootLocker(skel, doc.frame_time, 1, walk).lock(walk);
+    expect(sliding.pose).toBe(walk);
+    expect(lockSummary([sliding.report, sliding.report])).toBe(
+      `Lock feet does not apply: ${doc.unchanged.sliding_reference.replace(/^foot locking does not apply: /, '')}.`);
     expect(lockSummary([])).toBe('');
   });
 });

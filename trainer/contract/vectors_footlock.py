@@ -6,7 +6,9 @@ is its ankle, a zig-zag five-joint leg, and an arm and a head that never reach t
 place (each foot still while down); the motion to lock walks off with the same steps, so its
 planted feet slide. The file holds both clips' channels, the feet found, the planted frames and
 hold offsets per leg, the locked points (joints then End Sites) and the legs' local rotations
-(6D), a few FABRIK and swing cases, and the three cases that leave a motion unchanged.
+(6D), a few FABRIK and swing cases, the three cases that leave a motion unchanged, and the same
+creature turned Z-up (z_up: its skeleton, both clips and the walk locked with up axis 2, which is
+the Y-up lock turned the same way).
 """
 from __future__ import annotations
 
@@ -20,9 +22,10 @@ from ..motion.fk import motion_positions
 from ..motion.footlock import LEASH, blend_frames, foot_lock, hold_offsets
 from ..motion.ik import fabrik, swing
 from ..motion.motion import Motion, Skeleton, local_transforms
-from ..motion.rotations import matrix_to_6d
+from ..motion.rotations import matrix_to_6d, matrix_to_euler_continuous
 
 FRAMES, FPS, CYCLE = 30, 30.0, 18
+Z_UP = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])  # a rotation: Y up to Z up, +Z forward to +Y
 ROT = ["Zrotation", "Xrotation", "Yrotation"]
 
 
@@ -80,6 +83,30 @@ def creature_motion(walk: bool, frames: int = FRAMES, up_shift: float = 0.0) -> 
     return Motion(skeleton=skel, data=data, frame_time=1.0 / FPS)
 
 
+def turned_z_up(motion: Motion) -> Motion:
+    """The motion turned by Z_UP (Y-up to Z-up, forward0 +Z to +Y): offsets and End Sites turned,
+    the root's position channels turned, every local rotation conjugated (Z_UP R Z_UP^T), so that
+    every joint and End Site is at Z_UP times where it was."""
+    skel = motion.skeleton
+    turned = Skeleton(names=list(skel.names), parents=skel.parents.copy(), offsets=skel.offsets @ Z_UP.T,
+                      channels=[list(c) for c in skel.channels],
+                      end_sites={j: Z_UP @ e for j, e in skel.end_sites.items()})
+    _, rots = local_transforms(motion)
+    data = motion.data.copy()
+    for j, start in enumerate(skel.channel_offsets()):
+        chans = skel.channels[j]
+        pos = [start + k for k, c in enumerate(chans) if c.endswith("position")]
+        if pos:
+            axes = ["XYZ".index(chans[k - start][0]) for k in pos]
+            xyz = np.zeros((motion.num_frames, 3))
+            xyz[:, axes] = motion.data[:, pos]
+            data[:, pos] = (xyz @ Z_UP.T)[:, axes]
+        cols = [start + k for k, c in enumerate(chans) if c.endswith("rotation")]
+        if cols:
+            data[:, cols] = matrix_to_euler_continuous(Z_UP @ rots[:, j] @ Z_UP.T, skel.rotation_order(j))
+    return Motion(skeleton=turned, data=data, frame_time=motion.frame_time)
+
+
 def _fabrik_cases() -> list[dict]:
     cases = []
     rng = np.random.default_rng(3)
@@ -114,8 +141,9 @@ def footlock_vectors() -> dict:
         "sliding_reference": foot_lock(walk, walk)[1].message,
         "folded_reference": foot_lock(walk, folded_reference())[1].message,
         "never_planted": foot_lock(creature_motion(True, up_shift=30.0), ref)[1].message,
-        "z_up": foot_lock(walk, ref, up_axis=2)[1].message,
     }
+    ref_z, walk_z = turned_z_up(ref), turned_z_up(walk)
+    locked_z, report_z = foot_lock(walk_z, ref_z, up_axis=2)
     return {
         "skeleton": skel.to_json(), "frame_time": walk.frame_time, "leash": LEASH,
         "reference": _r(ref.data), "motion": _r(walk.data),
@@ -129,6 +157,9 @@ def footlock_vectors() -> dict:
         "locked_points": _r(motion_positions(locked)), "chain_joints": chain,
         "locked_rotations_6d": _r(matrix_to_6d(rots[:, chain])),
         "fabrik": _fabrik_cases(), "swing": _swing_cases(), "unchanged": bad,
+        "z_up": {"skeleton": ref_z.skeleton.to_json(), "reference": _r(ref_z.data), "motion": _r(walk_z.data),
+                 "report": {"applied": report_z.applied, "message": report_z.message},
+                 "locked_points": _r(motion_positions(locked_z))},
     }
 
 

@@ -69,6 +69,21 @@ def _leash_table(rows: list[dict], leashes: list[str]) -> list[str]:
     return out
 
 
+def _sources_table(rows: list[dict], leash: str) -> list[str]:
+    out = ["| clip | contacts (samples) | drift per contact, clip / samples (median, c) | contacts drifting past the leash | "
+           "locked skate: held | dragged by the leash | blending | not planted | off the feet | skate after |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        src, a = r.get("sources"), r["after"].get(leash)
+        if not src or a is None:
+            continue
+        sh = src["shares"]
+        out.append(f"| {r['clip']} | {src['contacts']} | {_f(src['drift_clip'])} / {_f(src['drift'])} | "
+                   f"{100 * src['beyond_leash']:.0f} % | " + " | ".join(f"{100 * sh[k]:.0f} %" for k in
+                   ("held", "dragged", "blending", "not planted", "off the feet")) + f" | {_f(a['skate_ratio'])} |")
+    return out
+
+
 def _corpus_table(rows: list[dict]) -> list[str]:
     out = ["| clip | joints | frames | fps | legs (joints each) | locking | skate, locked / clip | ms |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -109,6 +124,20 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         f"{' (' + ', '.join(met) + ')' if met else ''}.",
         "",
         *_main_table(rows, default),
+        "",
+        "## Why locked feet still slide",
+        "",
+        f"At the default leash. A contact is a tip's run of planted frames; its drift is how far the generated tip "
+        "gets from where it landed along the ground during it (the clip's own contacts by the same rule). The locked "
+        "skate is the skate metric's sum over the locked samples (speed along the ground of the clip's ground "
+        "points while within c / 4 of their floor, at the samples' own frame rate), split by what the lock does to "
+        "the point's foot on that frame: held still, its target dragged by the leash (the foot then moves as "
+        "generated), blending out, not planted (no tip met the landing rule: it came down faster than 4 c per "
+        "second), or a point on no foot. Where most of it is dragged, the samples' feet drift during a contact "
+        "farther than the leash lets the lock follow them without pulling the legs away from what was generated "
+        "(the leash table below).",
+        "",
+        *_sources_table(rows, default),
         "",
         "## The leash: feet held against legs kept as generated",
         "",

@@ -23,9 +23,9 @@ import numpy as np
 
 from ..io_utils import atomic_write_text
 from ..motion.bvh import read_bvh
-from ..motion.contacts import ENTER_HEIGHT, find_feet, planted_frames
+from ..motion.contacts import ENTER_HEIGHT, Feet, find_feet, planted_frames, point_joints
 from ..motion.fk import motion_positions
-from ..motion.footlock import LEASH, foot_lock
+from ..motion.footlock import LEASH, blend_frames, foot_lock, hold_offsets
 from ..motion.metrics import score
 from ..motion.motion import Motion
 
@@ -72,6 +72,70 @@ def penetration(clip: Motion, motions: list[Motion], up: int) -> float:
     return float(max(0.0, ground - low) / clip.skeleton.rest_size())
 
 
+SOURCES = ("held", "dragged", "blending", "not planted", "off the feet")
+
+
+def contact_drift(points: np.ndarray, feet: Feet, fps: float) -> list[float]:
+    """Per contact (a tip's run of planted frames), how far the tip gets from where it landed along
+    the ground during it (the largest horizontal distance), in units of c."""
+    planar = [a for a in range(3) if a != feet.up_axis]
+    out = []
+    for leg, mask in zip(feet.legs, planted_frames(points, feet, fps)):
+        for i, k in enumerate(leg.points):
+            m = np.concatenate([[False], mask[:, i], [False]])
+            starts, ends = np.flatnonzero(m[1:] & ~m[:-1]), np.flatnonzero(~m[1:] & m[:-1])
+            for a, b in zip(starts, ends):
+                q = points[a:b, k][:, planar]
+                out.append(float(np.linalg.norm(q - q[0], axis=-1).max() / feet.threshold))
+    return out
+
+
+def slide_sources(clip: Motion, motions: list[Motion], locked: list[Motion], feet: Feet, leash: float) -> dict:
+    """Where the locked motions' remaining foot sliding comes from: the skate metric's sum (the
+    horizontal speed from frame t to t + 1 of every point of the clip within c of its lowest point,
+    on the frames it is within c / 4 of its own floor; at the motions' own frame rate) split by
+    what the lock does on that frame to the foot the point belongs to: held (weight 1, its targets
+    within the leash), dragged (the leash moves a target), blending (weight between 0 and 1), not
+    planted (weight 0: no tip met the landing rule), or a point on no foot. Shares of the sum."""
+    up, c = feet.up_axis, feet.threshold
+    planar = [a for a in range(3) if a != up]
+    ref = motion_positions(clip)
+    floor = ref[..., up].min(axis=0)
+    rest = clip.skeleton.rest_size()
+    ground = np.flatnonzero(floor - floor.min() <= c)
+    owner, parents = point_joints(clip.skeleton), clip.skeleton.parents
+    foot_of = {}
+    for li, leg in enumerate(feet.legs):
+        for k in ground:
+            j = owner[k]
+            while j >= 0 and j != leg.chain[-1]:
+                j = int(parents[j])
+            if j >= 0:
+                foot_of[int(k)] = li
+    sums = dict.fromkeys(SOURCES, 0.0)
+    for m, out in zip(motions, locked):
+        before, after = motion_positions(m), motion_positions(out)
+        state = np.full((m.num_frames, len(feet.legs)), "not planted", dtype=object)
+        for li, (leg, mask) in enumerate(zip(feet.legs, planted_frames(before, feet, m.fps))):
+            dragged = np.zeros(mask.shape, dtype=bool)
+            _, weight = hold_offsets(before[:, leg.points], mask, blend_frames(m.fps), leash * c, dragged)
+            state[weight >= 1.0, li] = "held"
+            state[(weight > 0) & (weight < 1.0), li] = "blending"
+            state[dragged.any(axis=1) & (weight > 0), li] = "dragged"
+        on = after[:-1, ground, up] - floor[ground] <= c / 4  # (F - 1, G)
+        speed = np.linalg.norm(np.diff(after[:, ground][..., planar], axis=0), axis=-1) * m.fps / rest
+        for g, k in enumerate(ground):
+            for t in np.flatnonzero(on[:, g]):
+                sums["off the feet" if int(k) not in foot_of else state[t, foot_of[int(k)]]] += speed[t, g]
+    total = sum(sums.values())
+    drift_clip = contact_drift(ref, feet, clip.fps)
+    drift = [d for m in motions for d in contact_drift(motion_positions(m), feet, m.fps)]
+    return {"shares": {k: v / total if total else 0.0 for k, v in sums.items()},
+            "drift_clip": float(np.median(drift_clip)) if drift_clip else None,
+            "drift": float(np.median(drift)) if drift else None,
+            "beyond_leash": float(np.mean(np.array(drift) > leash)) if drift else None, "contacts": len(drift)}
+
+
 def low_frames_planted(clip: Motion, motions: list[Motion], up: int) -> float | None:
     """Of the frames where a foot's tip is within ENTER_HEIGHT c of its floor (the skate metric's
     rule for a planted point), the share the hysteresis plants, over the motions' tips; None
@@ -100,7 +164,7 @@ def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Pat
     row = {"clip": label, "model": str(model_dir.relative_to(ROOT)),
            "joints": clip.skeleton.num_joints, "frames": clip.num_frames, "fps": round(clip.fps, 3),
            "before": {**pick(score(clip, samples, up)), "penetration": penetration(clip, samples, up)},
-           "after": {}, "low_planted": low_frames_planted(clip, samples, up) if up == 1 else None}
+           "after": {}, "low_planted": low_frames_planted(clip, samples, up)}
     for leash in leashes:
         t = time.perf_counter()
         out = [foot_lock(m, clip, up, leash) for m in samples]
@@ -112,6 +176,9 @@ def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Pat
             break
         row["after"][str(leash)] = {**pick(score(clip, locked, up)), "penetration": penetration(clip, locked, up),
                                     "lock_ms": ms, "planted": float(np.mean([r.planted for _, r in out]))}
+        if leash == LEASH:
+            feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps)
+            row["sources"] = slide_sources(clip, samples, locked, feet, leash)
     return row
 
 
@@ -133,7 +200,7 @@ def corpus_rows(corpus: Path) -> list[dict]:
         locked, report = foot_lock(clip, clip)
         row["ms"] = 1000 * (time.perf_counter() - t)
         up = detect_up_axis(clip)
-        feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps) if up == 1 else (None, "")
+        feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps)
         row["chains"] = [len(leg.chain) for leg in feet.legs] if feet else []
         row["message"] = report.message
         row["skate"] = float(skate_ratio(metric_positions(clip), [metric_positions(locked)], up)) if report.applied else None

@@ -18,6 +18,9 @@ TypeScript and shared/FOOTLOCK.md the rule both follow. Steps, per leg (trainer.
    segment and the foot joint keeps its global rotation, so the foot and all below it move by the
    offset alone. The root and every joint off the legs keep their channels exactly.
 A frame whose solve is not finite keeps its pose before locking (never NaN).
+Heights and "down" are along the up axis (1: Y, 2: Z, the manifest's features.up_axis) and the
+knees' last-resort bend is the parent's forward0 (+Z for Y-up, +Y for Z-up); everything else is
+vectors and distances, so a Z-up clip locks as the same clip turned Y-up does.
 """
 from __future__ import annotations
 
@@ -56,10 +59,13 @@ def blend_frames(fps: float) -> int:
     return max(1, int(round(BLEND_SECONDS * fps)))
 
 
-def hold_offsets(p: np.ndarray, planted: np.ndarray, blend: int, leash: float) -> tuple[np.ndarray, np.ndarray]:
+def hold_offsets(p: np.ndarray, planted: np.ndarray, blend: int, leash: float,
+                 dragged: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The foot's offset (F, 3) and its largest point weight (F,) from the positions p (F, P, 3) of
     its points before locking, their planted frames (F, P) bool, the blend-out length in frames
-    and the leash in file units (rule 2 of the module)."""
+    and the leash in file units (rule 2 of the module). dragged: an optional (F, P) bool array it
+    fills with the frames on which the leash drags each point's target (what the evaluation
+    counts; the result does not depend on it)."""
     F, P, _ = p.shape
     offset, weight = np.zeros((F, 3)), np.zeros(F)
     target = np.zeros((P, 3))
@@ -86,6 +92,8 @@ def hold_offsets(p: np.ndarray, planted: np.ndarray, blend: int, leash: float) -
         if pull.any():  # the leash: a target stays within `leash` of its point, dragged along
             d[pull] *= (leash / far[pull])[:, None]
             target[pull] = p[t, pull] + d[pull]
+        if dragged is not None:
+            dragged[t] = pull
         S = (w[:, None] * d).sum(axis=0)
         W = float(w.sum())
         before = S / max(W, 1.0)
@@ -196,14 +204,15 @@ def foot_lock(motion: Motion, reference: Motion | None = None, up_axis: int | No
               leash: float = LEASH) -> tuple[Motion, LockReport]:
     """The motion with its planted feet locked, and the report. reference: the training clip
     whose heights find the feet and their floors (same skeleton; default: the motion itself);
-    up_axis: 1 or 2 (default: detected from the reference); leash: in units of c (hold_offsets). A Z-up clip, a skeleton with no
-    feet and a motion that never plants a foot come back unchanged, the report saying why."""
+    up_axis: 1 (Y-up) or 2 (Z-up) (default: detected from the reference); leash: in units of c
+    (hold_offsets). A skeleton with no feet and a motion that never plants a foot come back
+    unchanged, the report saying why."""
     ref = motion if reference is None else reference
     if ref.skeleton.num_joints != motion.skeleton.num_joints:
         raise ValueError(f"the reference has {ref.skeleton.num_joints} joints, the motion {motion.skeleton.num_joints}")
     up = detect_up_axis(ref) if up_axis is None else int(up_axis)
-    if up != 1:
-        return motion, LockReport(False, "foot locking does not apply: the clip is Z-up (it locks Y-up clips only)")
+    if up not in (1, 2):
+        raise ValueError(f"up_axis must be 1 (Y) or 2 (Z), not {up_axis}")
     skel = motion.skeleton
     rtrans, rrots = local_transforms(ref)
     rpos, rglob = fk(skel.parents, rtrans, rrots)

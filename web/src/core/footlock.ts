@@ -192,16 +192,16 @@ export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: numbe
 /**
  * The pose with its planted feet locked, and the report (footlock.py foot_lock). reference: the
  * training clip's pose (same skeleton) whose heights find the feet; default the pose itself.
- * up: the manifest's features.up_axis. Z-up, no feet, nothing planted: the same pose back.
+ * up: the manifest's features.up_axis (1 Y-up, 2 Z-up). No feet, nothing planted: the same pose back.
  */
 export function footLock(skel: Skeleton, pose: LocalPose, frameTime: number, up: 1 | 2, reference?: LocalPose,
   leash = LEASH): { pose: LocalPose; report: LockReport } {
   return lockWithFeet(skel, pose, frameTime, feetOf(skel, reference ?? pose, frameTime, up), leash);
 }
 
-/** The feet of a reference pose, or the one-line reason foot locking does not apply (Z-up, no feet). */
+/** The feet of a reference pose, or the one-line reason foot locking does not apply (no feet). */
 export function feetOf(skel: Skeleton, reference: LocalPose, frameTime: number, up: 1 | 2): Feet | string {
-  if (up !== 1) return 'foot locking does not apply: the clip is Z-up (it locks Y-up clips only)';
+  if (up !== 1 && up !== 2) throw new Error(`up must be 1 (Y) or 2 (Z), not ${up}`);
   const feet = findFeet(skel, posePoints(skel, reference).points, reference.frames, up, 1 / frameTime);
   return typeof feet === 'string' ? `foot locking does not apply: ${feet}` : feet;
 }
