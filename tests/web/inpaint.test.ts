@@ -5,7 +5,7 @@ import { describe, expect, it } from 'vitest';
 import {
   circle_points, clean_points, clip_travel, combine_parts, decode, denormalize, inpaint_x0, joint_channels, keep_mask, line_points, loopNet,
   clipOffset, clipWindow, fillNoise, makeDiffusion, meeting_joints, merge, ortNet, parseManifest, path_length, path_root, q_sample,
-  restore_fixed_rotations, sample, sampleSeed, tile_known, varietyStep,
+  restore_fixed_rotations, sample, sampleSeed, tile_known, varietyStep, with_rotations,
   type Known, type LocalPose, type Net, type SamplerMode,
 } from '../../web/src/core';
 import { expectClose, flat, goldenSuite, VECTORS } from './util';
@@ -264,9 +264,9 @@ goldenSuite('inpaint.json', (doc) => {
     expect(travel.perFrame).toBeCloseTo(p.clip_travel.speed_per_frame, 5);
     expect(travel.phi).toBeCloseTo(p.clip_travel.phi, 5);
     for (const c of p.cases) {
-      // the file rounds points to 7 digits: the line and the circle are made again exactly (a frame
-      // landing next to a vertex would otherwise change segment), and compared with the file's
-      const pts = c.path === 'line' ? line_points(c.speed * ft * (c.frames - 1)) : c.path === 'circle:20' ? circle_points(20) : c.points;
+      // the file rounds points to 7 digits: the circle is made again exactly (a frame landing next to a
+      // vertex would otherwise change segment), and compared with the file's
+      const pts = c.path === 'circle:20' ? circle_points(20) : c.points;
       expectClose(pts.flat(), flat(c.points), 1e-4, `${c.path} points`);
       const r = path_root(m, pts, c.frames, c.speed, c.phi, c.closed);
       const L = c.frames;
@@ -317,5 +317,24 @@ goldenSuite('inpaint.json', (doc) => {
       const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode: 'ddim', seed: r.seed, startStep: t0, startX0: x0, known });
       expectClose(z, flat(r.sdedit.final), 1e-4, 'sdedit final');
     });
+  });
+});
+
+describe('a motion as a source (with_rotations)', () => {
+  it('writes the changed joints\' rotations into their slices, leaving every other channel as it was', () => {
+    const L = 5, z = source(L, 4);
+    const raw = decode(m, denormalize(m, z, 1, L), L), J = raw.joints;
+    const rots = raw.rots.slice(), head = 3, c = Math.cos(0.3), s = Math.sin(0.3);
+    for (let f = 0; f < L; f++) rots.set([c, -s, 0, s, c, 0, 0, 0, 1], (f * J + head) * 9); // Head turned about Z
+    const pose = { ...raw, rots };
+    expect(with_rotations(m, z, raw, raw)).toBe(z);
+    const out = with_rotations(m, z, raw, pose);
+    const slice = m.features.slices.find((q) => q.kind === 'rotation' && q.joint === head)!;
+    for (let ch = 0; ch < C; ch++) {
+      const inside = ch >= slice.offset && ch < slice.offset + slice.size;
+      for (let i = 0; i < L; i++) if (!inside) expect(out[ch * L + i]).toBe(z[ch * L + i]);
+    }
+    const back = decode(m, denormalize(m, out, 1, L), L);
+    expectClose(back.rots, pose.rots, 1e-5, 'decoded rotations');
   });
 });

@@ -11,7 +11,8 @@
  * Pure functions; every error names the bad value.
  */
 import type { LocalPose } from './features';
-import { groundAxes } from './features';
+import { groundAxes, rotationOrder } from './features';
+import { matrix_to_6d, matrix_to_euler_continuous, matrix_to_quat, quat_continuous } from './rotations';
 import type { FeatureSlice, Manifest } from './manifest';
 
 /** Known values and mask, the same shape: (C, L) for one motion or (B, C, L) for a batch. */
@@ -215,6 +216,36 @@ export function restore_fixed_rotations(m: Pick<Manifest, 'features'>, raw: Loca
     }
   }
   return { frames: L, joints: J, trans: locked.trans, rots };
+}
+
+/**
+ * A motion as a source: its normalized features z (C, L) with the local rotations of `pose`
+ * written into the rotation slices of the joints whose rotations `pose` changed against `raw` (the
+ * motion z decodes to), e.g. the legs foot locking bent; every other channel stays as it is. So a
+ * later edit keeps the motion as shown and downloaded.
+ */
+export function with_rotations(m: Pick<Manifest, 'features' | 'normalization' | 'skeleton'>, z: Float32Array, raw: LocalPose, pose: LocalPose): Float32Array {
+  const L = pose.frames, J = pose.joints, C = m.features.num_channels, rep = m.features.representation;
+  if (z.length !== C * L || raw.frames !== L || raw.joints !== J) throw new Error(`with_rotations: ${z.length} values for ${L} frames of ${C} channels, poses of ${raw.frames} and ${L} frames`);
+  if (pose.rots === raw.rots) return z;
+  const out = z.slice(), mats = new Float64Array(L * 9), { mean, std } = m.normalization;
+  for (const s of m.features.slices) {
+    if (s.kind !== 'rotation') continue;
+    const j = s.joint as number;
+    let changed = false;
+    for (let f = 0; f < L && !changed; f++) for (let k = 0; k < 9; k++) if (pose.rots[(f * J + j) * 9 + k] !== raw.rots[(f * J + j) * 9 + k]) { changed = true; break; }
+    if (!changed) continue;
+    for (let f = 0; f < L; f++) mats.set(pose.rots.subarray((f * J + j) * 9, (f * J + j) * 9 + 9), f * 9);
+    let rows: Float64Array;
+    if (rep === '6d') rows = matrix_to_6d(mats);
+    else if (rep === 'quaternion') rows = quat_continuous(matrix_to_quat(mats));
+    else rows = matrix_to_euler_continuous(mats, rotationOrder(m.skeleton, j)).map((deg) => (deg * Math.PI) / 180);
+    for (let k = 0; k < s.size; k++) {
+      const c = s.offset + k;
+      for (let f = 0; f < L; f++) out[c * L + f] = (rows[f * s.size + k] - mean[c]) / std[c];
+    }
+  }
+  return out;
 }
 
 // ---- path --------------------------------------------------------------------------------------

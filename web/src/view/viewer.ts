@@ -38,6 +38,8 @@ interface Shown {
 const LAYOUT_AXIS = 0;
 
 const UP = new THREE.Vector3(0, 1, 0);
+/** Colour of highlighted points (the fixed or picked joints). */
+const HIGHLIGHT = new THREE.Color('#ffe14d');
 
 /** Whether this browser's WebGL is a CPU rasterizer (headless Chromium, VMs without a GPU). */
 function isSoftwareGL(): boolean {
@@ -65,6 +67,10 @@ export class Viewer {
   private grid: THREE.GridHelper | null = null;
   private shown: Shown[] = [];
   private rig: Rig | null = null;
+  /** Points drawn highlighted (larger, in HIGHLIGHT) on every motion. */
+  private highlight = new Set<number>();
+  /** Drawn with the motions in file coordinates (the Z-up turn applied): paths on the ground. */
+  readonly overlay = new THREE.Group();
   private size = 1;
   private lastFollow = new THREE.Vector3();
   /** Time of the last render, seconds. */
@@ -89,6 +95,7 @@ export class Viewer {
     this.scene.add(this.light, this.light.target);
     this.ground = shadowGround();
     this.scene.add(this.ground, this.world);
+    this.world.add(this.overlay);
     this.controls = orbitInContainer(this.renderer, this.camera, container);
   }
 
@@ -160,7 +167,7 @@ export class Viewer {
     actors.forEach((actor, i) => {
       const color = new THREE.Color(actor.color);
       const mat = new THREE.MeshStandardMaterial({ color, roughness: 0.55, metalness: 0.05 });
-      const jointMat = new THREE.MeshStandardMaterial({ color: color.clone().multiplyScalar(0.7), roughness: 0.5 });
+      const jointMat = new THREE.MeshStandardMaterial({ color: 0xffffff, roughness: 0.5 }); // per-point colours: setHighlight
       const joints = new THREE.InstancedMesh(new THREE.SphereGeometry(r * 1.6, 12, 8), jointMat, rig.points);
       const bones = new THREE.InstancedMesh(new THREE.CylinderGeometry(r, r, 1, 10, 1), mat, Math.max(1, rig.segments.length));
       for (const m of [joints, bones]) {
@@ -179,8 +186,59 @@ export class Viewer {
       else shift.z = -p[2];
       this.shown.push({ actor, group, joints, bones, shift });
     });
+    this.paintHighlight();
     this.lastFollow.copy(this.followPoint(0, new THREE.Vector3()));
     if (frame) this.frameAll(0);
+  }
+
+  /** Draw these points (joints then End Sites) highlighted on every motion; empty: none. */
+  setHighlight(points: Iterable<number>): void {
+    this.highlight = new Set(points);
+    this.paintHighlight();
+  }
+
+  private paintHighlight(): void {
+    const c = new THREE.Color();
+    for (const sh of this.shown) {
+      const own = new THREE.Color(sh.actor.color).multiplyScalar(0.7);
+      for (let k = 0; k < (this.rig?.points ?? 0); k++) sh.joints.setColorAt(k, this.highlight.has(k) ? HIGHLIGHT : c.copy(own));
+      if (sh.joints.instanceColor) sh.joints.instanceColor.needsUpdate = true;
+    }
+  }
+
+  /** The layout shift of shown motion i, file units (a path drawn for it is moved the same). */
+  shiftOf(i: number): THREE.Vector3 {
+    const sh = this.shown[i];
+    if (!sh) throw new Error(`no shown motion ${i}`);
+    return sh.shift.clone();
+  }
+
+  /** Number of shown motions, and whether motion i is visible. */
+  get count(): number {
+    return this.shown.length;
+  }
+
+  isVisible(i: number): boolean {
+    return this.shown[i]?.group.visible ?? false;
+  }
+
+  /** Every point of shown motion i as posed at time t seconds, in normalized device coordinates, (P * 3). */
+  screenPointsAt(i: number, t: number): number[] {
+    const sh = this.shown[i];
+    if (!sh) throw new Error(`no shown motion ${i}`);
+    return this.screenPoints(i, this.frameOf(sh.actor, t));
+  }
+
+  /** Where the ray through (ndcX, ndcY) meets the ground, in file coordinates (null: it misses it). */
+  groundAt(ndcX: number, ndcY: number): THREE.Vector3 | null {
+    if (!this.rig) return null;
+    const ray = new THREE.Raycaster();
+    this.camera.updateMatrixWorld();
+    ray.setFromCamera(new THREE.Vector2(ndcX, ndcY), this.camera);
+    const hit = ray.ray.intersectPlane(new THREE.Plane(UP, -this.rig.groundHeight), new THREE.Vector3());
+    if (!hit) return null;
+    this.world.updateMatrixWorld();
+    return this.world.worldToLocal(hit);
   }
 
   /** Hide or show shown motion i (its place in the row stays). */
@@ -282,7 +340,8 @@ export class Viewer {
         const f = this.frameOf(sh.actor, t);
         for (let k = 0; k < rig.points; k++) {
           this.pointAt(sh, f, k, a);
-          m.makeTranslation(a.x, a.y, a.z);
+          const grow = this.highlight.has(k) ? 1.6 : 1;
+          m.makeScale(grow, grow, grow).setPosition(a.x, a.y, a.z);
           sh.joints.setMatrixAt(k, m);
         }
         rig.segments.forEach(([i, j], n) => {

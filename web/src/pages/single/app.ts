@@ -4,8 +4,8 @@
  * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { FootLocker, ManifestError, defaultSampler, lockSummary, parseManifest, varietyStep } from '../../core/index';
-import type { Manifest, SamplerMode } from '../../core/index';
+import { FootLocker, ManifestError, decode, defaultSampler, denormalize, lockSummary, parseManifest, restore_fixed_rotations, tile_known, varietyStep, with_rotations } from '../../core/index';
+import type { Known, LocalPose, Manifest, SamplerMode } from '../../core/index';
 import { bvhFileName, bvhText, saveBytes, saveText, taggedName } from '../../export/download';
 import { glbFileName, motionGlb } from '../../export/gltf';
 import { zipFiles } from '../../export/zip';
@@ -19,7 +19,12 @@ import { bindExportControls, exportOptions } from '../../view/exportControls';
 import type { ViewName } from '../../view/stage';
 import { Viewer, type Actor } from '../../view/viewer';
 import { clipActor } from './clip';
+import { EDIT_NAMES, fillSources, readEdit, showEditFields, type EditRequest, type EditSource } from './edit';
+import { Endless } from './endless';
 import { readSettings } from './settings';
+import { onStageClick, pickJoint, subtreePoints } from '../../view/jointPick';
+import { PathOverlay, toGround } from '../../view/pathDraw';
+import { showFixedRanges } from '../../view/timelineMarks';
 
 
 /** ONNX Runtime WASM threads: ?threads=N in the page URL, else one per core but one (left to the
@@ -57,6 +62,12 @@ interface Variation {
   seed: number;
   index: number;
   seconds: number;
+  /** Normalized features (C, frames): what a later edit keeps pieces of, and endless playback extends. */
+  features: Float32Array;
+  /** The edit's mask (C, frames) of this motion (its fixed values), or null for a plain variation. */
+  mask: Float32Array | null;
+  /** The root's start state it was decoded from (a path's), or null: the origin, yaw 0. */
+  start: { position: number[]; yaw: number } | null;
 }
 
 /** Everything a test or benchmark may read back (window.__herd). */
@@ -87,6 +98,15 @@ export interface AppState {
   displayed(i: number, frame: number): number[];
   /** BVH text of variation i (0-based among variations) and its download file name. */
   bvh(i: number): { name: string; text: string };
+  /** The edit the shown variations were made with, or null: what is fixed (output seconds), the
+   *  fixed joints (body parts) and the path's ground points. */
+  edit: { kind: string; frames: number; ranges: [number, number][]; joints: string[]; path: number[][] | null; speed: number | null; summary: string } | null;
+  /** The labels of the motions an edit can keep pieces of (the Source select's options). */
+  sources(): string[];
+  /** Endless playback: running, chunks appended. */
+  endless(): { on: boolean; chunks: number };
+  /** The ground points (a, b) of the path drawn so far. */
+  drawn(): number[][];
 }
 
 export class App {
@@ -97,11 +117,34 @@ export class App {
   private variations: Variation[] = [];
   /** Shown motions the user hid (by actor, so they stay hidden when the clip is toggled). */
   private hidden = new Set<Actor>();
+  /** The edit the shown variations come from (null: plain variations). */
+  private lastEdit: EditRequest | null = null;
+  /** Joints picked on the skeleton for a Body parts edit. */
+  private picked: number[] = [];
+  /** Ground points of the path being drawn, (a, b) each; drawing: clicks on the ground add points. */
+  private drawn: number[][] = [];
+  private drawing = false;
+  private paths: PathOverlay;
+  private endless: Endless;
+  /** Counts generations, so a chunk of endless playback for motions since replaced is dropped. */
+  private generation = 0;
   readonly state: AppState;
 
   constructor() {
     this.viewer = new Viewer($('viewport'));
     this.playback = new Playback(this.viewer);
+    this.paths = new PathOverlay(this.viewer, () => this.model?.rig ?? null);
+    this.endless = new Endless({
+      manifest: () => this.model?.manifest ?? null,
+      motions: () => this.variations.map((v) => ({ features: v.features, frames: v.pose.frames })),
+      generate: (known, frames, chunk) => this.endlessChunk(known, frames, chunk),
+      grow: (features, frames) => this.grow(features, frames),
+      ahead: () => this.playback.duration - this.playback.time,
+      stopped: (why) => {
+        $<HTMLInputElement>('endless').checked = false;
+        $('edit-info').textContent = why;
+      },
+    });
     const self = this;
     this.state = {
       status: 'starting', model: null, info: null, lastTimings: null, progress: { done: 0, total: 0 }, lastCancel: null, shown: [], points: 0, frameTime: 0,
@@ -112,6 +155,10 @@ export class App {
       camera: () => self.viewer.cameraState(),
       screen: (i, frame) => self.viewer.screenPoints(i, frame),
       bvh: (i) => self.variationBvh(i),
+      edit: null,
+      sources: () => self.sources().map((s) => s.label),
+      endless: () => ({ on: self.endless.on, chunks: self.endless.chunks }),
+      drawn: () => self.drawn.map((p) => [...p]),
     };
     this.bindControls();
   }
@@ -121,6 +168,7 @@ export class App {
     document.body.dataset.status = s;
     const busy = s === 'generating' || s === 'loading';
     $<HTMLButtonElement>('generate').disabled = busy || !this.model;
+    $<HTMLButtonElement>('edit-generate').disabled = busy || !this.model;
     $<HTMLButtonElement>('cancel').disabled = s !== 'generating';
     $<HTMLSelectElement>('model-select').disabled = busy;
     $<HTMLButtonElement>('download-all').disabled = busy || !this.variations.length;
@@ -166,6 +214,13 @@ export class App {
       this.setVarietyAvailable(clipFeatures !== null);
       this.variations = [];
       this.hidden.clear();
+      this.endless.stop();
+      $<HTMLInputElement>('endless').checked = false;
+      this.lastEdit = null;
+      this.state.edit = null;
+      this.picked = [];
+      this.drawn = [];
+      this.setDrawing(false);
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
       this.playback.frameTime = manifest.frame_time;
       this.state.model = manifest.name;
@@ -227,20 +282,32 @@ export class App {
     return m?.clipFeatures && variety !== undefined ? Math.round(variety * 100) : null;
   }
 
-  async generate(): Promise<void> {
+  /** Generate variations; `edit`: as the Edit panel asks (one inpainting request for every variation). */
+  async generate(edit = false): Promise<void> {
     const model = this.model;
     if (!model || this.state.status === 'generating') return;
     clearError();
-    let params: GenerateParams;
+    let params: GenerateParams, request: EditRequest | null = null;
     try {
-      params = readSettings(model.manifest, model.clipFeatures);
+      if (edit) {
+        request = readEdit(model.manifest, {
+          sources: this.sources(), picked: this.picked, drawn: this.drawn, clip: model.clipFeatures,
+          lengthFrames: readSettings(model.manifest, null).frames, loop: $<HTMLInputElement>('seamless').checked,
+        });
+      }
+      params = readSettings(model.manifest, model.clipFeatures, request ? { frames: request.frames } : {});
+      if (request) {
+        params.known = tile_known(request.known, params.batch);
+        if (request.start) params.starts = Array.from({ length: params.batch }, () => request!.start!);
+      }
     } catch (e) {
       // A refused run leaves no trace of the previous one's status behind.
       $('progress').hidden = true;
-      $('gen-info').textContent = 'Not generated: check the settings.';
-      this.fail('Check the generation settings', e, false);
+      $('gen-info').textContent = edit ? 'Not generated: check the edit.' : 'Not generated: check the settings.';
+      this.fail(edit ? 'Check the edit' : 'Check the generation settings', e, false);
       return;
     }
+    this.generation++;
     this.setStatus('generating');
     const bar = $<HTMLProgressElement>('progress-bar'), text = $('progress-text');
     $('progress').hidden = false;
@@ -257,23 +324,31 @@ export class App {
       });
       const wallMs = performance.now() - t0;
       const seconds = params.frames * model.manifest.frame_time;
-      const locks = poses.map((raw) => model.feet.lock(raw)), lockFeet = $<HTMLInputElement>('lock-feet').checked;
+      const mask = request?.known.mask ?? null;
+      const locks = poses.map((raw) => this.lock(raw, mask)), lockFeet = $<HTMLInputElement>('lock-feet').checked;
+      this.lastEdit = request;
+      this.state.edit = request && {
+        kind: request.kind, frames: request.frames, ranges: request.ranges, path: request.path, speed: request.speed, summary: request.summary,
+        joints: request.joints.map((j) => model.manifest.skeleton.names[j]),
+      };
       this.variations = poses.map((raw, b) => {
         const pose = lockFeet ? locks[b].pose : raw;
         return {
+          features: raw.features!, mask, start: request?.start ?? null,
           pose, raw, locked: locks[b].pose, seed: params.seed, index: b, seconds,
           actor: {
-            label: `seed ${params.seed} #${b + 1}`, color: PALETTE[b % PALETTE.length],
+            label: `${request ? `${EDIT_NAMES[request.kind]}, ` : ''}seed ${params.seed} #${b + 1}`, color: PALETTE[b % PALETTE.length],
             positions: rigPositions(model.rig, pose), frames: pose.frames,
           },
         };
       });
-      const { startX0: _sent, ...shown } = params; // startX0 went to the worker (its buffer is detached)
+      const { startX0: _sent, known: _known, ...shown } = params; // startX0 and known went to the worker (their buffers are detached)
       this.state.lastTimings = { ...timings, params: shown, wallMs };
       $('gen-info').textContent =
         `${params.batch} variation${params.batch > 1 ? 's' : ''} of ${seconds.toFixed(1)} s, ${timings.netCalls} steps (${params.mode}) ` +
         `in ${(wallMs / 1000).toFixed(2)} s (${(timings.sampleMs / params.batch).toFixed(0)} ms of sampling per variation). ` +
         lockSummary(locks.map((l) => l.report));
+      $('edit-info').textContent = request ? `Edit: ${request.summary}.` : '';
       this.showMotions();
       this.playback.restart();
       text.textContent = 'done';
@@ -288,6 +363,111 @@ export class App {
     } finally {
       this.setStatus('ready');
     }
+  }
+
+  // ---- edits -----------------------------------------------------------------------------------
+
+  /** Locked once ("Lock feet"), then the fixed values win again: the joints whose rotations the
+   *  edit fixed get them back on their fixed frames (shared/DIFFUSION.md, "After sampling"). */
+  private lock<P extends LocalPose>(raw: P, mask: Float32Array | null): { pose: P; report: ReturnType<FootLocker['lock']>['report'] } {
+    const model = this.model!, l = model.feet.lock(raw);
+    if (!mask || l.pose === raw) return l;
+    return { pose: { ...l.pose, rots: restore_fixed_rotations(model.manifest, raw, l.pose, mask).rots }, report: l.report };
+  }
+
+  /** The motions an edit can keep pieces of: the training clip (its clip.f32) and every variation. */
+  private sources(): EditSource[] {
+    const m = this.model;
+    if (!m) return [];
+    const clip = m.clipFeatures ? [{ label: 'training clip', features: m.clipFeatures, frames: m.manifest.training.clip_frames }] : [];
+    // A variation as shown (locked or not): its features with the rotations foot locking changed.
+    return [...clip, ...this.variations.map((v) => ({ label: v.actor.label, features: with_rotations(m.manifest, v.features, v.raw, v.pose), frames: v.pose.frames }))];
+  }
+
+  /** One chunk of endless playback (./endless.ts): the generation settings at the chunk's length,
+   *  seed + chunk, never a loop; null when the variations were replaced meanwhile or it was cancelled. */
+  private async endlessChunk(known: Known, frames: number, chunk: number): Promise<Float32Array[] | null> {
+    const model = this.model, v = this.variations[0];
+    if (!model || !v) return null;
+    const my = this.generation;
+    const over = { frames, seed: (v.seed + chunk) >>> 0, batch: this.variations.length };
+    const params = { ...readSettings(model.manifest, model.clipFeatures, over), loop: false, known };
+    try {
+      const { poses } = await this.engine.generate(params);
+      return my === this.generation ? poses.map((q) => q.features!) : null;
+    } catch (e) {
+      if (e instanceof Cancelled) return null;
+      throw e;
+    }
+  }
+
+  /** Endless playback appended frames: every variation decoded again whole (its features now
+   *  `frames` long), locked, and drawn in place (the layout and the camera stay). */
+  private grow(features: Float32Array[], frames: number): void {
+    const model = this.model;
+    if (!model || features.length !== this.variations.length) return;
+    const m = model.manifest, C = m.features.num_channels, lockFeet = $<HTMLInputElement>('lock-feet').checked;
+    this.variations.forEach((v, b) => {
+      const old = v.pose.frames, mask = v.mask && new Float32Array(C * frames);
+      if (mask && v.mask) for (let c = 0; c < C; c++) mask.set(v.mask.subarray(c * old, (c + 1) * old), c * frames);
+      const raw: PoseData = { ...decode(m, denormalize(m, features[b], 1, frames), frames, v.start ?? undefined), cycle: null, features: features[b] };
+      const locked = this.lock(raw, mask).pose;
+      Object.assign(v, { raw, locked, pose: lockFeet ? locked : raw, features: features[b], mask, seconds: frames * m.frame_time });
+      v.actor.positions = rigPositions(model.rig, v.pose);
+      v.actor.frames = frames;
+    });
+    this.showMotions(false, false);
+    $('edit-info').textContent = `Endless playback: ${(frames * m.frame_time).toFixed(1)} s so far (${this.endless.chunks} chunk${this.endless.chunks > 1 ? 's' : ''}).`;
+  }
+
+  /** Drawing a path: clicks on the ground add points; the Draw button says Finish meanwhile. */
+  private setDrawing(on: boolean): void {
+    this.drawing = on;
+    $('path-draw').textContent = on ? 'Finish' : 'Draw';
+    $('viewport').classList.toggle('drawing', on);
+    if (on) this.drawn = [];
+    this.showPathInfo();
+  }
+
+  private showPathInfo(): void {
+    const n = this.drawn.length;
+    $('path-info').textContent = this.drawing ? `Click points on the ground (${n} so far), then Finish.` : n ? `Drawn path: ${n} points.` : '';
+  }
+
+  /** What the edit fixed, shown: its ranges on the timeline, its joints highlighted (and the joints
+   *  being picked), its path on the ground beside every variation that walks it. */
+  private showFixed(): void {
+    const model = this.model;
+    if (!model) return;
+    const e = this.lastEdit, parts = $<HTMLSelectElement>('edit-kind').value === 'parts';
+    showFixedRanges(e && this.variations.length ? e.ranges : [], this.playback.duration);
+    this.viewer.setHighlight(subtreePoints(model.rig, [...(e && this.variations.length ? e.joints : []), ...(parts ? this.picked : [])]));
+    const names = this.picked.map((j) => model.manifest.skeleton.names[j]);
+    $('parts-picked').textContent = names.length ? `Picked: ${names.join(', ')} (and below).` : 'Click joints on the skeleton to pick them (again: drop them).';
+    const drawnNow = this.drawing || ($<HTMLSelectElement>('edit-kind').value === 'path' && $<HTMLSelectElement>('path-shape').value === 'drawn');
+    if (drawnNow && (this.drawing || !e?.path)) this.paths.show(this.drawn);
+    else if (e?.path && this.variations.length) {
+      const first = this.shownActors().length - this.variations.length;
+      this.paths.show(e.path, this.variations.map((_, i) => this.viewer.shiftOf(first + i)));
+    } else this.paths.clear();
+    this.playback.invalidate();
+  }
+
+  private pick(ndcX: number, ndcY: number): void {
+    const model = this.model;
+    if (!model) return;
+    const j = pickJoint(this.viewer, model.rig, this.playback.time, ndcX, ndcY);
+    if (j === null) return;
+    this.picked = this.picked.includes(j) ? this.picked.filter((k) => k !== j) : [...this.picked, j];
+    this.showFixed();
+  }
+
+  private addPathPoint(ndcX: number, ndcY: number): void {
+    const model = this.model, p = this.viewer.groundAt(ndcX, ndcY);
+    if (!model || !p) return;
+    this.drawn.push(toGround(p, model.manifest.features.up_axis));
+    this.showPathInfo();
+    this.showFixed();
   }
 
   // ---- motions and downloads -----------------------------------------------------------------
@@ -330,10 +510,11 @@ export class App {
     }
   }
 
-  /** List and draw the motions; `frame`: frame them all (false keeps the user's camera). */
-  private showMotions(frame = true): void {
+  /** List and draw the motions; `frame`: frame them all (false keeps the user's camera);
+   *  `layout`: lay them out again (false: the same motions grew, drawn where they are). */
+  private showMotions(frame = true, layout = true): void {
     const actors = this.shownActors(), m = this.model!.manifest;
-    this.viewer.setActors(actors, frame);
+    if (layout) this.viewer.setActors(actors, frame);
     actors.forEach((a, i) => this.viewer.setVisible(i, !this.hidden.has(a)));
     this.playback.setDuration(Math.max(0, ...actors.map((a) => (a.frames - 1) * m.frame_time)));
     const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked;
@@ -385,6 +566,10 @@ export class App {
       }), button('GLB', 'glb', `Download ${glbFileName(this.variationName(i))}`, () => void this.downloadGlb(i)));
     });
     $<HTMLButtonElement>('download-all').disabled = !this.variations.length || this.state.status === 'generating';
+    const sources = this.sources();
+    fillSources($<HTMLSelectElement>('edit-source'), sources);
+    fillSources($<HTMLSelectElement>('parts-other'), sources);
+    this.showFixed();
   }
 
   /** The one drawn motion left visible when every other is hidden, else null. */
@@ -445,6 +630,35 @@ export class App {
       void this.generate();
     });
     $('cancel').addEventListener('click', () => this.engine.cancel());
+    $('edit-form').addEventListener('submit', (ev) => {
+      ev.preventDefault();
+      void this.generate(true);
+    });
+    for (const id of ['edit-kind', 'parts-mode', 'path-shape']) {
+      $(id).addEventListener('change', () => {
+        showEditFields();
+        if (this.drawing && $<HTMLSelectElement>('edit-kind').value !== 'path') this.setDrawing(false);
+        this.showFixed();
+      });
+    }
+    showEditFields();
+    $('parts-clear').addEventListener('click', () => { this.picked = []; this.showFixed(); });
+    $('path-draw').addEventListener('click', () => {
+      this.setDrawing(!this.drawing);
+      if (this.drawing) $<HTMLSelectElement>('path-shape').value = 'drawn';
+      showEditFields();
+      this.showFixed();
+    });
+    $('path-clear').addEventListener('click', () => { this.drawn = []; this.setDrawing(false); this.showFixed(); });
+    onStageClick(this.viewer, () => this.drawing, (x, y) => this.addPathPoint(x, y));
+    onStageClick(this.viewer, () => !this.drawing && $<HTMLSelectElement>('edit-kind').value === 'parts', (x, y) => this.pick(x, y));
+    $<HTMLInputElement>('endless').addEventListener('change', (ev) => {
+      if ((ev.target as HTMLInputElement).checked) this.endless.start();
+      else {
+        this.endless.stop();
+        $('edit-info').textContent = 'Endless playback stopped.';
+      }
+    });
     $<HTMLSelectElement>('mode').addEventListener('change', () => {
       const mode = $<HTMLSelectElement>('mode').value as SamplerMode;
       $<HTMLInputElement>('steps').disabled = mode === 'ancestral';

@@ -20,22 +20,22 @@ Pick<GenerateParams, 'startStep' | 'startX0'> {
 }
 
 /** The generation form read against the model `m`; `clip`: its normalized clip features, which a
- *  variety below 1 starts from (null: the slider is off). Throws a ModelFileError listing every
- *  field that is not usable. */
-export function readSettings(m: Manifest, clip: Float32Array | null): GenerateParams {
+ *  variety below 1 starts from (null: the slider is off). `over`: an edit's own length (frames,
+ *  instead of the Length field), seed and number of motions. Throws a ModelFileError listing every field that is not usable. */
+export function readSettings(m: Manifest, clip: Float32Array | null, over: { frames?: number; seed?: number; batch?: number } = {}): GenerateParams {
   const problems: string[] = [];
   const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
     const v = readNumber(id, label, min, max, integer);
     if (typeof v === 'string') { problems.push(v); return NaN; }
     return v;
   };
-  const batch = get('n-variations', 'Variations', 1, 64, true);
-  const seconds = get('length', 'Length', m.model.min_frames * m.frame_time, 600, false);
+  const batch = over.batch ?? get('n-variations', 'Variations', 1, 64, true);
+  const seconds = over.frames ? over.frames * m.frame_time : get('length', 'Length', m.model.min_frames * m.frame_time, 600, false);
   const mode = $<HTMLSelectElement>('mode').value as GenerateParams['mode'];
   const steps = mode === 'ancestral' ? m.diffusion.timesteps : get('steps', 'Steps', 1, m.diffusion.timesteps, true);
-  const seed = get('seed', 'Seed', 0, 2 ** 32 - 1, true);
+  const seed = over.seed ?? get('seed', 'Seed', 0, 2 ** 32 - 1, true);
   if (problems.length) throw new ModelFileError('', problems);
-  const frames = Math.max(m.model.min_frames, Math.round(seconds / m.frame_time));
+  const frames = over.frames ?? Math.max(m.model.min_frames, Math.round(seconds / m.frame_time));
   const values = batch * frames * m.features.num_channels;
   if (values > MAX_VALUES) {
     const most = Math.floor(MAX_VALUES / (frames * m.features.num_channels));
