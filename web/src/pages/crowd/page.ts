@@ -27,6 +27,7 @@ import { VIEWS, type ViewName } from '../../view/stage';
 import { $, bindFileDrop, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
 import { bindExportControls, exportOptions } from '../../view/exportControls';
 import { Viewer } from '../../view/viewer';
+import { aim, readDirection, showDirectionFields, straightWalk, travelAngle, type Direction } from './direction';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
 import { Visibility, crowdDuration } from './timeline';
@@ -105,6 +106,8 @@ export class CrowdPage {
   private runNetCalls = 0;
   private cancelled = false;
   private framedRadius = 0;
+  /** Where the herd goes (./direction.ts), as the last Generate read it. */
+  private direction: Direction = { kind: 'mill' };
   readonly state: CrowdState;
 
   constructor() {
@@ -311,9 +314,11 @@ export class CrowdPage {
     const m = this.manifest;
     if (!m || !this.queue || !this.renderer || this.state.status === 'generating') return;
     clearError();
-    let s: CrowdSettings;
+    let s: CrowdSettings, direction: Direction, walk: ReturnType<typeof straightWalk> | null;
     try {
       s = this.readSettings(m);
+      direction = readDirection();
+      walk = direction.kind === 'mill' ? null : straightWalk(m, this.queueModel!.clip);
     } catch (e) {
       // Refused: the old run's status goes, so that it does not read as this run's result.
       $('progress').hidden = true;
@@ -322,6 +327,8 @@ export class CrowdPage {
       return;
     }
     this.cancelCrowd();
+    this.direction = direction;
+    this.queueModel!.walk = walk;
     this.renderer.clear();
     this.agents = new Array(s.count).fill(null);
     this.placer = new Placer(s.seed, s.count);
@@ -362,10 +369,13 @@ export class CrowdPage {
     const m = this.manifest!, rig = this.rig!, placer = this.placer!, r = this.renderer!;
     const lock = this.feet!.lock(raw), pose = $<HTMLInputElement>('lock-feet').checked ? lock.pose : raw;
     const old = this.agents[spec.index];
-    const fp = footprintOfTrack(rootTrack(pose.trans, pose.frames, pose.joints, m.features.up_axis), rig.size / 2);
+    const track = rootTrack(pose.trans, pose.frames, pose.joints, m.features.up_axis);
+    const fp = footprintOfTrack(track, rig.size / 2);
     const first = placer.discRadius === 0;
     const regen = old ? old.regenerations + 1 : 0;
-    const placement: Placement = placer.place(spec.index, fp, old?.placement, regen);
+    // A herd going somewhere: each walker turned to head that way from where it stands.
+    const aimed = this.queueModel?.walk ? aim(this.direction, travelAngle(track)) ?? undefined : undefined;
+    const placement: Placement = placer.place(spec.index, fp, old?.placement, regen, aimed);
     if (first) this.frame();
     const agent: Agent = { spec, pose, raw, lock: lock.report, cycle: pose.cycle, placement, regenerations: regen };
     this.agents[spec.index] = agent;
@@ -606,6 +616,8 @@ export class CrowdPage {
       $('closeness-text').textContent = t0 === undefined ? 'fully new' : `from the clip noised to step ${t0} of ${T}`;
     };
     closeness.addEventListener('input', showCloseness);
+    $('direction').addEventListener('change', showDirectionFields);
+    showDirectionFields();
     showCloseness();
     // Stage options: each applies to the current renderer and asks for a draw (even while paused).
     const option = (id: string, apply: (r: CrowdRenderer, on: boolean) => void) => $<HTMLInputElement>(id).addEventListener('change', (ev) => {

@@ -108,8 +108,10 @@ export class Placer {
   /**
    * Place agent i (replacing its old spot, if any). `prefer`: try this placement first (e.g. the
    * agent's old spot after a regeneration). `salt` picks another candidate stream for the same i.
+   * `aim`: the heading of a candidate whose footprint centre lands at (a, b) (a herd going one way
+   * or toward a target), instead of a seeded one.
    */
-  place(i: number, fp: Footprint, prefer?: Placement, salt = 0): Placement {
+  place(i: number, fp: Footprint, prefer?: Placement, salt = 0, aim?: (a: number, b: number) => number): Placement {
     if (!(Number.isInteger(i) && i >= 0 && i < this.count)) throw new Error(`placement: agent ${i} is outside 0..${this.count - 1}`);
     if (!(fp.radius > 0 && Number.isFinite(fp.radius))) throw new Error(`placement: agent ${i} has footprint radius ${fp.radius}, expected a positive number`);
     this.remove(i);
@@ -119,7 +121,7 @@ export class Placer {
     for (let k = 0; !chosen; k++) {
       if (k > 0 && k % this.attempts === 0) this.discRadius *= this.growth;
       const r = this.discRadius * Math.sqrt(uniform(stream, 3 * k)), phi = 2 * Math.PI * uniform(stream, 3 * k + 1);
-      const heading = 2 * Math.PI * uniform(stream, 3 * k + 2);
+      const heading = aim ? aim(r * Math.cos(phi), r * Math.sin(phi)) : 2 * Math.PI * uniform(stream, 3 * k + 2);
       // The footprint's centre lands in the disc; the agent's origin follows from it.
       const c = Math.cos(heading), s = Math.sin(heading);
       const cand = { a: r * Math.cos(phi) - (c * fp.ca - s * fp.cb), b: r * Math.sin(phi) - (s * fp.ca + c * fp.cb), heading };

@@ -10,8 +10,8 @@
  * Work is counted in frame-steps (agents x frames seen by the net x steps), which is what a
  * network call costs, so the bar moves evenly over batches of different lengths.
  */
-import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps } from '../../core/index';
-import type { Diffusion, SamplerMode } from '../../core/index';
+import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, tile_known } from '../../core/index';
+import type { Diffusion, Known, SamplerMode } from '../../core/index';
 import type { AgentSpec } from '../../export/crowd';
 import type { GenerateParams, PoseData } from '../../runtime/protocol';
 
@@ -44,6 +44,8 @@ export interface QueueModel {
   /** Normalized clip features (C, clipFrames), or null when the model folder has none. */
   clip: Float32Array | null;
   clipFrames: number;
+  /** Every agent walks a path (./direction.ts): the request of an L-frame motion, or absent. */
+  walk?: ((L: number) => Known & { start: { position: number[]; yaw: number } }) | null;
 }
 
 /**
@@ -97,6 +99,11 @@ export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
     });
     job.startStep = t0;
     job.startX0 = x0;
+  }
+  if (model.walk) {
+    const w = model.walk(L);
+    job.known = tile_known(w, B);
+    job.starts = batch.map(() => w.start);
   }
   return job;
 }

@@ -4,7 +4,7 @@
  * zip), and drives playback and the camera (frame all, preset views).
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
-import { FootLocker, ManifestError, decode, defaultSampler, denormalize, lockSummary, parseManifest, restore_fixed_rotations, tile_known, varietyStep, with_rotations } from '../../core/index';
+import { FootLocker, ManifestError, clip_travel, decode, defaultSampler, denormalize, lockSummary, parseManifest, restore_fixed_rotations, tile_known, varietyStep, with_rotations } from '../../core/index';
 import type { Known, LocalPose, Manifest, SamplerMode } from '../../core/index';
 import { bvhFileName, bvhText, saveBytes, saveText, taggedName } from '../../export/download';
 import { glbFileName, motionGlb } from '../../export/gltf';
@@ -252,6 +252,11 @@ export class App {
     $<HTMLInputElement>('steps').value = String(steps);
     $<HTMLInputElement>('steps').disabled = false;
     $<HTMLInputElement>('steps').max = String(m.diffusion.timesteps);
+    // The Path edit's defaults: a circle twice the skeleton's size, the clip's own speed shown.
+    const rig = this.model?.rig;
+    if (rig) $<HTMLInputElement>('path-radius').value = String(Number((2 * rig.size).toPrecision(2)));
+    const clip = this.model?.clipFeatures;
+    $<HTMLInputElement>('path-speed').placeholder = clip ? `clip's: ${(clip_travel(m, clip).perFrame / m.frame_time).toPrecision(3)}` : 'give one';
     const minSeconds = m.model.min_frames * m.frame_time;
     $<HTMLInputElement>('length').min = String(Math.ceil(minSeconds * 10) / 10);
   }
