@@ -14,6 +14,67 @@ def _f(v, fmt=".3g") -> str:
     return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
 
 
+LIMITS = [
+    "## What limits the joins", "",
+    "Measured once by hand (a one-off script, not kept; 2026-12-16, same machine, seed 0, 50 DDIM steps at variety 0.95 unless said) on the kick's in-between, 3 samples, "
+    "frame-to-frame change at the first join against the clip's 95th percentile of 0.029: the network's own output "
+    "already steps at the join (0.144, 0.003 and 0.020 before smoothing), so the seam is not made by the output "
+    "smoothing or by putting the fixed values back after it (0.135 / 0.006 / 0.031 at sigma 1.5, 0.096 / 0.015 / "
+    "0.059 at sigma 5). It is not the sampler's step count (DDIM with 200 steps: 0.146 / 0.003 / 0.021), nor the "
+    "SDEdit start (the \"variety 1\" rows above join about as often), nor the choice not to re-noise the fixed part "
+    "of x_t (re-noising it from x_known with fresh noise before every call, RePaint's known update: 0.148 / 0.003 / "
+    "0.019). Full ancestral sampling (1000 calls) joined better on one sample in three (0.031 / 0.146 / 0.064). "
+    "What is left is RePaint's resampling (going back up a few steps and denoising again, which costs network calls "
+    "the issue does not allow an edit) or a model trained with masks; neither is done here.", ""]
+
+
+def _travel_share(r: dict) -> float:
+    covered = r["speed"] * (r["frames"] - 1) / r["fps"]
+    return r["net_travel"] / covered if covered > 0 else 0.0
+
+
+def summary(results: list[dict]) -> list[str]:
+    """The goals of issue 18, counted over every edit and model."""
+    rows = [(r, e) for r in results for e in r["edits"]]
+    fid = [max(e["pose_error"], e.get("path_error", 0.0)) for _, e in rows if "pose_error" in e]
+    joins = [(np.array(e["joins"]) <= r["p95_change"], np.array(e["naive_joins"]) <= r["p95_change"])
+             for r, e in rows if e.get("joins")]
+    j_ok, n_ok = sum(int(a.sum()) for a, _ in joins), sum(int(b.sum()) for _, b in joins)
+    j_all = sum(len(a) for a, _ in joins)
+    kinds: dict[str, list[int]] = {}
+    for r, e in rows:
+        if e.get("joins"):
+            k = kinds.setdefault(e["name"].split(",")[0], [0, 0])
+            k[0], k[1] = k[0] + int((np.array(e["joins"]) <= r["p95_change"]).sum()), k[1] + len(e["joins"])
+    per_kind = "; ".join(f"{k}: {a} of {b}" for k, (a, b) in kinds.items())
+    jit = [e["jitter_generated"] / e["plain_jitter"] for _, e in rows if e.get("jitter_generated") is not None]
+    misses = [f"{r['clip']} {e['name']}" for r, e in rows if e.get("jitter_generated") is not None
+              and e["jitter_generated"] / e["plain_jitter"] > GOAL_JITTER]
+    paths = [e["path_distance"] for _, e in rows if "path_distance" in e]
+    calls = all(e["calls"] == e["plain_calls"] for _, e in rows)
+    walkers = [f"{r['clip']} {e['name'].replace('path ', '')} {e['skate_locked']:.2f} (unconditioned "
+               f"{e['plain_skate_locked']:.2f})" for r, e in rows if "skate_locked" in e and _travel_share(r) > 0.5]
+    stayers = [f"{r['clip']} {e['name'].replace('path ', '')} {e['skate_locked']:.2f} (unconditioned "
+               f"{e['plain_skate_locked']:.2f})" for r, e in rows if "skate_locked" in e and _travel_share(r) <= 0.5]
+    return ["## Summary", "",
+            f"- **Fidelity**: {sum(f <= GOAL_FIDELITY for f in fid)} of {len(fid)} edits keep every kept frame or joint "
+            f"within {GOAL_FIDELITY:g} rest sizes (largest error {max(fid):.1e}: the kept values come back exactly, the "
+            "rest is float64 rounding of FK).",
+            f"- **Joins**: {j_ok} of {j_all} joins ({j_ok / max(j_all, 1):.0%}) are within the clip's own 95th percentile of "
+            f"frame-to-frame change; naive cut-and-paste: {n_ok} of {j_all} ({n_ok / max(j_all, 1):.0%}). By edit: "
+            f"{per_kind}. Inpainting makes the joins smaller than pasting, but does not make them as smooth as the "
+            "clip (\"What limits the joins\", below).",
+            f"- **The generated part**: {sum(j <= GOAL_JITTER for j in jit)} of {len(jit)} edits keep the jitter of their "
+            f"generated frames within {GOAL_JITTER:g} x that of unconditioned samples (worst {max(jit):.2f}); misses: "
+            f"{', '.join(misses) or 'none'}.",
+            f"- **Path following**: the root is on the asked path by construction (largest mean distance "
+            f"{max(paths):.1e} of the path's length); whether the body walks it is the skate ratio. After foot "
+            f"locking, on the clips that walk one way (travel share above 0.5): {'; '.join(walkers)}. On clips "
+            f"that do not travel one way, a path makes them walk where the clip does not: {'; '.join(stayers)}.",
+            f"- **Network calls**: {'every edit costs exactly' if calls else 'NOT every edit costs'} the calls of an "
+            "unconditioned variation of its length.", ""]
+
+
 def render(setup: dict, results: list[dict]) -> str:
     L = ["# Directed generation: what inpainting keeps, how it joins, how natural the rest is",
          "",
@@ -32,13 +93,17 @@ def render(setup: dict, results: list[dict]) -> str:
          "**body part** (one limb's subtree kept from the clip on every frame, the rest generated), **path** "
          "(the root on a straight line and on a half circle at the clip's own speed).",
          "",
+         *summary(results),
          "## Models",
          "",
-         "| clip | frames | fps | sampler | steps | variety | smoothing | root speed (units/s) | net travel (units) |",
-         "|---|---|---|---|---|---|---|---|---|"]
+         "Travel share: the root's net travel over the clip against the ground it covers (mean speed x "
+         "duration); about 1 for a clip that walks one way, near 0 for one that stays or comes back.", "",
+         "| clip | frames | fps | sampler | steps | variety | smoothing | root speed (units/s) | net travel (units) | travel share |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         L.append(f"| {r['clip']} | {r['frames']} | {r['fps']:g} | {r['sampler']} | {r['steps']} | {r['variety']:g} | "
-                 f"{r['smoothing']:g} | {_f(r['speed'])} | {_f(r['net_travel'])} |")
+                 f"{r['smoothing']:g} | {_f(r['speed'])} | {_f(r['net_travel'])} | "
+                 f"{_f(_travel_share(r) if r['speed'] > 0 else None, '.2f')} |")
     L += ["", "## Fidelity", "",
           f"Largest error over every sample and every kept frame (goal: at most {GOAL_FIDELITY:g} rest sizes). "
           "Pose: joints about the root with the heading removed; root path: the piece's root positions from its "
@@ -109,7 +174,7 @@ def render(setup: dict, results: list[dict]) -> str:
             L.append(f"| {r['clip']} | {e['name']} | {e['path_length']:.3g} | {e['path_distance']:.2e} | "
                      f"{_f(e['skate'])} | {_f(e['skate_locked'])} | {_f(e['plain_skate'])} | "
                      f"{_f(e['plain_skate_locked'])} | {'yes' if ok else '**no**'} |")
-    L += ["", "![paths](editing/paths.png)", "", "## Network calls", "",
+    L += ["", "![paths](editing/paths.png)", "", *LIMITS, "## Network calls", "",
           "| clip | edit | calls | unconditioned calls |", "|---|---|---|---|"]
     same = True
     for r in results:
@@ -146,9 +211,16 @@ def write_plots(plots: dict, folder: Path) -> None:
         rows = plots["paths_data"]
         plt, (fig, axes) = _figure(1, len(rows), figsize=(3 * len(rows), 3.2), squeeze=False)
         for ax, (name, edit, poly, grounds) in zip(axes[0], rows):
-            ax.plot(poly[:, 0], poly[:, 1], color="0.6", linewidth=3, label="path")
+            ax.plot(poly[:, 0], poly[:, 1], color="0.8", linewidth=4, label="asked path")
             for g in grounds:
                 ax.plot(g[:, 0], g[:, 1], linewidth=0.8)
+            ax.plot(grounds[0][0, 0], grounds[0][0, 1], "ko", markersize=3)
+            pts = np.concatenate([poly, *grounds])
+            lo, hi = pts.min(axis=0), pts.max(axis=0)
+            half = max(0.55 * (hi - lo).max(), 1e-9)
+            mid = 0.5 * (lo + hi)
+            ax.set_xlim(mid[0] - half, mid[0] + half)
+            ax.set_ylim(mid[1] - half, mid[1] + half)
             ax.set_aspect("equal")
             ax.set_title(f"{name}: {edit}", fontsize=8)
             ax.set_xlabel("side")

@@ -248,7 +248,16 @@ def main(argv: list[str] | None = None) -> int:
                    help="the edits' variety (default: the model's calibrated one, as `trainer sample`; the "
                         "in-between is also run from pure noise, variety 1)")
     p.add_argument("--out", default=str(ROOT / "docs" / "editing.md"))
+    p.add_argument("--doc-only", action="store_true",
+                   help="write docs/editing.md again from runs/editing/results.json (the plots are not redrawn)")
     args = p.parse_args(argv)
+    raw = ROOT / "runs" / "editing" / "results.json"
+    if args.doc_only:
+        from .editing_doc import render
+
+        saved = json.loads(raw.read_text())
+        atomic_write_text(Path(args.out), render(saved["setup"], saved["results"]))
+        return 0
     models = [Path(m) for m in args.models] if args.models else [
         d for d in default_models() if _stem(d) in MAIN + TRAVEL]
     plots = {"joins": ("08_01_trimmed",), "paths": ("08_01_trimmed", "normal", "zombie")}
@@ -260,7 +269,6 @@ def main(argv: list[str] | None = None) -> int:
              "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
                         f"{platform.python_version()}", "load": os.getloadavg()[0]}
     out = Path(args.out)
-    raw = ROOT / "runs" / "editing" / "results.json"
     raw.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(raw, json.dumps({"setup": setup, "results": results}, indent=1))
     from .editing_doc import render, write_plots
