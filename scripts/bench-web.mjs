@@ -70,8 +70,50 @@ const manifest = JSON.parse(readFileSync(join(modelDir, 'manifest.json'), 'utf8'
 // Row 4: the model's calibrated default (manifest sampling.sampler and sampling.steps, trainer/learn/calibrate_steps.py).
 const calibrated = { mode: manifest.sampling?.sampler ?? 'ddim', steps: manifest.sampling?.steps ?? 50 };
 CASES.push({ name: `1 variation, ${SECONDS} s, ${calibrated.steps} ${calibrated.mode} calls (the model's calibrated default)`, n: 1, ...calibrated, repeats });
+// Rows 5 and 6: edits of the same length at the same settings (issue 18), through the Edit panel.
+// In-between: 2 s of the clip, 6 s generated, 2 s of the clip; extension: a 4-s variation with 6 s
+// generated after it. Python: the same masks on the clip (its first 4 s for the extension).
+const EDGE = 2, GAP = 6, BASE = SECONDS - GAP;
+CASES.push({ name: `in-between, ${SECONDS} s: ${EDGE} s of the clip, ${GAP} s generated, ${EDGE} s of the clip (row 4's settings)`, n: 1, ...calibrated, repeats, edit: 'inbetween' });
+CASES.push({ name: `extension, ${SECONDS} s: a ${BASE}-s variation and ${GAP} s generated after it (row 4's settings)`, n: 1, ...calibrated, repeats, edit: 'extend' });
+
+/** Press a button and wait for the new result; returns window.__herd.lastTimings. */
+async function pressAndWait(button) {
+  await page.evaluate(() => { window.__before = window.__herd.lastTimings; });
+  await page.click(button);
+  await page.waitForFunction(() => (window.__herd.status === 'ready' && window.__herd.lastTimings !== window.__before)
+    || !document.getElementById('errors').hidden, null, { timeout: 600_000, polling: 200 });
+  const t = await page.evaluate(() => window.__herd.lastTimings);
+  if (!t || !(await page.locator('#errors').isHidden())) throw new Error(`generation failed: ${await page.innerText('#errors')}`);
+  await page.click('#play'); // a new result starts playback; pause again
+  return t;
+}
+
+/** An edit case (rows 5 and 6): the Edit panel filled, Generate edit pressed. */
+async function editRun(c, seed) {
+  const ft = manifest.frame_time, f = (s) => String(Number((s - ft).toFixed(6)));
+  await page.fill('#n-variations', String(c.n));
+  await page.selectOption('#mode', c.mode);
+  await page.fill('#steps', String(c.steps));
+  await page.fill('#seed', String(seed));
+  await page.selectOption('#edit-kind', c.edit);
+  if (c.edit === 'inbetween') {
+    await page.selectOption('#edit-source', '0'); // the training clip
+    for (const [id, v] of [['ib-a0', '0'], ['ib-a1', f(EDGE)], ['ib-b0', String(2 * EDGE)], ['ib-b1', f(3 * EDGE)], ['ib-gap', String(GAP)]]) await page.fill(`#${id}`, v);
+  } else {
+    await page.fill('#length', String(BASE));
+    await pressAndWait('#generate'); // the variation to extend (not timed)
+    await page.selectOption('#edit-source', '1');
+    await page.fill('#ext-before', '0');
+    await page.fill('#ext-after', String(GAP));
+  }
+  const t = await pressAndWait('#edit-generate');
+  if (t.params.frames !== Math.round(SECONDS / ft)) throw new Error(`the ${c.edit} is ${t.params.frames} frames, expected ${Math.round(SECONDS / ft)}`);
+  return t;
+}
 
 async function browserRun(c, seed) {
+  if (c.edit) return editRun(c, seed);
   await page.fill('#n-variations', String(c.n));
   await page.fill('#length', String(SECONDS));
   await page.selectOption('#mode', c.mode);
@@ -99,7 +141,7 @@ async function browserCases(cases, threadsLabel) {
       log(`[bench] browser ${threadsLabel}: ${c.name}, run ${r + 1}/${c.repeats}`);
       runs.push(await browserRun(c, r + 1));
     }
-    res.push({ sample: median(runs.map((t) => t.sampleMs)) / 1000, wall: median(runs.map((t) => t.wallMs)) / 1000, net: median(runs.map((t) => t.netMs)) / 1000 });
+    res.push({ sample: median(runs.map((t) => t.sampleMs)) / 1000, wall: median(runs.map((t) => t.wallMs)) / 1000, net: median(runs.map((t) => t.netMs)) / 1000, calls: runs[0].netCalls });
   }
   return { cold: cold.sampleMs / 1000, res };
 }
@@ -119,8 +161,12 @@ import json, sys, time
 import onnxruntime
 sys.path.insert(0, ".")
 from trainer.learn.manifest import load_model_dir
+import numpy as np
+from trainer.learn.inpaint import Inpaint, keep_mask
 from trainer.learn.sample import OnnxNet, sample_features
 m, onnx = load_model_dir(sys.argv[1])
+C, ft = m["features"]["num_channels"], m["frame_time"]
+clip = np.fromfile(sys.argv[1] + "/" + m["clip"]["features"], dtype=np.float32).reshape(C, -1)
 threads, frames, cases = int(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4])
 net = OnnxNet(onnx, threads=threads)
 sample_features(m, net, 1, frames, steps=5, seed=99)  # warm-up
@@ -129,7 +175,11 @@ for c in cases:
     ts = []
     for r in range(c["repeats"]):
         t0 = time.perf_counter()
-        sample_features(m, net, c["n"], frames, steps=c["steps"], seed=r + 1, mode=c["mode"])
+        inpaint = None
+        if c.get("pieces"):  # rows 5 and 6: the edit's mask on the clip, made inside the timing as the page does
+            x_known, mask = keep_mask(clip, c["pieces"], ft, frames)
+            inpaint = Inpaint.for_batch(x_known, mask, c["n"])
+        sample_features(m, net, c["n"], frames, steps=c["steps"], seed=r + 1, mode=c["mode"], inpaint=inpaint)
         ts.append(time.perf_counter() - t0)
     res.append(sorted(ts)[len(ts) // 2])
 print(json.dumps({"seconds": res, "ort": onnxruntime.__version__}))
@@ -139,7 +189,10 @@ const pyThreads = [info.threads, webMore?.threads].filter((v, i, a) => v && a.in
 const python = {};
 for (const th of pyThreads) {
   log(`[bench] Python onnxruntime, ${th} thread${th > 1 ? 's' : ''}`);
-  python[th] = JSON.parse(run(join(ROOT, '.venv', 'bin', 'python'), ['-c', py, modelDir, String(th), String(frames), JSON.stringify(CASES)]));
+  const ft = manifest.frame_time, end = (s) => Number((s - ft).toFixed(6));
+  const pieces = { inbetween: [[0, end(EDGE), 0], [2 * EDGE, end(3 * EDGE), EDGE + GAP]], extend: [[0, end(BASE), 0]] };
+  const cases = CASES.map((c) => (c.edit ? { ...c, pieces: pieces[c.edit] } : c));
+  python[th] = JSON.parse(run(join(ROOT, '.venv', 'bin', 'python'), ['-c', py, modelDir, String(th), String(frames), JSON.stringify(cases)]));
 }
 
 // ---- report ---------------------------------------------------------------------------------
@@ -156,7 +209,7 @@ const body = `Measured by \`npm run bench:web\` (scripts/bench-web.mjs) on ${new
 Model \`${info.model}\`${process.env.HERD_MODELS ? ` from HERD_MODELS=${process.env.HERD_MODELS}, not the bundled one,` : ' (the bundled default)'} (${manifest.model.parameters.toLocaleString('en')} parameters, ${manifest.features.num_channels} feature channels, ${manifest.skeleton.names.length} joints); ${SECONDS} s = ${frames} frames at ${(1 / manifest.frame_time).toFixed(1)} fps.
 Browser: headless Chromium ${chrome}, onnxruntime-web ${ortWeb}, WASM backend in the app's Web Worker, ${pl(th)} (the app's default on this machine; page cross-origin isolated: ${info.crossOriginIsolated}), driven through the page's own form with playback paused, after the app's load-time warm-up and 2 more warm-up generations.
 Python: onnxruntime ${python[th].ort} CPU, trainer.learn.sample.sample_features with trainer.learn.sample.OnnxNet (same sampler, noise and frames), after one warm-up.
-Seconds. "sampling": the worker's whole sampling loop; "in session.run": its network calls; "click to result": adds decoding, transfer and the page update. Median of ${repeats} runs for rows 1 and 4, one run for the others.
+Seconds. "sampling": the worker's whole sampling loop; "in session.run": its network calls; "click to result": adds decoding, transfer and the page update. Median of ${repeats} runs for rows 1, 4, 5 and 6, one run for the others. Rows 5 and 6 are edits (issue 18, the page's Edit panel: an inpainting mask applied after every network call) at row 4's settings and length; the extension's 4-s variation is generated before the timed run.
 
 | case | browser sampling | in session.run | click to result | Python ORT, ${pl(th)} |${other ? ` Python ORT, ${pl(webMore.threads)} |` : ''} browser / Python (${pl(th)}) |
 |---|---|---|---|---|${other ? '---|' : ''}---|
@@ -166,6 +219,7 @@ ${rows.join('\n')}
 - Per variation in the 16-batch: browser ${f2(web.res[2].sample / 16)} s, Python ${f2(P[2] / 16)} s (one alone: ${f2(web.res[0].sample)} s / ${f2(P[0])} s).
 ${webMore ? `- Row 1 with ${pl(webMore.threads)} in the browser: ${f2(webMore.res[0].sample)} s (first generation ${f2(webMore.cold)} s); Python with ${pl(webMore.threads)}: ${f2(other[0])} s.\n` : ''}- Goal "one ${SECONDS}-second variation with 50 steps in <= 1 s": ${web.res[0].sample <= 1 ? 'met' : 'not met'} (${f2(web.res[0].sample)} s).
 - Goal "one ${SECONDS}-second variation at the calibrated count in <= 0.15 s" (issue 16): ${web.res[3].sample <= 0.15 ? 'met' : 'not met'} (${f2(web.res[3].sample)} s with ${calibrated.steps} ${calibrated.mode} calls, against ${f2(web.res[0].sample)} s with 50 DDIM steps in the same run).
+- Edits cost what a variation costs (issue 18): network calls ${web.res.slice(3).map((r) => r.calls).join(', ')} for rows 4, 5 and 6; browser sampling ${web.res.slice(3).map((r) => f2(r.sample)).join(', ')} s.
 - Goal "browser no more than 2x slower than Python onnxruntime": ${ratio.every((r) => r <= 2) ? 'met' : 'not met'} (${ratio.map((r) => `${r.toFixed(2)}x`).join(', ')} for the ${ratio.length} rows, same thread count).
 `;
 console.log(body);

@@ -297,7 +297,7 @@ export class App {
       if (edit) {
         request = readEdit(model.manifest, {
           sources: this.sources(), picked: this.picked, drawn: this.drawn, clip: model.clipFeatures,
-          lengthFrames: readSettings(model.manifest, null).frames, loop: $<HTMLInputElement>('seamless').checked,
+          lengthFrames: () => readSettings(model.manifest, null).frames, loop: $<HTMLInputElement>('seamless').checked,
         });
       }
       params = readSettings(model.manifest, model.clipFeatures, request ? { frames: request.frames } : {});

@@ -53,8 +53,8 @@ export interface EditContext {
   picked: number[];
   /** Points drawn on the ground (path), (a, b) each. */
   drawn: number[][];
-  /** Frames of the Length field (keyframes and path). */
-  lengthFrames: number;
+  /** Frames of the Length field (keyframes and path; read only by them). */
+  lengthFrames: () => number;
   /** The training clip's normalized features (the path's default speed and direction), or null. */
   clip: Float32Array | null;
   /** A seamless loop was asked for. */
@@ -135,7 +135,7 @@ export function readEdit(m: Manifest, ctx: EditContext): EditRequest {
   if (kind === 'keyframes') {
     const src = sourceAt(ctx, 'edit-source', 'Keyframes');
     const pieces = parseKeys($<HTMLInputElement>('kf-keys').value);
-    return keepRequest(m, kind, src, pieces, ctx.lengthFrames, `${pieces.length} pose${pieces.length > 1 ? 's' : ''} of ${src.label} pinned`);
+    return keepRequest(m, kind, src, pieces, ctx.lengthFrames(), `${pieces.length} pose${pieces.length > 1 ? 's' : ''} of ${src.label} pinned`);
   }
   if (kind === 'parts') return partsRequest(m, ctx);
   if (kind === 'path') return pathRequest(m, ctx);
@@ -169,7 +169,7 @@ function partsRequest(m: Manifest, ctx: EditContext): EditRequest {
 
 function pathRequest(m: Manifest, ctx: EditContext): EditRequest {
   if (ctx.loop) fail('Path: a seamless loop cannot walk a path, which does not end where it starts: untick Seamless loop');
-  const ft = m.frame_time, L = ctx.lengthFrames;
+  const ft = m.frame_time, L = ctx.lengthFrames();
   const travel = ctx.clip ? clip_travel(m, ctx.clip) : { perFrame: 0, phi: 0 };
   const asked = $<HTMLInputElement>('path-speed').value.trim();
   const speed = asked === '' ? travel.perFrame / ft : num('path-speed', 'Speed', 0);
