@@ -10,7 +10,7 @@ from trainer.contract.vectors_footlock import creature_motion, folded_reference,
 from trainer.motion.bvh import parse_bvh, read_bvh, write_bvh
 from trainer.motion.contacts import find_feet, planted_frames
 from trainer.motion.fk import motion_positions
-from trainer.motion.footlock import foot_lock
+from trainer.motion.footlock import contact_path, foot_lock, hold_offsets, leash_pass
 from trainer.motion.ik import chain_rotations, fabrik, keep_bend, swing
 from trainer.motion.motion import Motion
 
@@ -116,6 +116,35 @@ def test_leash_bounds_how_far_a_leg_is_pulled():
         d = np.linalg.norm(motion_positions(locked) - motion_positions(walk), axis=-1)
         move.append(d[:, [leg.chain[-1] for leg in feet.legs]].max())
     assert move[0] <= 0.1 * feet.threshold * 1.05 < move[1]
+
+
+def test_a_foot_drifting_one_way_is_held_from_both_ends_of_the_leash():
+    """A contact whose point drifts 3 leashes along x: the forward pass alone holds it for one
+    leash and slides 2; the path taken (the backward pass) slides 1, is held still for the two
+    thirds of the contact it can reach, and never trails by more than the leash."""
+    q = np.zeros((31, 3))
+    q[:, 0] = np.linspace(0.0, 3.0, 31)
+    slide = lambda path: np.linalg.norm(np.diff(path, axis=0), axis=-1).sum()  # noqa: E731
+    assert slide(leash_pass(q, q[0], 1.0)) == pytest.approx(2.0, abs=1e-9)
+    path = contact_path(q, q[0], 1.0)
+    assert slide(path) == pytest.approx(1.0, abs=1e-9)
+    assert np.linalg.norm(path - q, axis=-1).max() <= 1.0 + 1e-12
+    assert np.allclose(path[10:], [2.0, 0.0, 0.0]) and np.allclose(path[0], [1.0, 0.0, 0.0])
+
+
+def test_hold_offsets_blend_in_before_a_contact_and_out_after_it():
+    F, B = 30, 3
+    p = np.zeros((F, 1, 3))
+    p[:, 0, 0] = 0.1 * np.arange(F)  # sliding 0.1 a frame
+    planted = np.zeros((F, 1), dtype=bool)
+    planted[10:20] = True
+    offset, weight = hold_offsets(p, planted, B, 0.5)
+    ramp = [1 - k / (B + 1) for k in (3, 2, 1)]
+    assert np.allclose(weight[7:10], ramp) and np.allclose(weight[20:23], ramp[::-1])
+    assert np.all(weight[10:20] == 1.0) and np.all(weight[:7] == 0.0) and np.all(weight[23:] == 0.0)
+    assert np.linalg.norm(offset, axis=-1).max() <= 0.5 + 1e-12  # within the leash, blending too
+    held = p[10:20, 0] + offset[10:20]
+    assert np.linalg.norm(np.diff(held, axis=0), axis=-1).sum() < 0.5 * 0.1 * 9  # slides less than half as far
 
 
 def test_bad_cases_say_why_and_leave_the_motion_unchanged():

@@ -131,8 +131,8 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "gets from where it landed along the ground during it (the clip's own contacts by the same rule). The locked "
         "skate is the skate metric's sum over the locked samples (speed along the ground of the clip's ground "
         "points while within c / 4 of their floor, at the samples' own frame rate), split by what the lock does to "
-        "the point's foot on that frame: held still, its target dragged by the leash (the foot then moves as "
-        "generated), blending out, not planted (no tip met the landing rule: it came down faster than 4 c per "
+        "the point's foot on that frame: held still, a held target moving on to the next frame's (dragged by the "
+        "leash: the foot then slides as far as generated, less the leash), blending in or out, not planted (no tip met the landing rule: it came down faster than 4 c per "
         "second), or a point on no foot. Where most of it is dragged, the samples' feet drift during a contact "
         "farther than the leash lets the lock follow them without pulling the legs away from what was generated "
         "(the leash table below).",

@@ -95,8 +95,9 @@ def slide_sources(clip: Motion, motions: list[Motion], locked: list[Motion], fee
     horizontal speed from frame t to t + 1 of every point of the clip within c of its lowest point,
     on the frames it is within c / 4 of its own floor; at the motions' own frame rate) split by
     what the lock does on that frame to the foot the point belongs to: held (weight 1, its targets
-    within the leash), dragged (the leash moves a target), blending (weight between 0 and 1), not
-    planted (weight 0: no tip met the landing rule), or a point on no foot. Shares of the sum."""
+    still), dragged (a held target moves on to the next frame's: the leash drags it), blending
+    (weight between 0 and 1), not planted (weight 0: no tip met the landing rule), or a point on
+    no foot. Shares of the sum."""
     up, c = feet.up_axis, feet.threshold
     planar = [a for a in range(3) if a != up]
     ref = motion_positions(clip)
@@ -280,7 +281,9 @@ def run(args: argparse.Namespace) -> int:
     plotted = next((d for d in models if (d.parent.name if d.name == "model" else d.name).startswith(args.plot)), models[0])
     foot = plot_foot(plotted, args.n, args.seed, cache, figs / "foot_position.png")
     filmstrip_locked(plotted, args.n, args.seed, cache, figs / "filmstrip.png")
-    machine = f"{platform.machine()}, {os.cpu_count()} cores, no GPU, Python {platform.python_version()}"
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    machine = (f"{platform.machine()}, {os.cpu_count()} cores, no GPU, Python {platform.python_version()}; "
+               f"load average {load:.1f} after the models: the lock times grow with it")
     info = {"n": args.n, "seed": args.seed, "leashes": args.leash, "machine": machine,
             "minutes": (time.time() - started) / 60, "plot": "footlock/foot_position.png",
             "plot_clip": rows[models.index(plotted)]["clip"], "plot_foot": foot}

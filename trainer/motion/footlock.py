@@ -1,16 +1,18 @@
-"""Foot locking: planted feet held where they landed, the legs bent by IK to reach them.
+"""Foot locking: planted feet held still within a leash, the legs bent by IK to reach them.
 
 foot_lock(motion, reference) is the whole clean-up; web/src/core/footlock.ts is the same code in
 TypeScript and shared/FOOTLOCK.md the rule both follow. Steps, per leg (trainer.motion.contacts):
 1. The planted frames of each of the foot's points (contacts.planted_frames).
-2. hold_offsets: one offset (F, 3) for the whole foot. A point holds a target from the frame it
-   lands; the offset is sum_i w_i (target_i - p_i) / max(sum_i w_i, 1) over the holding points,
-   p_i the point's position before locking and w_i its weight: 1 while planted, then down to 0 in
-   a straight line over the B = max(1, round(BLEND_SECONDS x fps)) frames after it lifts. A
-   landing point's target is chosen so that the offset does not change on its landing frame (no
-   pop going in); the ramp after lifting is the blend out. The leash: a target that ends up
-   farther than LEASH x c from its point (the generated foot slid away under it) is dragged
-   along to that distance, which bounds how far a leg is pulled from its generated pose.
+2. hold_offsets: one offset (F, 3) for the whole foot, sum_i w_i (target_i - p_i) /
+   max(sum_i w_i, 1) over its points, p_i the point's position before locking. Each contact (a
+   run of planted frames of a point, taken by first frame) holds a target path within LEASH x c
+   of the point (contact_path: the forward leash pass from where the point lands, with the
+   foot's offset as held then, or the backward pass from that pass's end, whichever stays closer
+   to the point on average), weight 1 on its frames, blending in over the B = max(1,
+   round(BLEND_SECONDS x fps)) frames before it and out over the B after (1 - k / (B + 1) on the
+   k-th), its first and last targets held there (dragged to within the leash); where contacts of
+   a point overlap, the larger weight. The leash bounds how far a leg is pulled from its
+   generated pose.
 3. The offset never moves a foot down (its up component is at least 0), so that no part of the
    foot goes deeper below the ground than generated. The foot joint's target is its position
    plus the offset; FABRIK solves the leg from the top
@@ -59,55 +61,68 @@ def blend_frames(fps: float) -> int:
     return max(1, int(round(BLEND_SECONDS * fps)))
 
 
+def contacts(planted: np.ndarray) -> list[tuple[int, int, int]]:
+    """The contacts of a foot's points: (first frame, end frame (exclusive), point) per run of
+    planted frames of a point in `planted` (F, P), by first frame then point."""
+    out = []
+    for i in range(planted.shape[1]):
+        m = np.concatenate([[False], planted[:, i].astype(bool), [False]])
+        out += [(int(a), int(b), i) for a, b in zip(np.flatnonzero(m[1:] & ~m[:-1]), np.flatnonzero(~m[1:] & m[:-1]))]
+    return sorted(out)
+
+
+def leash_pass(q: np.ndarray, start: np.ndarray, leash: float) -> np.ndarray:
+    """(n, 3) a target for each of the positions q (n, 3), in their order: `start` held while
+    within `leash` of the position, else dragged along to that distance."""
+    out = np.empty_like(q)
+    T = np.array(start, dtype=np.float64)
+    for t in range(len(q)):
+        d = T - q[t]
+        far = float(np.linalg.norm(d))
+        if far > leash:
+            T = q[t] + d * (leash / far)
+        out[t] = T
+    return out
+
+
+def contact_path(q: np.ndarray, start: np.ndarray, leash: float) -> np.ndarray:
+    """(n, 3) the held target over one contact, q (n, 3) its point's positions before locking: the
+    forward pass from `start` (leash_pass), and the backward pass from the forward pass's last
+    target (leash_pass over q reversed), whichever stays closer to q on average (a tie: the
+    forward pass). For a foot that drifts one way the backward pass holds it twice as long."""
+    fwd = leash_pass(q, start, leash)
+    back = leash_pass(q[::-1], fwd[-1], leash)[::-1]
+    near = lambda path: float(np.linalg.norm(path - q, axis=-1).mean())  # noqa: E731
+    return back if near(back) < near(fwd) else fwd
+
+
 def hold_offsets(p: np.ndarray, planted: np.ndarray, blend: int, leash: float,
                  dragged: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The foot's offset (F, 3) and its largest point weight (F,) from the positions p (F, P, 3) of
-    its points before locking, their planted frames (F, P) bool, the blend-out length in frames
-    and the leash in file units (rule 2 of the module). dragged: an optional (F, P) bool array it
-    fills with the frames on which the leash drags each point's target (what the evaluation
-    counts; the result does not depend on it)."""
+    its points before locking, their planted frames (F, P) bool, the blend length in frames and
+    the leash in file units (rule 2 of the module). dragged: an optional (F, P) bool array it
+    fills with the frames on which a held target moves on to the next frame's (the leash drags
+    it; what the evaluation counts; the result does not depend on it)."""
     F, P, _ = p.shape
-    offset, weight = np.zeros((F, 3)), np.zeros(F)
-    target = np.zeros((P, 3))
-    held = np.zeros(P, dtype=bool)   # holding a target (planted or blending out)
-    since = np.zeros(P, dtype=np.int64)  # frames since it lifted (0 while planted)
-    for t in range(F):
-        w = np.zeros(P)
-        new = []
-        for i in range(P):
-            if planted[t, i]:
-                if held[i] and since[i] == 0:
-                    w[i] = 1.0
-                else:
-                    new.append(i)
-            elif held[i]:
-                since[i] += 1
-                if since[i] > blend:
-                    held[i] = False
-                else:
-                    w[i] = 1.0 - since[i] / (blend + 1.0)
-        d = target - p[t]
-        far = np.linalg.norm(d, axis=-1)
-        pull = held & (far > leash)
-        if pull.any():  # the leash: a target stays within `leash` of its point, dragged along
-            d[pull] *= (leash / far[pull])[:, None]
-            target[pull] = p[t, pull] + d[pull]
+    W = np.zeros((F, P))     # each point's weight per frame
+    D = np.zeros((F, P, 3))  # its target minus its position
+    if dragged is not None:
+        dragged[:] = False
+    for s, e, i in contacts(planted):
+        w = W[s]
+        start = p[s, i] + (w[:, None] * D[s]).sum(axis=0) / max(float(w.sum()), 1.0)  # with the foot as held
+        path = contact_path(p[s:e, i], start, leash)
+        for t in range(max(0, s - blend), min(F, e + blend)):
+            k = s - t if t < s else (t - e + 1 if t >= e else 0)
+            wt = 1.0 - k / (blend + 1.0)
+            if wt > W[t, i]:
+                d = path[min(max(t - s, 0), e - s - 1)] - p[t, i]
+                far = float(np.linalg.norm(d))
+                W[t, i], D[t, i] = wt, d * (leash / far) if far > leash else d  # blending: within the leash too
         if dragged is not None:
-            dragged[t] = pull
-        S = (w[:, None] * d).sum(axis=0)
-        W = float(w.sum())
-        before = S / max(W, 1.0)
-        if new:
-            n = len(new)
-            d_new = (before * (W + n) - S) / n
-            for i in new:
-                target[i] = p[t, i] + d_new
-                held[i], since[i], w[i] = True, 0, 1.0
-            S = S + n * d_new
-            W += n
-        offset[t] = S / max(W, 1.0)
-        weight[t] = w.max() if P else 0.0
-    return offset, weight
+            dragged[s:e - 1, i] |= np.any(path[1:] != path[:-1], axis=-1)
+    offset = (W[..., None] * D).sum(axis=1) / np.maximum(W.sum(axis=1), 1.0)[:, None]
+    return offset, (W.max(axis=1) if P else np.zeros(F))
 
 
 def _across(v: np.ndarray, Q: np.ndarray) -> np.ndarray:

@@ -1,7 +1,7 @@
 /**
- * Foot locking: planted feet held where they landed, the legs bent by IK to reach them. A port of
+ * Foot locking: planted feet held still within a leash, the legs bent by IK to reach them. A port of
  * trainer/motion/footlock.py with the same steps and numbers (shared/FOOTLOCK.md): planted
- * frames per foot point (contacts.ts), one hold offset per foot with a leash and a blend out,
+ * frames per foot point (contacts.ts), one hold offset per foot with a leash and blends in and out,
  * FABRIK on the leg with its bend kept (ik.ts), the foot keeping its global rotation. The root
  * and every joint off the legs keep their rotations exactly. Computed once per motion.
  */
@@ -34,57 +34,82 @@ export function blendFrames(fps: number): number {
   return Math.max(1, roundHalfEven(BLEND_SECONDS * fps));
 }
 
+/** The contacts of a foot's points (footlock.py contacts): [first frame, end frame (exclusive), point] per run of planted frames (F, P), by first frame then point. */
+export function contactRuns(planted: ArrayLike<number>, frames: number, P: number): [number, number, number][] {
+  const out: [number, number, number][] = [];
+  for (let i = 0; i < P; i++) {
+    let t = 0;
+    while (t < frames) {
+      if (!planted[t * P + i]) { t++; continue; }
+      const a = t;
+      while (t < frames && planted[t * P + i]) t++;
+      out.push([a, t, i]);
+    }
+  }
+  return out.sort((x, y) => x[0] - y[0] || x[2] - y[2]);
+}
+
+/** A target for each of the n positions q (n, 3), last to first when `reverse`: `start` held while within `leash`, else dragged along to that distance (footlock.py leash_pass). */
+function leashPass(q: Float64Array, n: number, start: ArrayLike<number>, leash: number, reverse: boolean): Float64Array {
+  const out = new Float64Array(n * 3), T = [start[0], start[1], start[2]];
+  for (let k = 0; k < n; k++) {
+    const t = reverse ? n - 1 - k : k, o = t * 3;
+    const d = [T[0] - q[o], T[1] - q[o + 1], T[2] - q[o + 2]], far = Math.hypot(d[0], d[1], d[2]);
+    if (far > leash) for (let a = 0; a < 3; a++) T[a] = q[o + a] + d[a] * (leash / far);
+    out[o] = T[0]; out[o + 1] = T[1]; out[o + 2] = T[2];
+  }
+  return out;
+}
+
+/** The held target over one contact (footlock.py contact_path): the forward leash pass from `start` or the backward one from its last target, whichever stays closer to q on average (a tie: forward). */
+export function contactPath(q: Float64Array, n: number, start: ArrayLike<number>, leash: number): Float64Array {
+  const fwd = leashPass(q, n, start, leash, false);
+  const back = leashPass(q, n, fwd.subarray((n - 1) * 3, n * 3), leash, true);
+  const near = (path: Float64Array) => {
+    let sum = 0;
+    for (let t = 0; t < n; t++) sum += Math.hypot(path[t * 3] - q[t * 3], path[t * 3 + 1] - q[t * 3 + 1], path[t * 3 + 2] - q[t * 3 + 2]);
+    return sum / n;
+  };
+  return near(back) < near(fwd) ? back : fwd;
+}
+
 /**
  * The foot's offset (F, 3) and largest point weight (F) from its points' positions p (F, P, 3)
- * before locking, their planted flags (F, P), the blend-out length and the leash in file units
+ * before locking, their planted flags (F, P), the blend length and the leash in file units
  * (footlock.py hold_offsets).
  */
 export function holdOffsets(p: ArrayLike<number>, planted: ArrayLike<number>, frames: number, P: number, blend: number,
   leash: number): { offset: Float64Array; weight: Float64Array } {
+  const W = new Float64Array(frames * P), D = new Float64Array(frames * P * 3);
+  for (const [s, e, i] of contactRuns(planted, frames, P)) {
+    const start = [0, 0, 0];
+    let ws = 0;
+    for (let j = 0; j < P; j++) {
+      ws += W[s * P + j];
+      for (let a = 0; a < 3; a++) start[a] += W[s * P + j] * D[(s * P + j) * 3 + a];
+    }
+    for (let a = 0; a < 3; a++) start[a] = p[(s * P + i) * 3 + a] + start[a] / Math.max(ws, 1); // with the foot as held
+    const n = e - s, q = new Float64Array(n * 3);
+    for (let t = 0; t < n; t++) for (let a = 0; a < 3; a++) q[t * 3 + a] = p[((s + t) * P + i) * 3 + a];
+    const path = contactPath(q, n, start, leash);
+    for (let t = Math.max(0, s - blend); t < Math.min(frames, e + blend); t++) {
+      const k = t < s ? s - t : t >= e ? t - e + 1 : 0, wt = 1 - k / (blend + 1);
+      if (!(wt > W[t * P + i])) continue;
+      const r = Math.min(Math.max(t - s, 0), n - 1), o = (t * P + i) * 3;
+      const d = [0, 1, 2].map((a) => path[r * 3 + a] - p[o + a]), far = Math.hypot(d[0], d[1], d[2]);
+      W[t * P + i] = wt;
+      for (let a = 0; a < 3; a++) D[o + a] = far > leash ? d[a] * (leash / far) : d[a]; // blending: within the leash too
+    }
+  }
   const offset = new Float64Array(frames * 3), weight = new Float64Array(frames);
-  const target = new Float64Array(P * 3), held = new Uint8Array(P), since = new Int32Array(P);
-  const w = new Float64Array(P), d = new Float64Array(P * 3), fresh: number[] = [];
-  const S = [0, 0, 0], before = [0, 0, 0], dNew = [0, 0, 0];
   for (let t = 0; t < frames; t++) {
-    w.fill(0);
-    fresh.length = 0;
+    let sw = 0, m = 0;
     for (let i = 0; i < P; i++) {
-      if (planted[t * P + i]) {
-        if (held[i] && since[i] === 0) w[i] = 1;
-        else fresh.push(i);
-      } else if (held[i]) {
-        since[i] += 1;
-        if (since[i] > blend) held[i] = 0;
-        else w[i] = 1 - since[i] / (blend + 1);
-      }
+      const w = W[t * P + i];
+      sw += w; m = Math.max(m, w);
+      for (let a = 0; a < 3; a++) offset[t * 3 + a] += w * D[(t * P + i) * 3 + a];
     }
-    S[0] = 0; S[1] = 0; S[2] = 0;
-    let W = 0;
-    for (let i = 0; i < P; i++) {
-      for (let k = 0; k < 3; k++) d[i * 3 + k] = target[i * 3 + k] - p[(t * P + i) * 3 + k];
-      const far = Math.hypot(d[i * 3], d[i * 3 + 1], d[i * 3 + 2]);
-      if (held[i] && far > leash) {
-        for (let k = 0; k < 3; k++) {
-          d[i * 3 + k] *= leash / far;
-          target[i * 3 + k] = p[(t * P + i) * 3 + k] + d[i * 3 + k];
-        }
-      }
-    }
-    for (let i = 0; i < P; i++) { for (let k = 0; k < 3; k++) S[k] += w[i] * d[i * 3 + k]; W += w[i]; }
-    for (let k = 0; k < 3; k++) before[k] = S[k] / Math.max(W, 1);
-    if (fresh.length) {
-      const n = fresh.length;
-      for (let k = 0; k < 3; k++) dNew[k] = (before[k] * (W + n) - S[k]) / n;
-      for (const i of fresh) {
-        for (let k = 0; k < 3; k++) target[i * 3 + k] = p[(t * P + i) * 3 + k] + dNew[k];
-        held[i] = 1; since[i] = 0; w[i] = 1;
-      }
-      for (let k = 0; k < 3; k++) S[k] += n * dNew[k];
-      W += n;
-    }
-    for (let k = 0; k < 3; k++) offset[t * 3 + k] = S[k] / Math.max(W, 1);
-    let m = 0;
-    for (let i = 0; i < P; i++) m = Math.max(m, w[i]);
+    for (let a = 0; a < 3; a++) offset[t * 3 + a] /= Math.max(sw, 1);
     weight[t] = m;
   }
   return { offset, weight };
