@@ -32,8 +32,8 @@ const ROOT_KINDS: readonly FeatureSlice['kind'][] = ['root_height', 'root_veloci
 /** A joint's own pose channels (no path, no contact). */
 const POSE_KINDS: readonly FeatureSlice['kind'][] = ['root_rotation', 'rotation', 'position'];
 
-/** Frame of a time in seconds: round(t / ft), halves up. */
-export function frameOf(seconds: number, frameTime: number): number {
+/** Frame of a time in seconds: round(seconds / ft), halves up (computed as seconds / ft, not seconds * fps). */
+export function frame_of(seconds: number, frameTime: number): number {
   return Math.floor(seconds / frameTime + 0.5);
 }
 
@@ -70,12 +70,6 @@ export function tile_known(known: Known, B: number): Known {
     mask.set(known.mask, b * n);
   }
   return { x_known, mask };
-}
-
-/** Whether any value of the mask is fixed. */
-export function any_fixed(mask: ArrayLike<number>): boolean {
-  for (let i = 0; i < mask.length; i++) if (mask[i] !== 0) return true;
-  return false;
 }
 
 /** Joint index of each name, or an error naming the unknown one and a few known ones. */
@@ -135,7 +129,7 @@ export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: 
   pieces.forEach((p, k) => {
     const name = `piece ${k + 1} (${sec(p.src_start)} to ${sec(p.src_end)} at ${sec(p.out_start)})`;
     if (![p.src_start, p.src_end, p.out_start].every(Number.isFinite)) throw new Error(`${name}: its times must be numbers`);
-    const a = frameOf(p.src_start, ft), b = frameOf(p.src_end, ft), o = frameOf(p.out_start, ft);
+    const a = frame_of(p.src_start, ft), b = frame_of(p.src_end, ft), o = frame_of(p.out_start, ft);
     if (a < 0 || b < a || b >= S) {
       throw new Error(`${name}: source frames ${a} to ${b}, the source has frames 0 to ${S - 1} (${sec((S - 1) * ft)}) and a piece must not end before it starts`);
     }
@@ -191,7 +185,7 @@ export function combine_parts(m: Pick<Manifest, 'skeleton' | 'features'>, a: Flo
 }
 
 /** z = mask * x_known + (1 - mask) * z in place: the fixed values put back after smoothing. */
-export const restore_known = (z: Float32Array, known: Known): Float32Array => inpaint_x0(z, known, z);
+export const restore_fixed = (z: Float32Array, known: Known): Float32Array => inpaint_x0(z, known, z);
 
 /**
  * After foot locking, fixed values win again: on every frame, the local rotations of the joints

@@ -13,7 +13,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, restore_known, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
+import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, restore_fixed, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
 import type { Diffusion, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
@@ -95,7 +95,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const t1 = performance.now();
   // Smoothing runs over the whole motion, then the fixed values are put back (shared/DIFFUSION.md).
   const smooth = smoothTime(z, L, m.sampling?.smoothing ?? 0, loop);
-  if (p.known) restore_known(smooth, p.known);
+  if (p.known) restore_fixed(smooth, p.known);
   const x = denormalize(m, smooth, B, L);
   const poses: PoseData[] = [];
   for (let b = 0; b < B; b++) {

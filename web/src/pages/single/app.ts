@@ -1,7 +1,10 @@
 /**
  * The single view's controller: opens a model (bundled or dropped), runs generations in the worker
  * with a progress bar and Cancel, lists the motions (hide, solo, BVH download, download all as a
- * zip), and drives playback and the camera (frame all, preset views).
+ * zip), and drives playback and the camera (frame all, preset views). The Edit panel (./edit.ts)
+ * generates the same way with one inpainting request (in-between, extension, keyframes, body parts
+ * picked on the skeleton, a path on the ground) and shows what it fixed; endless playback
+ * (./endless.ts) keeps appending chunks to the variations.
  * Every user-fixable failure ends up in the page's error panel, never only in the console.
  */
 import { FootLocker, ManifestError, clip_travel, decode, defaultSampler, denormalize, lockSummary, parseManifest, restore_fixed_rotations, tile_known, varietyStep, with_rotations } from '../../core/index';

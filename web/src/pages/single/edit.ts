@@ -7,7 +7,7 @@
  * sentence naming it (a ModelFileError, shown in the page's error panel).
  */
 import {
-  circle_points, clip_travel, combine_parts, frameOf, joint_channels, keep_mask, line_points, path_root,
+  circle_points, clip_travel, combine_parts, frame_of, joint_channels, keep_mask, line_points, path_root,
 } from '../../core/index';
 import type { Known, Manifest, Piece } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
@@ -91,7 +91,7 @@ export function parseKeys(text: string): Piece[] {
 function pieceRanges(m: Pick<Manifest, 'frame_time'>, pieces: Piece[]): [number, number][] {
   const ft = m.frame_time;
   return pieces.map((p) => {
-    const a = frameOf(p.src_start, ft), b = frameOf(p.src_end, ft), o = frameOf(p.out_start, ft);
+    const a = frame_of(p.src_start, ft), b = frame_of(p.src_end, ft), o = frame_of(p.out_start, ft);
     return [o * ft, (o + b - a) * ft];
   });
 }
@@ -117,16 +117,16 @@ export function readEdit(m: Manifest, ctx: EditContext): EditRequest {
     const src = sourceAt(ctx, 'edit-source', 'In-between');
     const a0 = num('ib-a0', 'First piece from', 0), a1 = num('ib-a1', 'First piece to', 0);
     const b0 = num('ib-b0', 'Second piece from', 0), b1 = num('ib-b1', 'Second piece to', 0);
-    const gap = frameOf(num('ib-gap', 'Gap', 0), ft);
+    const gap = frame_of(num('ib-gap', 'Gap', 0), ft);
     if (gap < 1) fail(`Gap: ${secs(gap)} is shorter than one frame (${secs(1)}): nothing would be generated between the pieces`);
-    const nA = frameOf(a1, ft) - frameOf(a0, ft) + 1, nB = frameOf(b1, ft) - frameOf(b0, ft) + 1;
+    const nA = frame_of(a1, ft) - frame_of(a0, ft) + 1, nB = frame_of(b1, ft) - frame_of(b0, ft) + 1;
     const pieces = [{ src_start: a0, src_end: a1, out_start: 0 }, { src_start: b0, src_end: b1, out_start: (nA + gap) * ft }];
     return keepRequest(m, kind, src, pieces, nA + gap + Math.max(nB, 1),
       `in-between of ${src.label}: ${a0}-${a1} s, ${secs(gap)} generated, ${b0}-${b1} s`);
   }
   if (kind === 'extend') {
     const src = sourceAt(ctx, 'edit-source', 'Extend');
-    const before = frameOf(num('ext-before', 'Before', 0, 600), ft), after = frameOf(num('ext-after', 'After', 0, 600), ft);
+    const before = frame_of(num('ext-before', 'Before', 0, 600), ft), after = frame_of(num('ext-after', 'After', 0, 600), ft);
     if (before + after < 1) fail('Extend: Before and After are both 0: ask for at least one frame before or after the source');
     const pieces = [{ src_start: 0, src_end: (src.frames - 1) * ft, out_start: before * ft }];
     return keepRequest(m, kind, src, pieces, before + src.frames + after,
