@@ -47,6 +47,8 @@ async function editGenerate(page, kind, fields = {}, { expectError = false } = {
 /** Download variation i's BVH (0-based) into ctx.tmp; returns the file path. */
 async function downloadVariation(ctx, page, i, name) {
   const [d] = await Promise.all([page.waitForEvent('download'), page.locator('#variation-list li.variation button.download').nth(i).click()]);
+  const kind = (await state(page, () => window.__herd.edit))?.kind;
+  assert.ok(kind ? d.suggestedFilename().endsWith(`_${kind}.bvh`) : /_\d+\.\ds\.bvh$/.test(d.suggestedFilename()), `file name ${d.suggestedFilename()}`);
   const file = join(ctx.tmp, `${name}.bvh`);
   await d.saveAs(file);
   return file;

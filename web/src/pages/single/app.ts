@@ -498,8 +498,9 @@ export class App {
 
   /** Variation i's BVH file name, with the export options' tag. */
   private variationName(i: number): string {
-    const v = this.variations[i], m = this.model!.manifest;
-    return taggedName(bvhFileName(m.name, v.seed, v.seconds, v.index), exportOptions());
+    const v = this.variations[i], m = this.model!.manifest, kind = this.lastEdit?.kind;
+    const name = bvhFileName(m.name, v.seed, v.seconds, v.index);
+    return taggedName(kind ? name.replace(/\.bvh$/, `_${kind}.bvh`) : name, exportOptions()); // an edit says which
   }
 
   private variationBvh(i: number): { name: string; text: string } {
