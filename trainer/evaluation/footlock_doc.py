@@ -71,8 +71,8 @@ def _leash_table(rows: list[dict], leashes: list[str]) -> list[str]:
 
 def _sources_table(rows: list[dict], leash: str) -> list[str]:
     out = ["| clip | contacts (samples) | drift per contact, clip / samples (median, c) | contacts drifting past the leash | "
-           "locked skate: held | dragged by the leash | blending | not planted | off the feet | skate after |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "locked skate: held | dragged by the leash | blending | not planted | off the feet | IK short of a target (largest, c) | skate after |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         src, a = r.get("sources"), r["after"].get(leash)
         if not src or a is None:
@@ -80,7 +80,8 @@ def _sources_table(rows: list[dict], leash: str) -> list[str]:
         sh = src["shares"]
         out.append(f"| {r['clip']} | {src['contacts']} | {_f(src['drift_clip'])} / {_f(src['drift'])} | "
                    f"{100 * src['beyond_leash']:.0f} % | " + " | ".join(f"{100 * sh[k]:.0f} %" for k in
-                   ("held", "dragged", "blending", "not planted", "off the feet")) + f" | {_f(a['skate_ratio'])} |")
+                   ("held", "dragged", "blending", "not planted", "off the feet")) +
+                   f" | {_f(src.get('reach_error'))} | {_f(a['skate_ratio'])} |")
     return out
 
 
@@ -133,7 +134,8 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "points while within c / 4 of their floor, at the samples' own frame rate), split by what the lock does to "
         "the point's foot on that frame: held still, a held target moving on to the next frame's (dragged by the "
         "leash: the foot then slides as far as generated, less the leash), blending in or out, not planted (no tip met the landing rule: it came down faster than 4 c per "
-        "second), or a point on no foot. Where most of it is dragged, the samples' feet drift during a contact "
+        "second), or a point on no foot. IK short of a target: the largest distance, over the samples' frames, from a "
+        "foot joint to the target the lock gave it (a leg too short to reach). Where most of it is dragged, the samples' feet drift during a contact "
         "farther than the leash lets the lock follow them without pulling the legs away from what was generated "
         "(the leash table below).",
         "",

@@ -179,7 +179,8 @@ def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Pat
                                     "lock_ms": ms, "planted": float(np.mean([r.planted for _, r in out]))}
         if leash == LEASH:
             feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps)
-            row["sources"] = slide_sources(clip, samples, locked, feet, leash)
+            row["sources"] = {**slide_sources(clip, samples, locked, feet, leash),
+                              "reach_error": max(r.reach_error for _, r in out) / feet.threshold}
     return row
 
 
