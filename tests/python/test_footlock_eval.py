@@ -25,3 +25,23 @@ def test_penetration_is_the_depth_under_the_clips_lowest_point_in_rest_sizes():
     data[:, 1] -= 7.0  # the root, and so every point, 7 units lower
     lower = Motion(clip.skeleton, data, clip.frame_time)
     assert np.isclose(penetration(clip, [clip, lower], 1), 7.0 / clip.skeleton.rest_size())
+
+
+def test_contact_drift_and_slide_sources_on_the_creature():
+    """The stepping reference's feet stay (nearly) where they land, the walk's drift; what still
+    slides once locked splits into shares that add up to 1, and only a leash shorter than the
+    drift leaves any of it dragged."""
+    from trainer.evaluation.footlock_eval import SOURCES, contact_drift, slide_sources
+    from trainer.motion.contacts import find_feet
+    from trainer.motion.fk import motion_positions
+    from trainer.motion.footlock import foot_lock
+
+    ref, walk = creature_motion(False), creature_motion(True)
+    feet, _ = find_feet(ref.skeleton, motion_positions(ref), 1, ref.fps)
+    still, drift = contact_drift(motion_positions(ref), feet, ref.fps), contact_drift(motion_positions(walk), feet, walk.fps)
+    assert max(still) < 0.05 and np.median(drift) > 5 * max(still)
+    for leash, dragged in [(100.0, False), (0.05, True)]:
+        locked, _ = foot_lock(walk, ref, leash=leash)
+        src = slide_sources(ref, [walk], [locked], feet, leash)
+        assert set(src["shares"]) == set(SOURCES) and np.isclose(sum(src["shares"].values()), 1.0)
+        assert (src["shares"]["dragged"] > 0.1) == dragged and src["contacts"] == len(drift)
