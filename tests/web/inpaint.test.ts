@@ -8,6 +8,8 @@ import {
   restore_fixed_rotations, sample, sampleSeed, tile_known, varietyStep, with_rotations,
   type Known, type LocalPose, type Net, type SamplerMode,
 } from '../../web/src/core';
+import { blend_joins, ease, join_width, restore_and_blend, row_offsets } from '../../web/src/core/joins';
+import { smoothTime } from '../../web/src/core/smoothing';
 import { expectClose, flat, goldenSuite, VECTORS } from './util';
 
 const m = parseManifest(JSON.parse(readFileSync(resolve(VECTORS, 'tiny', 'manifest.json'), 'utf8')), 'tiny/manifest.json');
@@ -218,6 +220,104 @@ describe('the samplers with a request', () => {
   });
 });
 
+describe('seamless joins (joins.ts, inertialization on the generated side)', () => {
+  const signal = (L: number, k = 0) => Float32Array.from({ length: L }, (_, t) => Math.sin(0.3 * t + k) + 0.02 * t);
+  const maskOf = (L: number, on: (i: number) => boolean) => Float32Array.from({ length: L }, (_, i) => (on(i) ? 1 : 0));
+
+  it('ease is 1 then 0, falling, with flat ends', () => {
+    expect(ease(0)).toBe(1);
+    expect(ease(1)).toBe(0);
+    expect(ease(1.5)).toBe(0);
+    let prev = 1, steepest = 0;
+    for (let i = 1; i <= 1000; i++) {
+      const e = ease(i / 1000);
+      expect(e).toBeLessThanOrEqual(prev);
+      steepest = Math.max(steepest, (prev - e) * 1000);
+      prev = e;
+    }
+    expect(steepest).toBeLessThan(1.876);
+    expect((1 - ease(1e-3)) / 1e-3).toBeLessThan(1e-2);
+    expect(ease(1 - 1e-3) / 1e-3).toBeLessThan(1e-2);
+  });
+
+  it('join_width is the receptive field less one', () => {
+    expect(join_width({ model: { ...m.model, receptive_field: 13 } })).toBe(12);
+    expect(join_width({ model: { ...m.model, receptive_field: 85 } })).toBe(84);
+  });
+
+  it('a kept run ending: the first generated frame continues the run\'s own step, the offset fades in W frames', () => {
+    const L = 40, k = 9, W = 8, kept = signal(L), x = kept.slice();
+    for (let i = k + 1; i < L; i++) x[i] += 3;
+    const z = blend_joins(x.slice(), maskOf(L, (i) => i <= k), L, W);
+    for (let i = 0; i <= k; i++) expect(z[i]).toBe(x[i]);
+    expect(Math.abs(z[k + 1] - (2 * x[k] - x[k - 1]))).toBeLessThan(1e-6);
+    for (let i = k + W + 1; i < L; i++) expect(z[i]).toBe(x[i]);
+    let worst = 0, gen = 0;
+    for (let i = k; i < L - 1; i++) {
+      worst = Math.max(worst, Math.abs(z[i + 1] - z[i]));
+      gen = Math.max(gen, Math.abs(kept[i + 1] - kept[i]));
+    }
+    expect(worst).toBeLessThanOrEqual(gen + (3 * 1.875) / W + 1e-5);
+    expect(Math.abs(x[k + 1] - x[k])).toBeGreaterThan(2.5);
+  });
+
+  it('generated frames entering a kept run are mirrored; a short gap\'s two joins add and both land', () => {
+    const L = 24, x = Float64Array.from(signal(L, 2)), on = maskOf(L, (i) => i < 8 || i >= 14);
+    [1, -0.5, 2, 0.3, -1, 0.7].forEach((d, j) => { x[8 + j] += d; });
+    const off = row_offsets(x, on, 0, L, 12);
+    for (let i = 0; i < L; i++) if (on[i]) expect(off[i]).toBe(0);
+    expect(Math.abs(x[8] + off[8] - (2 * x[7] - x[6]))).toBeLessThan(1e-12);
+    expect(Math.abs(x[13] + off[13] - (2 * x[14] - x[15]))).toBeLessThan(1e-12);
+  });
+
+  it('a keyframe is passed through along its neighbours\' step', () => {
+    const L = 30, k = 15, x = signal(L, 3);
+    x[k] += 1.5;
+    const z = blend_joins(x.slice(), maskOf(L, (i) => i === k), L, 6);
+    expect(z[k]).toBe(x[k]);
+    expect(Math.abs((z[k + 1] - z[k]) - (z[k] - z[k - 1]))).toBeLessThan(1e-5);
+    expect(Math.abs((z[k + 1] - z[k]) - 0.5 * (x[k + 1] - x[k - 1]))).toBeLessThan(1e-5);
+  });
+
+  it('kept values are exact, and nothing changes without a join (no fixed frames, or fixed on every frame)', () => {
+    const L = 30, rows = 6, z = Float32Array.from({ length: rows * L }, (_, i) => Math.sin(1.7 * i) * 2);
+    z[3 * L + 3] = -0;
+    const mask = new Float32Array(rows * L);
+    for (let r = 0; r < 3; r++) for (let i = 4; i < 10; i++) mask[r * L + i] = 1;
+    for (let i = 0; i < L; i++) mask[4 * L + i] = 1;
+    const out = blend_joins(z, mask, L, 7, new Float32Array(z.length));
+    let moved = 0;
+    for (let i = 0; i < z.length; i++) {
+      if (mask[i] > 0.5 || i >= 3 * L) expect(Object.is(out[i], z[i])).toBe(true);
+      else if (out[i] !== z[i]) moved++;
+    }
+    expect(moved).toBeGreaterThan(0);
+    for (const fill of [0, 1]) {
+      const same = blend_joins(z, new Float32Array(z.length).fill(fill), L, 7, new Float32Array(z.length));
+      for (let i = 0; i < z.length; i++) expect(Object.is(same[i], z[i])).toBe(true);
+    }
+    expect(() => blend_joins(z, mask.subarray(0, L), L, 7)).toThrow('blend_joins');
+  });
+
+  it('an all-zero mask after sampling and smoothing is the unconditioned motion bit for bit', async () => {
+    const B = 2, L = 16, none: Known = { x_known: new Float32Array(B * C * L).fill(5), mask: new Float32Array(B * C * L) };
+    const plain = smoothTime(await sample(blur, diff, C, { batch: B, frames: L, steps: 4, mode: 'ddim', seed: 8 }), L, 1.5, false);
+    const z = restore_and_blend(smoothTime(await sample(blur, diff, C, { batch: B, frames: L, steps: 4, mode: 'ddim', seed: 8, known: none }), L, 1.5, false),
+      none, L, join_width(m));
+    expect(Array.from(z)).toEqual(Array.from(plain));
+  });
+
+  it('restore_and_blend puts the fixed values back, then blends the joins', async () => {
+    const B = 2, L = 16, src = source(24);
+    const known = tile_known(keep_mask(m, src, [{ src_start: 0, src_end: 4 * ft, out_start: 0 }, { src_start: 10 * ft, src_end: 14 * ft, out_start: 11 * ft }], L), B);
+    const z = smoothTime(await sample(blur, diff, C, { batch: B, frames: L, steps: 4, mode: 'ddim', seed: 9, known }), L, 1.5, false);
+    const restored = inpaint_x0(z, known, new Float32Array(z.length));
+    const out = restore_and_blend(z.slice(), known, L, join_width(m));
+    expectClose(out, blend_joins(restored, known.mask, L, join_width(m), new Float32Array(z.length)), 0, 'restore then blend');
+    expect(fixedValues(out, known).differ).toBe(0);
+  });
+});
+
 describe('after foot locking', () => {
   it('restore_fixed_rotations puts back the fixed joints\' rotations on their fixed frames only', () => {
     const L = 4, J = m.skeleton.names.length;
@@ -236,6 +336,13 @@ goldenSuite('inpaint.json', (doc) => {
   const F = clip.length / C;
   const piecesOf = (ps: number[][]) => ps.map(([a, b, o]) => ({ src_start: a, src_end: b, out_start: o }));
   const channelList = (ch: Uint8Array) => Array.from(ch).flatMap((v, c) => (v ? [c] : []));
+
+  it('blend_joins gives Python\'s join blend within 1e-4, the fixed values exact', () => {
+    const j = doc.joins, L = j.z[0][0].length, z = Float32Array.from(flat(j.z)), mask = Float32Array.from(flat(j.mask));
+    const out = blend_joins(z, mask, L, j.width, new Float32Array(z.length));
+    expectClose(out, flat(j.out), 1e-4, 'joins.out');
+    for (let i = 0; i < z.length; i++) if (mask[i] > 0.5) expect(out[i]).toBe(z[i]);
+  });
 
   it('keep_mask gives Python\'s masks and known values, and refuses what Python refuses', () => {
     expect(doc.frame_time).toBe(ft);

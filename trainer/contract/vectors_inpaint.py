@@ -7,7 +7,9 @@ x_known of kept pieces, with and without joints) and requests that must be refus
 and meeting_channels of joint sets, clip_travel and path_root for a line and a circle, inpaint_x0
 on small arrays, and whole runs of the tiny net, seed 7, B = 2, 16 frames: 5-step DDIM and 5-call
 DPM-Solver++(2M) with a mask (two whole-frame pieces and one Spine-subtree piece), and a 5-step
-DDIM run from an SDEdit start (variety 0.5) with the same mask. Numbers rounded to 7 significant
+DDIM run from an SDEdit start (variety 0.5) with the same mask, and a join-blend case (blend_joins of
+trainer/learn/inpaint_joins.py on a small (2, 6, 24) motion: runs ending and starting, a keyframe, a
+keyframe on frame 0, a gap shorter than the width, a channel fixed on every frame). Numbers rounded to 7 significant
 digits as sampler.json's; the web side checks them within 1e-4.
 """
 from __future__ import annotations
@@ -18,6 +20,7 @@ from ..errors import UserError
 from ..learn import rng
 from ..learn.diffusion import Diffusion
 from ..learn.inpaint import inpaint_x0, keep_mask, merge, start_clean
+from ..learn.inpaint_joins import blend_joins
 from ..learn.inpaint_parts import joint_channels, meeting_channels
 from ..learn.inpaint_path import circle_points, clip_travel, line_points, path_root
 from ..learn.sdedit import start_windows, variety_step
@@ -49,6 +52,29 @@ def run_mask(clip: np.ndarray, frames: int, spec, skeleton: dict) -> tuple[np.nd
     pieces, names = SPINE_PIECE
     part = keep_mask(clip, pieces, FT, frames, joint_channels(spec, skeleton, names))
     return merge(whole, part)
+
+
+JOIN_WIDTH = 6
+
+
+def _joins(r) -> dict:
+    """blend_joins on a seeded (2, 6, 24) motion with a mask of every kind of join."""
+    g = np.random.default_rng(5)
+    t = np.arange(24)
+    z = np.sin(0.25 * t[None, None] + g.uniform(0, 6, size=(2, 6, 1))) + 0.3 * g.normal(size=(2, 6, 24))
+    z = np.asarray(r(z))  # the inputs as written, so both sides start from the same numbers
+    mask = np.zeros((2, 6, 24))
+    mask[0, 0, :8] = 1          # a run ends at 7, generated to the end
+    mask[0, 1, 15:] = 1         # generated frames enter a run at 15
+    mask[0, 2, 12] = 1          # a keyframe
+    mask[0, 3, [0, 20]] = 1     # a keyframe on frame 0 and one near the end
+    mask[1, 0, :6] = 1
+    mask[1, 0, 10:14] = 1       # a gap of 4 frames (6..9), shorter than the width: W = 3
+    mask[1, 0, 15:] = 1         # a gap of one frame (14): no offset
+    mask[1, 1, :] = 1           # fixed on every frame: no join
+    mask[1, 2, 3:5] = 1         # a run of two frames
+    return {"width": JOIN_WIDTH, "z": z.tolist(), "mask": mask.astype(int).tolist(),
+            "out": r(blend_joins(z, mask, JOIN_WIDTH))}
 
 
 def _keep_cases(clip, spec, skeleton, r) -> list[dict]:
@@ -136,6 +162,7 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
         "refused": _refused(clip),
         "joint_sets": parts,
         "paths": _paths(manifest, clip, r),
+        "joins": _joins(r),
         "inpaint_x0": {"x0": r(x0s), "x_known": r(known), "mask": m.astype(int).tolist(),
                        "out": r(inpaint_x0(x0s, known, m))},
         "runs": {"seed": seed, "batch": batch, "frames": frames, "channels": C, "steps": steps,

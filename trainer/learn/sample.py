@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from .diffusion import Diffusion
-from .inpaint import Inpaint, fixed_joints, restore_fixed, start_clean
+from .inpaint import Inpaint, fixed_joints, start_clean
+from .inpaint_joins import join_width, restore_and_blend
 from ..errors import UserError
 from ..motion.features import FeatureSpec, decode
 from .manifest import load_model_dir
@@ -144,13 +145,13 @@ def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, se
                    start: dict | None = None, inpaint: Inpaint | None = None) -> list[Motion]:
     """sample_features, smoothed over time (sigma `smoothing` in frames; None = the manifest's
     sampling.smoothing, 0 when it has none) and decoded: n Motions at the training frame rate, as
-    the app makes them. inpaint: the fixed values are put back after smoothing, and the motions
-    start at its start state when `start` is None."""
+    the app makes them. inpaint: the fixed values are put back after smoothing, the joins blended
+    (trainer/learn/inpaint_joins.py), and the motions start at its start state when `start` is None."""
     z = sample_features(manifest, net, n, frames, steps, seed, eta, mode, progress, variety=variety, clip=clip,
                         inpaint=inpaint)
     if smoothing is None:
         smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
-    z = restore_fixed(smooth_time(z, smoothing), inpaint)
+    z = restore_and_blend(smooth_time(z, smoothing), inpaint, join_width(manifest))  # fixed values back, joins blended
     if start is None and inpaint is not None:
         start = inpaint.start
     return [to_motion(manifest, z[b], start) for b in range(n)]
