@@ -143,6 +143,13 @@ export const tests = [
       const keys = await downloadVariation(ctx, page, 0, 'keys');
       const pieces = [[0.5, 0], [1, 1.5], [2, 3]].map(([s, o]) => [frameOf(s, ft), frameOf(s, ft), frameOf(o, ft)]);
       assertKept(check(ctx, keys, clip, { pieces }, 'keys'), 'keyframes', frameOf(4, ft));
+      // An inpainted seamless loop is a valid request: the same keyframes, the end flowing into the start.
+      await page.click('#seamless');
+      const tl = await editGenerate(page, 'keyframes', { 'edit-source': 0, 'kf-keys': '0.5@0, 1@1.5, 2@3' });
+      assert.equal(tl.params.loop, true);
+      const looped = await downloadVariation(ctx, page, 0, 'keys-loop');
+      assertKept(check(ctx, looped, clip, { pieces }, 'keys-loop'), 'looped keyframes', frameOf(4, ft));
+      await page.click('#seamless');
       assert.deepEqual(page.problems, []);
     },
   },
