@@ -281,6 +281,12 @@ export const tests = [
       assert.ok(r.frames > F0 + 100, `endless playback grew the motion to ${r.frames} frames only`);
       assertKept(r, 'the frames before endless playback');
       assert.equal(await state(page, () => window.__herd.endless().on), false);
+      // A chunk that cannot run (a setting made unusable meanwhile) stops it with the reason in the error panel.
+      await page.fill('#steps', '0');
+      await page.click('#endless');
+      await page.waitForFunction(() => !document.getElementById('errors').hidden, null, { timeout: 60_000 });
+      assert.match(await page.innerText('#errors'), /Endless playback stopped[\s\S]*Steps: 0 is outside 1 to/);
+      assert.equal(await page.isChecked('#endless'), false);
       assert.deepEqual(page.problems, []);
     },
   },

@@ -143,9 +143,10 @@ export class App {
       generate: (known, frames, chunk) => this.endlessChunk(known, frames, chunk),
       grow: (features, frames) => this.grow(features, frames),
       ahead: () => this.playback.duration - this.playback.time,
-      stopped: (why) => {
+      stopped: (why, failed) => {
         $<HTMLInputElement>('endless').checked = false;
-        $('edit-info').textContent = why;
+        $('edit-info').textContent = failed ? 'Endless playback stopped.' : why;
+        if (failed) showError('Endless playback stopped', [why]);
       },
     });
     const self = this;
@@ -399,7 +400,13 @@ export class App {
     if (!model || !v) return null;
     const my = this.generation;
     const over = { frames, seed: (v.seed + chunk) >>> 0, batch: this.variations.length };
-    const params = { ...readSettings(model.manifest, model.clipFeatures, over), loop: false, known };
+    let settings: GenerateParams;
+    try {
+      settings = readSettings(model.manifest, model.clipFeatures, over);
+    } catch (e) {
+      throw new Error(e instanceof ModelFileError ? e.problems.join('; ') : String(e)); // a field the user changed since
+    }
+    const params = { ...settings, loop: false, known };
     try {
       const { poses } = await this.engine.generate(params);
       return my === this.generation ? poses.map((q) => q.features!) : null;

@@ -54,8 +54,8 @@ export interface EndlessHost {
   grow(features: Float32Array[], frames: number): void;
   /** Seconds of motion left between the playhead and the end. */
   ahead(): number;
-  /** Endless playback stopped by itself: why (one line). */
-  stopped(why: string): void;
+  /** Endless playback stopped by itself: why (one line); `failed`: a chunk failed (the page shows it as an error). */
+  stopped(why: string, failed: boolean): void;
 }
 
 const sleep = (ms: number) => new Promise((r) => setTimeout(r, ms));
@@ -82,9 +82,9 @@ export class Endless {
     this.token++;
   }
 
-  private halt(why: string): void {
+  private halt(why: string, failed = false): void {
     this.stop();
-    this.host.stopped(why);
+    this.host.stopped(why, failed);
   }
 
   private async loop(my: number): Promise<void> {
@@ -102,7 +102,7 @@ export class Endless {
       try {
         chunk = await this.host.generate(chunkRequest(m, motions.map((q) => q.features), L), K + N, ++this.chunks);
       } catch (e) {
-        return this.halt(`Endless playback stopped: ${e instanceof Error ? e.message : String(e)}`);
+        return this.halt(e instanceof Error ? e.message : String(e), true);
       }
       if (this.token !== my) return;
       if (!chunk) continue; // the page has other motions now: the next round extends them
