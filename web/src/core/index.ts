@@ -25,3 +25,4 @@ export * from './footlock';
 export * from './resample';
 export * from './exportOptions';
 export * from './inpaint';
+export * from './joins';

@@ -6,8 +6,8 @@
  *
  * Here: the rule itself (inpaint_x0), the masks of a request (keep_mask for kept pieces of a
  * source, joint_channels for body parts, combine_parts for the picked part of one motion with
- * the rest of another, path_root for a root path on the ground), and what happens after sampling
- * (the fixed values put back after smoothing, the fixed joints' rotations after foot locking).
+ * the rest of another, path_root for a root path on the ground), and what happens after foot
+ * locking (the fixed joints' rotations put back; after smoothing: joins.ts restore_and_blend).
  * Pure functions; every error names the bad value.
  */
 import type { LocalPose } from './features';
@@ -184,8 +184,6 @@ export function combine_parts(m: Pick<Manifest, 'skeleton' | 'features'>, a: Flo
   return { x_known, mask };
 }
 
-/** z = mask * x_known + (1 - mask) * z in place: the fixed values put back after smoothing. */
-export const restore_fixed = (z: Float32Array, known: Known): Float32Array => inpaint_x0(z, known, z);
 
 /**
  * After foot locking, fixed values win again: on every frame, the local rotations of the joints

@@ -36,7 +36,8 @@ export interface GenerateParams {
   /** SDEdit start: normalized clip windows (B, C, L), required with startStep; transferred. */
   startX0?: Float32Array;
   /** Inpainting (core/inpaint.ts): known values and mask (B, C, L), normalized; transferred. After
-   *  sampling and smoothing the fixed values are put back before decoding. */
+   *  sampling and smoothing the fixed values are put back and the joins blended (core/joins.ts)
+   *  before decoding. */
   known?: Known;
   /** Per motion, the root's start state to decode from (a path's first point and heading); absent:
    *  the origin with yaw 0. Not used by a seamless loop. */

@@ -13,7 +13,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { decode, decodeLoop, denormalize, loopNet, loopPad, makeDiffusion, parseManifest, restore_fixed, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
+import { decode, decodeLoop, denormalize, join_width, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
 import type { Diffusion, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
@@ -93,9 +93,10 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   }
   const sampleMs = performance.now() - t0;
   const t1 = performance.now();
-  // Smoothing runs over the whole motion, then the fixed values are put back (shared/DIFFUSION.md).
+  // Smoothing runs over the whole motion, then the fixed values are put back and the joins blended
+  // on their generated side (shared/DIFFUSION.md "After sampling", "Joins").
   const smooth = smoothTime(z, L, m.sampling?.smoothing ?? 0, loop);
-  if (p.known) restore_fixed(smooth, p.known);
+  if (p.known) restore_and_blend(smooth, p.known, L, join_width(m));
   const x = denormalize(m, smooth, B, L);
   const poses: PoseData[] = [];
   for (let b = 0; b < B; b++) {

@@ -2,8 +2,9 @@
  * Endless playback: the variations keep growing while they play. Each chunk is one inpainting
  * request (core/inpaint.ts): its first CONTEXT_SECONDS are the last frames of every variation,
  * fixed, and the CHUNK_SECONDS after them are generated, so the new frames join the old ones
- * with no seam (the fixed frames are the old ones exactly, velocities included, and the chunk's
- * smoothing is undone on them); the chunk's generated frames are appended to the features, which
+ * with no seam (the fixed frames are the old ones exactly, velocities included, the chunk's
+ * smoothing is undone on them and its first generated frames are blended onto their continuation,
+ * core/joins.ts); the chunk's generated frames are appended to the features, which
  * decode to one continuous motion. A chunk is asked for whenever less than AHEAD_SECONDS are left
  * before the playhead reaches the end.
  */
