@@ -47,3 +47,13 @@ def test_the_edits_fit_the_clip_and_the_limb_is_a_subtree():
             check_pieces([parse_keep(k) for k in e["keep"]], 1 / 30, 48, e["frames"])  # raises when a piece is off
     assert [e["name"] for e in edits(48, 1 / 30, False, True, names, 1)][:3] == ["in-between", "extension", "keyframes"]
     assert isinstance(m, Motion)
+
+
+def test_next_steps_are_the_steps_after_each_join_on_the_generated_side():
+    fixed = np.zeros(20, bool)
+    fixed[:5], fixed[10], fixed[17:] = True, True, True  # a run ends at 4, a keyframe at 10, a run starts at 17
+    assert em.join_pairs(fixed) == [4, 9, 10, 16]
+    # after 4: step 5 -> 6; before the keyframe: 8 -> 9; after it: 11 -> 12; before 17: 15 -> 16
+    assert em.next_steps(fixed) == [5, 8, 11, 15]
+    one = np.array([True, False, True])  # a one-frame gap has no next step on either side
+    assert em.next_steps(one) == []

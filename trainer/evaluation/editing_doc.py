@@ -16,16 +16,77 @@ def _f(v, fmt=".3g") -> str:
 
 LIMITS = [
     "## What limits the joins", "",
-    "Measured once by hand (a one-off script, not kept; 2026-12-16, same machine, seed 0, 50 DDIM steps at variety 0.95 unless said) on the kick's in-between, 3 samples, "
-    "frame-to-frame change at the first join against the clip's 95th percentile of 0.029: the network's own output "
-    "already steps at the join (0.144, 0.003 and 0.020 before smoothing), so the seam is not made by the output "
-    "smoothing or by putting the fixed values back after it (0.135 / 0.006 / 0.031 at sigma 1.5, 0.096 / 0.015 / "
-    "0.059 at sigma 5). It is not the sampler's step count (DDIM with 200 steps: 0.146 / 0.003 / 0.021), nor the "
-    "SDEdit start (the \"variety 1\" rows above join about as often), nor the choice not to re-noise the fixed part "
-    "of x_t (re-noising it from x_known with fresh noise before every call, RePaint's known update: 0.148 / 0.003 / "
+    "Before the join blend (measured once by hand, a one-off script, not kept; 2026-12-16, same machine, seed 0, 50 "
+    "DDIM steps at variety 0.95 unless said, on the kick's in-between, 3 samples, frame-to-frame change at the first "
+    "join against the clip's 95th percentile of 0.029): the network's own output already steps at the join (0.144, "
+    "0.003 and 0.020 before smoothing), so the seam is not made by the output smoothing or by putting the fixed values "
+    "back after it (0.135 / 0.006 / 0.031 at sigma 1.5, 0.096 / 0.015 / 0.059 at sigma 5). It is not the sampler's "
+    "step count (DDIM with 200 steps: 0.146 / 0.003 / 0.021), nor the SDEdit start (the \"variety 1\" rows join "
+    "about as often), nor the choice not to re-noise the fixed part of x_t (RePaint's known update: 0.148 / 0.003 / "
     "0.019). Full ancestral sampling (1000 calls) joined better on one sample in three (0.031 / 0.146 / 0.064). "
-    "What is left is RePaint's resampling (going back up a few steps and denoising again, which costs network calls "
-    "the issue does not allow an edit) or a model trained with masks; neither is done here.", ""]
+    "RePaint's resampling costs network calls the issue does not allow an edit, so the seam is removed after "
+    "sampling instead, by the join blend (inertialization, shared/DIFFUSION.md \"Joins\").", "",
+    "What the blend does not reach: (1) the joins still above the 95th percentile are all at keyframes: the step out "
+    "of a one-frame run is its generated neighbours' central step, and next to a pinned pose the network's own "
+    "frames move fast (it rushes toward the pose), so that step is large. (2) Jitter: the blend lands the join's first "
+    "generated frame on the kept run's continuation (position), but the generated frames after it keep their own "
+    "velocity, so where the network's seam spans two frames the step after the join stays as large as it was (the "
+    "\"next step\" column of the table above hardly moves with w), and on the walk (08_01_trimmed) the generated "
+    "frames change velocity sharply over the first 4 frames after the join (accelerations of about 6, 3, 2.6 and "
+    "1.7 x the clip's mean on the in-between, by a one-off profile of the same samples). A blend that also matches the velocity (Bollo's quintic with the offset's initial velocity) was tried "
+    "by the same one-off script: it lowers the walk's in-between ratio to 1.58 at w = 13 and 1.29 at w = 26, but the "
+    "velocity term overshoots over long widths (crab, w = 85: extension 1.48 and keyframes 2.04 against 0.99 and 1.19 "
+    "with the position blend), so the position blend is the rule. (3) Body parts and paths fix channels on every "
+    "frame: they have no join in time and the blend does not change them; their jitter misses (the chicken's thigh, "
+    "the half circles) are the generated body's own.", ""]
+
+
+def _unblended(e: dict) -> dict:
+    """The widths row of w = 0: the same samples without the join blend."""
+    return next(w for w in e["widths"] if w["width"] == 0)
+
+
+def width_table(results: list[dict]) -> list[str]:
+    """Joins within p95 and jitter ratios of the edits with joins, the same samples blended at each width."""
+    L = ["## Join blend width", "",
+         "The same samples (the rows above) with the joins blended at other widths w, from the network's receptive "
+         "field rf (manifest model.receptive_field; 0: not blended, as before the blend was added). The rule is "
+         "w = rf - 1 (shared/DIFFUSION.md \"Joins\"). Joins: within the clip's 95th percentile, over the "
+         "in-betweens, extension and keyframes; jitter: generated frames' jitter over the unconditioned samples' "
+         f"(goal at most {GOAL_JITTER:g}), per edit.", "",
+         "Next step: the step right after each join on its generated side (frames k + 1 to k + 2 after a kept run "
+         "ends at k), within the same percentile.", "",
+         "| clip | rf | w | w (frames) | joins within p95 | median join / p95 | next step within p95 | in-between | in-between, variety 1 | extension | keyframes |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        eds = [e for e in r["edits"] if e.get("widths")]
+        if not eds:
+            continue
+        for i, w in enumerate(eds[0]["widths"]):
+            joins = np.concatenate([np.array(e["widths"][i]["joins"]) for e in eds])
+            nxt = np.concatenate([np.array(e["widths"][i]["next_steps"]) for e in eds])
+            jit = {e["name"]: e["widths"][i]["jitter_generated"] / e["plain_jitter"] for e in eds}
+            cells = [_f(jit.get(k)) if jit.get(k) is None or jit[k] <= GOAL_JITTER else f"**{jit[k]:.3g}**"
+                     for k in ("in-between", "in-between, variety 1", "extension", "keyframes")]
+            L.append(f"| {r['clip']} | {r['receptive_field']} | {w['rule']} | {w['width']} | "
+                     f"{int((joins <= r['p95_change']).sum())} of {len(joins)} | {np.median(joins) / r['p95_change']:.2f} | "
+                     f"{int((nxt <= r['p95_change']).sum())} of {len(nxt)} | "
+                     + " | ".join(cells) + " |")
+    totals = []
+    for i in range(len(next(e for r in results for e in r["edits"] if e.get("widths"))["widths"])):
+        ok = n = met = cnt = nok = nn = 0
+        for r in results:
+            for e in r["edits"]:
+                if e.get("widths"):
+                    j = np.array(e["widths"][i]["joins"])
+                    ok, n = ok + int((j <= r["p95_change"]).sum()), n + len(j)
+                    x = np.array(e["widths"][i]["next_steps"])
+                    nok, nn = nok + int((x <= r["p95_change"]).sum()), nn + len(x)
+                    met, cnt = met + (e["widths"][i]["jitter_generated"] / e["plain_jitter"] <= GOAL_JITTER), cnt + 1
+                    rule = e["widths"][i]["rule"]
+        totals.append(f"{rule}: {ok} of {n} joins and {nok} of {nn} next steps within p95, {met} of {cnt} edits "
+                      "within the jitter goal")
+    return L + ["", "In all: " + "; ".join(totals) + ".", ""]
 
 
 def _travel_share(r: dict) -> float:
@@ -40,6 +101,8 @@ def summary(results: list[dict]) -> list[str]:
     joins = [(np.array(e["joins"]) <= r["p95_change"], np.array(e["naive_joins"]) <= r["p95_change"])
              for r, e in rows if e.get("joins")]
     j_ok, n_ok = sum(int(a.sum()) for a, _ in joins), sum(int(b.sum()) for _, b in joins)
+    b_ok = sum(int((np.array(_unblended(e)["joins"]) <= r["p95_change"]).sum()) for r, e in rows if e.get("joins"))
+    nb_ok = sum(int((np.array(e["naive_blend_joins"]) <= r["p95_change"]).sum()) for r, e in rows if e.get("joins"))
     j_all = sum(len(a) for a, _ in joins)
     kinds: dict[str, list[int]] = {}
     for r, e in rows:
@@ -50,6 +113,8 @@ def summary(results: list[dict]) -> list[str]:
     jit = [e["jitter_generated"] / e["plain_jitter"] for _, e in rows if e.get("jitter_generated") is not None]
     misses = [f"{r['clip']} {e['name']}" for r, e in rows if e.get("jitter_generated") is not None
               and e["jitter_generated"] / e["plain_jitter"] > GOAL_JITTER]
+    before = [_unblended(e)["jitter_generated"] / e["plain_jitter"] for _, e in rows if e.get("widths")]
+    after = [e["jitter_generated"] / e["plain_jitter"] for _, e in rows if e.get("widths")]
     paths = [e["path_distance"] for _, e in rows if "path_distance" in e]
     calls = all(e["calls"] == e["plain_calls"] for _, e in rows)
     walkers = [f"{r['clip']} {e['name'].replace('path ', '')} {e['skate_locked']:.2f} (unconditioned "
@@ -62,11 +127,14 @@ def summary(results: list[dict]) -> list[str]:
             "rest is float64 rounding of FK).",
             f"- **Joins**: {j_ok} of {j_all} joins ({j_ok / max(j_all, 1):.0%}) are within the clip's own 95th percentile of "
             f"frame-to-frame change; naive cut-and-paste: {n_ok} of {j_all} ({n_ok / max(j_all, 1):.0%}). By edit: "
-            f"{per_kind}. Inpainting makes the joins smaller than pasting, but does not make them as smooth as the "
-            "clip (\"What limits the joins\", below).",
+            f"{per_kind}. Without the join blend (the same samples, w = 0): {b_ok} of {j_all} ({b_ok / max(j_all, 1):.0%}); "
+            f"naive cut-and-paste with the same blend: {nb_ok} of {j_all}. The blend lands each join's first generated "
+            "frame on the kept run's own continuation (\"Join blend width\", below).",
             f"- **The generated part**: {sum(j <= GOAL_JITTER for j in jit)} of {len(jit)} edits keep the jitter of their "
             f"generated frames within {GOAL_JITTER:g} x that of unconditioned samples (worst {max(jit):.2f}); misses: "
-            f"{', '.join(misses) or 'none'}.",
+            f"{', '.join(misses) or 'none'}. On the edits with joins (in-between, extension, keyframes): "
+            f"{sum(j <= GOAL_JITTER for j in after)} of {len(after)} with the blend, {sum(j <= GOAL_JITTER for j in before)} "
+            "without it; body parts and paths have no join in time, the blend leaves them as they were.",
             f"- **Path following**: the root is on the asked path by construction (largest mean distance "
             f"{max(paths):.1e} of the path's length); whether the body walks it is the skate ratio. After foot "
             f"locking, on the clips that walk one way (travel share above 0.5): {'; '.join(walkers)}. On clips "
@@ -125,9 +193,10 @@ def render(setup: dict, results: list[dict]) -> str:
           "Frame-to-frame change of joint positions (mean over points of |p(t+1) - p(t)|, rest sizes) at each "
           "step between a kept and a generated frame, against the clip's own 95th percentile of that change; "
           "naive cut-and-paste: the same pieces pasted into the unconditioned samples of the same seed. As "
-          "generated (before foot locking).", "",
-          "| clip | edit | clip p95 | joins within p95 | median join | naive within p95 | naive median |",
-          "|---|---|---|---|---|---|---|"]
+          "generated (before foot locking), with the joins blended (shared/DIFFUSION.md \"Joins\"); not blended: the "
+          "same samples without the blend; naive + blend: the pasted motion with the same blend.", "",
+          "| clip | edit | clip p95 | joins within p95 | median join | not blended within p95 | not blended median | naive within p95 | naive median | naive + blend within p95 |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     jm = jt = nm = 0
     for r in results:
         for e in r["edits"]:
@@ -135,10 +204,13 @@ def render(setup: dict, results: list[dict]) -> str:
                 continue
             j, nv, p = np.array(e["joins"]), np.array(e["naive_joins"]), r["p95_change"]
             jm, jt, nm = jm + int((j <= p).sum()), jt + len(j), nm + int((nv <= p).sum())
+            u, nb = np.array(_unblended(e)["joins"]), np.array(e["naive_blend_joins"])
             L.append(f"| {r['clip']} | {e['name']} | {p:.3g} | {(j <= p).sum()} of {len(j)} | {np.median(j):.3g} | "
-                     f"{(nv <= p).sum()} of {len(nv)} | {np.median(nv):.3g} |")
+                     f"{(u <= p).sum()} of {len(u)} | {np.median(u):.3g} | "
+                     f"{(nv <= p).sum()} of {len(nv)} | {np.median(nv):.3g} | {(nb <= p).sum()} of {len(nb)} |")
     L += ["", f"In all, {jm} of {jt} joins are within the clip's 95th percentile; naive cut-and-paste: {nm} of {jt}.",
           "", "![joins](editing/joins.png)", "", "![in-between filmstrip](editing/inbetween.png)", "",
+          *width_table(results),
           "## The generated part", "",
           "Coverage and global diversity (trainer/motion/metrics.py `score`, whole outputs against the clip) "
           "beside unconditioned samples of the same length and seed; jitter ratio of the generated frames "
@@ -190,11 +262,12 @@ def render(setup: dict, results: list[dict]) -> str:
 def write_plots(plots: dict, folder: Path) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     if "joins_data" in plots:
-        name, edit, naive, p95, fixed = plots["joins_data"]
+        name, edit, naive, p95, fixed, unblended = plots["joins_data"]
         plt, (fig, ax) = _figure(figsize=(8, 3))
         t = np.arange(len(edit)) + 0.5
         ax.plot(t, naive, color="tab:red", linewidth=1, label="naive cut-and-paste")
-        ax.plot(t, edit, color="tab:blue", linewidth=1.2, label="inpainted")
+        ax.plot(t, unblended, color="tab:orange", linewidth=1, label="inpainted, joins not blended")
+        ax.plot(t, edit, color="tab:blue", linewidth=1.2, label="inpainted, joins blended")
         ax.axhline(p95, color="0.4", linestyle="--", linewidth=0.8, label="clip's 95th percentile")
         for f in np.flatnonzero(fixed):
             ax.axvspan(f - 0.5, f + 0.5, color="0.9", linewidth=0)

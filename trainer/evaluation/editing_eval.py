@@ -14,7 +14,9 @@ clip kept with up to 3 s generated before and after), three keyframes (source fr
 1/2 of the clip at output 1/4, 1/2, 3/4), a body part (the whole clip kept on one limb's subtree) and,
 on clips that travel, a straight line and a half circle at the clip's own speed. Each edit is
 compared with n unconditioned samples of the same length, seed and sampler, and its joins with a
-naive cut-and-paste: the same pieces pasted into those unconditioned samples.
+naive cut-and-paste: the same pieces pasted into those unconditioned samples. The joins are blended
+as sample_motions blends them (trainer/learn/inpaint_joins.py, width join_width); the edits with
+joins are also measured blended at other widths (WIDTHS, 0 = not blended) from the same samples.
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from ..io_utils import atomic_write_text
 from ..learn.edit_request import build_request
 from ..learn.footlock_samples import clip_reference, lock_samples
 from ..learn.inpaint import piece_frames, restore_fixed
+from ..learn.inpaint_joins import blend_joins, join_width
 from ..learn.inpaint_parts import subtree
 from ..learn.inpaint_path import circle_points, clip_travel, line_points
 from ..learn.manifest import load_model_dir
@@ -45,6 +48,10 @@ ROOT = Path(__file__).resolve().parents[2]
 MAIN = ("Crab-dance-long", "Chicken_IdlePecking", "08_01_trimmed", "dataset-1_kick_normal_001", "spider")
 TRAVEL = ("08_01_trimmed", "Chicken_IdlePecking", "normal", "zombie", "walk-cycle")
 GOALS = {"fidelity": 1e-3, "jitter": 1.2, "path": 0.05}
+# The join blend's widths of the table over w, from the receptive field rf (join_width is rf - 1).
+WIDTHS = (("0 (not blended)", lambda rf: 0), ("ceil(rf / 4)", lambda rf: -(-rf // 4)),
+          ("ceil(rf / 2)", lambda rf: -(-rf // 2)), ("rf - 1 (the rule)", lambda rf: max(1, rf - 1)),
+          ("2 (rf - 1)", lambda rf: 2 * max(1, rf - 1)))
 
 
 def clip_name(model_dir: Path, manifest: dict) -> str:
@@ -116,14 +123,26 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
     travels = name in TRAVEL
     part = limb(skel)
 
+    width = join_width(manifest)
+
     def sample(req, frames, v):
         counted = Counter(net)
         inp = req.inpaint(n) if req is not None else None
         z = sample_features(manifest, counted, n, frames, steps, seed, mode=sampler, variety=v, clip=clip_z,
                             inpaint=inp)
-        z = restore_fixed(smooth_time(z, smoothing), inp)
+        z = restore_fixed(smooth_time(z, smoothing), inp)  # the joins are blended by the caller (sample_motions' order)
         start = inp.start if inp is not None else None
-        return z, [to_motion(manifest, z[b], start) for b in range(n)], counted.calls, inp
+        return z, start, counted.calls, inp
+
+    def motions_of(z, start):
+        return [to_motion(manifest, z[b], start) for b in range(z.shape[0])]
+
+    def join_numbers(z, start, pairs, fixed):
+        """(join steps, generated jitter ratio, next steps after the joins) of normalized motions z."""
+        pos = [em.track(m, hax, up)[0] for m in motions_of(z, start)]
+        return ([float(em.frame_change(p)[t]) for p in pos for t in pairs],
+                em.jitter_ratio_of([em.generated_jitter(p, ~fixed) for p in pos], src_pos),
+                [float(em.frame_change(p)[t]) for p in pos for t in em.next_steps(fixed)])
 
     def locked(motions, inp):
         out, _ = lock_samples(motions, ref, up)
@@ -133,7 +152,8 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
 
     def plain(frames, v):
         if (frames, v) not in plain_cache:
-            z, ms, calls, _ = sample(None, frames, v)
+            z, _, calls, _ = sample(None, frames, v)
+            ms = motions_of(z, None)
             sc = score(ref, ms, up)
             pos = [em.track(m, hax, up)[0] for m in ms]
             plain_cache[(frames, v)] = (z, ms, calls, sc, em.jitter_ratio_of(
@@ -143,7 +163,8 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
     result = {"clip": name, "model": str(model_dir.relative_to(ROOT)) if model_dir.is_relative_to(ROOT) else str(model_dir),
               "frames": F, "fps": round(1.0 / ft, 3), "sampler": sampler, "steps": steps, "variety": variety,
               "model_variety": model_variety,
-              "smoothing": smoothing, "p95_change": p95, "speed": speed / ft, "phi": phi, "net_travel": net_travel,
+              "smoothing": smoothing, "join_width": width, "receptive_field": int(manifest["model"]["receptive_field"]),
+              "p95_change": p95, "speed": speed / ft, "phi": phi, "net_travel": net_travel,
               "rest_size": rest, "edits": []}
     todo = edits(F, ft, travels, name in MAIN, list(skel["names"]), part)
     if name in MAIN and variety < 1:  # the same in-between from pure noise: what the SDEdit start does to the joins
@@ -156,7 +177,9 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
             path = f"circle:{speed * (frames - 1) / np.pi:.6g}"  # half a circle in the clip's length
         req = build_request(manifest, clip_z, frames, e.get("keep"), e.get("joints"), path)
         v = e.get("variety", variety)
-        z, ms, calls, inp = sample(req, frames, v)
+        zr, start, calls, inp = sample(req, frames, v)
+        z = blend_joins(zr, inp.mask, width)
+        ms = motions_of(z, start)
         pz, pms, pcalls, psc, pjit = plain(frames, v)
         lk = locked(ms, inp)
         row = {"name": e["name"], "frames": frames, "variety": v, "calls": calls, "plain_calls": pcalls}
@@ -173,10 +196,17 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
             naive_pos = [em.track(to_motion(manifest, naive[b]), hax, up)[0] for b in range(n)]
             row["joins"] = [float(em.frame_change(p)[t]) for p in gen_pos for t in pairs]
             row["naive_joins"] = [float(em.frame_change(p)[t]) for p in naive_pos for t in pairs]
+            row["naive_blend_joins"] = join_numbers(blend_joins(naive, inp.mask, width), None, pairs, fixed)[0]
             row["jitter_generated"] = em.jitter_ratio_of([em.generated_jitter(p, ~fixed) for p in gen_pos], src_pos)
+            row["widths"] = []
+            for rule, of in WIDTHS:  # the same samples blended at other widths (0: not blended)
+                w = of(int(manifest["model"]["receptive_field"]))
+                jn, jit, nxt = join_numbers(blend_joins(zr, inp.mask, w), start, pairs, fixed)
+                row["widths"].append({"rule": rule, "width": w, "joins": jn, "jitter_generated": jit, "next_steps": nxt})
             if name in plots.get("joins", ()) and e["name"] == "in-between":
                 plots["joins_data"] = (name, em.frame_change(gen_pos[0]), em.frame_change(naive_pos[0]), p95, fixed)
                 plots["strip"] = (name, src, ms[0], to_motion(manifest, naive[0]))
+                plots["joins_data"] += (em.frame_change(em.track(to_motion(manifest, zr[0], start), hax, up)[0]),)
         elif e.get("joints"):
             parents = [int(p) for p in skel["parents"]]
             inside = subtree(parents, [part])

@@ -60,6 +60,18 @@ def join_pairs(fixed: np.ndarray) -> list[int]:
     return [int(t) for t in np.flatnonzero(fixed[1:] != fixed[:-1])]
 
 
+def next_steps(fixed: np.ndarray) -> list[int]:
+    """For each join of join_pairs(fixed), the next step on its generated side: frame t + 1 to t + 2
+    after a kept run ends at t, t - 1 to t before one starts at t + 1 (its index t + 1, t - 1 in
+    frame_change), where both frames of that step are generated; joins without one are left out."""
+    L, out = fixed.shape[0], []
+    for t in join_pairs(fixed):
+        s = t + 1 if fixed[t] else t - 1
+        if 0 <= s and s + 1 < L and not fixed[s] and not fixed[s + 1]:
+            out.append(s)
+    return out
+
+
 def generated_jitter(pos: np.ndarray, generated: np.ndarray) -> tuple[float, int]:
     """mean_jitter over the accelerations centred on generated frames (generated: (L,) bool)."""
     if pos.shape[0] < 3:
