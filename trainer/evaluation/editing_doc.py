@@ -36,7 +36,10 @@ LIMITS = [
     "1.7 x the clip's mean on the in-between, by a one-off profile of the same samples). A blend that also matches the velocity (Bollo's quintic with the offset's initial velocity) was tried "
     "by the same one-off script: it lowers the walk's in-between ratio to 1.58 at w = 13 and 1.29 at w = 26, but the "
     "velocity term overshoots over long widths (crab, w = 85: extension 1.48 and keyframes 2.04 against 0.99 and 1.19 "
-    "with the position blend), so the position blend is the rule. (3) Body parts and paths fix channels on every "
+    "with the position blend); a velocity term that fades over only a few frames instead (the offset plus "
+    "v0 (j - 1) ease((j - 1) / 4), same script, same samples) brings the next step within p95 more often (walk "
+    "in-between 6 -> 10 of 10, chicken extension 6 -> 10 of 10) but raises the jitter (walk in-between 1.70 -> 1.85, "
+    "chicken in-between 1.19 -> 1.25), so the position blend is the rule. (3) Body parts and paths fix channels on every "
     "frame: they have no join in time and the blend does not change them; their jitter misses (the chicken's thigh, "
     "the half circles) are the generated body's own.", ""]
 
