@@ -1,13 +1,29 @@
 /**
  * The single view's generation settings: the form's fields read and checked against the model
  * (each bad field one sentence), the size cap, and the variety's SDEdit start (trainer/learn/sdedit.py
- * rules, so variation b of a seed is the same motion as `trainer sample --variety`).
+ * rules, so variation b of a seed is the same motion as `trainer sample --variety`); the form set
+ * to a model's defaults, the Variety slider's text; the runtime's settings from the page URL.
  */
-import { MAX_VALUES, clipOffset, clipWindow, sampleSeed, varietyStep } from '../../core/index';
+import { MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
 import type { GenerateParams } from '../../runtime/protocol';
 import { $, readNumber } from '../../view/ui';
+import type { Loaded } from './motions';
+
+/** ONNX Runtime WASM threads: ?threads=N in the page URL, else one per core but one (left to the
+ *  page and the browser), up to 4. On 2 cores 1 thread samples faster than 2 (docs/benchmarks.md). */
+export function wasmThreads(): number {
+  const asked = Number(new URLSearchParams(location.search).get('threads'));
+  if (Number.isInteger(asked) && asked >= 1) return Math.min(asked, 16);
+  return Math.max(1, Math.min((navigator.hardwareConcurrency || 1) - 1, 4));
+}
+
+/** Warm-up budget after loading, ms: ?warmup_ms=N in the page URL, else 1500. */
+export function warmupMs(): number {
+  const asked = Number(new URLSearchParams(location.search).get('warmup_ms') ?? 1500);
+  return Number.isFinite(asked) && asked >= 0 ? asked : 1500;
+}
 
 /** The SDEdit start of a request: every variation's clip window (B, C, L) from its seeded offset. */
 export function varietyStart(m: Manifest, clip: Float32Array, variety: number, seed: number, batch: number, frames: number):
@@ -47,4 +63,47 @@ export function readSettings(m: Manifest, clip: Float32Array | null, over: { fra
   const variety = Number($<HTMLInputElement>('variety').value) / 100;
   const start = clip && variety < 1 ? varietyStart(m, clip, variety, seed, batch, frames) : {};
   return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop, ...start };
+}
+
+/** The form set to the model's defaults: its calibrated sampler and steps, the Path edit's
+ *  radius and speed hint, the shortest Length. */
+export function applyDefaults(model: Pick<Loaded, 'manifest' | 'rig' | 'clipFeatures'>): void {
+  const m = model.manifest;
+  const { mode, steps } = defaultSampler(m); // the calibrated sampler and steps (trainer/learn/calibrate_steps.py)
+  $<HTMLSelectElement>('mode').value = mode;
+  $<HTMLInputElement>('steps').value = String(steps);
+  $<HTMLInputElement>('steps').disabled = false;
+  $<HTMLInputElement>('steps').max = String(m.diffusion.timesteps);
+  // The Path edit's defaults: a circle twice the skeleton's size, the clip's own speed shown.
+  $<HTMLInputElement>('path-radius').value = String(Number((2 * model.rig.size).toPrecision(2)));
+  const clip = model.clipFeatures;
+  $<HTMLInputElement>('path-speed').placeholder = clip ? `clip's: ${(clip_travel(m, clip).perFrame / m.frame_time).toPrecision(3)}` : 'give one';
+  const minSeconds = m.model.min_frames * m.frame_time;
+  $<HTMLInputElement>('length').min = String(Math.ceil(minSeconds * 10) / 10);
+}
+
+type VarietyModel = Pick<Loaded, 'manifest' | 'clipFeatures'> | null;
+
+/** The Variety slider works only with the clip's features (clip.f32) to start from; it starts
+ *  at the model's calibrated default (manifest sampling.variety, trainer/learn/calibrate_variety.py). */
+export function setVarietyAvailable(model: VarietyModel, on: boolean): void {
+  const v = $<HTMLInputElement>('variety');
+  v.value = String(calibratedVariety(model) ?? 100);
+  v.disabled = !on;
+  v.title = on ? '' : 'This model folder has no clip.f32 (the training clip\'s features) to start from';
+  showVariety(model);
+}
+
+export function showVariety(model: VarietyModel): void {
+  const v = Number($<HTMLInputElement>('variety').value) / 100;
+  const T = model?.manifest.diffusion.timesteps ?? 1000, t0 = varietyStep(v, T);
+  $('variety-text').textContent = (t0 === undefined ? 'fully new (from noise)' : `from the clip noised to step ${t0} of ${T}`) +
+    (Math.round(v * 100) === calibratedVariety(model) ? ' (this model\'s calibrated default)' : '');
+}
+
+/** The model's calibrated variety in percent (manifest sampling.variety), or null when it has
+ *  none or its folder has no clip features to start from (then the slider stays at 100). */
+function calibratedVariety(m: VarietyModel): number | null {
+  const variety = m?.manifest.sampling?.variety;
+  return m?.clipFeatures && variety !== undefined ? Math.round(variety * 100) : null;
 }
