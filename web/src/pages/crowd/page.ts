@@ -4,86 +4,35 @@
  * motion arrives, animates them all with the shared transport (Playback: play, scrubber, speed,
  * frame stepping, fps), lets a click select an agent (a panel at the top of the side panel with
  * its own viewer, regenerate with a new seed, BVH download, hide or solo it), frames the crowd
- * from a camera preset, and downloads the whole crowd as a zip. Every failure a user can act on
- * lands in the page's error panel, over the stage.
+ * from a camera preset, and downloads the whole crowd as a zip (./downloads.ts). The crowd form
+ * is read by ./settings.ts; an agent and what tests read back are ./agents.ts. Every failure a
+ * user can act on lands in the page's error panel, over the stage.
  *
  * Timeline: every agent starts at time 0 and the timeline is as long as the longest agent
  * (timeline.ts, crowdDuration); shorter agents repeat within it, and at its end the whole crowd
  * starts over together (the transport's Loop) or stops.
  */
-import { FootLocker, ManifestError, SAMPLER_MODES, closenessStep, decode, defaultSampler, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
-import type { Cycle, LockReport, Manifest, Placement, SamplerMode } from '../../core/index';
-import { agentBvh, agentFileName, crowdZip, type ExportAgent } from '../../export/crowd';
-import { crowdGlbZip, agentGlb } from '../../export/crowdGlb';
-import { saveBytes, saveText } from '../../export/download';
+import { FootLocker, ManifestError, closenessStep, decode, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
+import type { Manifest, Placement } from '../../core/index';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
 import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
-import type { PoseData, RuntimeInfo } from '../../runtime/protocol';
+import type { PoseData } from '../../runtime/protocol';
 import { CrowdRenderer, agentColor, softwareRenderer } from '../../view/crowdRenderer';
-import { Playback, type Drawable, type PlaybackSnapshot } from '../../view/playback';
-import type { PosedAgent } from '../../view/poser';
+import { Playback, type Drawable } from '../../view/playback';
 import { makeRig, rigPositions, type Rig } from '../../view/rig';
 import { VIEWS, type ViewName } from '../../view/stage';
-import { $, bindFileDrop, clearError, formatSeconds, readNumber, showError, typingIn } from '../../view/ui';
-import { bindExportControls, exportOptions } from '../../view/exportControls';
+import { $, bindFileDrop, clearError, formatSeconds, showError, typingIn } from '../../view/ui';
+import { bindExportControls } from '../../view/exportControls';
 import { Viewer } from '../../view/viewer';
+import { posed, type Agent, type CrowdState } from './agents';
 import { aim, readDirection, showDirectionFields, straightWalk, travelAngle, type Direction } from './direction';
+import { CrowdDownloads } from './downloads';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
+import { batchSize, crowdSampler, readSettings } from './settings';
 import { Visibility, crowdDuration } from './timeline';
 
-/** Agents per network call (when their lengths agree); crowd.html?batch=N overrides it, for benchmarks. */
-const MAX_BATCH = 4;
-
-interface Agent extends ExportAgent {
-  cycle: Cycle | null;
-  regenerations: number;
-  /** The motion as generated; `pose` (drawn and exported) is it with its feet locked while "Lock feet" is on. */
-  raw: PoseData;
-  lock: LockReport;
-}
-
-/** What the renderer draws of an agent: every agent's clock starts at time 0 of the timeline. */
-const posed = (g: Agent): PosedAgent => ({ pose: g.pose, cycle: g.cycle, placement: g.placement, t0: 0 });
-
-/** Everything a test or benchmark reads back (window.__crowd). */
-export interface CrowdState {
-  status: 'starting' | 'loading' | 'ready' | 'generating' | 'error';
-  model: string | null;
-  info: RuntimeInfo | null;
-  /** The files read and those ignored, when the model came from dropped or picked files. */
-  files: { used: string[]; ignored: string[] } | null;
-  /** Crowd size asked for, agents shown, overall progress 0..1. */
-  count: number;
-  shown: number;
-  progress: number;
-  selected: number | null;
-  /** The WebGL renderer string (e.g. SwiftShader: software rendering). */
-  glRenderer: string | null;
-  /** The last finished crowd generation. */
-  lastRun: { count: number; steps: number; seconds: number[]; wallMs: number; batches: number; netCalls: number; loop: boolean; closeness: number } | null;
-  /** Mean frame interval and per-frame posing / draw-call cost over the frames since resetTiming(). */
-  timing(): { frames: number; frameMs: number; poseMs: number; drawMs: number };
-  resetTiming(): void;
-  screenOf(i: number): [number, number] | null;
-  rootOf(i: number): [number, number, number] | null;
-  placements(): { index: number; a: number; b: number; heading: number; radius: number; ca: number; cb: number }[];
-  /** The transport (null before a model is open). */
-  transport(): PlaybackSnapshot | null;
-  /** Camera position and orbit target, three.js world. */
-  camera(): number[] | null;
-  /** Agents hidden on the stage. */
-  hidden(): number[];
-  /** Show n agents reusing the motions generated so far (cycling through them), newly placed: for rendering benchmarks. */
-  replicate(n: number): void;
-}
-
-/** The crowd's sampler and its default steps: the model's calibrated ones, or ?sampler=NAME
- *  (benchmarks compare it with DDIM: scripts/bench-steps.mjs). */
-function crowdSampler(m: Manifest): { mode: SamplerMode; steps: number } {
-  const asked = new URLSearchParams(location.search).get('sampler');
-  return defaultSampler(m, SAMPLER_MODES.includes(asked as SamplerMode) && asked !== 'ancestral' ? asked as SamplerMode : undefined);
-}
+export type { CrowdState } from './agents';
 
 export class CrowdPage {
   private engine = new Engine();
@@ -108,6 +57,10 @@ export class CrowdPage {
   private framedRadius = 0;
   /** Where the herd goes (./direction.ts), as the last Generate read it. */
   private direction: Direction = { kind: 'mill' };
+  /** The selected agent's and the whole crowd's BVH and GLB downloads. */
+  private downloads = new CrowdDownloads({
+    manifest: () => this.manifest, agents: () => this.agents, selected: () => this.state.selected, fail: (headline, e) => this.fail(headline, e),
+  });
   readonly state: CrowdState;
 
   constructor() {
@@ -206,7 +159,7 @@ export class CrowdPage {
         agent: (spec, pose) => this.arrive(spec, pose),
         progress: (done, total) => this.progress(done, total),
         idle: (err) => this.idle(err),
-      }, Math.max(1, Math.floor(Number(new URLSearchParams(location.search).get('batch'))) || MAX_BATCH));
+      }, batchSize());
       const viewport = $('viewport');
       this.renderer?.renderer.dispose();
       viewport.replaceChildren();
@@ -288,35 +241,13 @@ export class CrowdPage {
 
   // ---- generation ------------------------------------------------------------------------------
 
-  private readSettings(m: Manifest): CrowdSettings {
-    const problems: string[] = [];
-    const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
-      const v = readNumber(id, label, min, max, integer);
-      if (typeof v === 'string') { problems.push(v); return NaN; }
-      return v;
-    };
-    const minLen = m.model.min_frames * m.frame_time;
-    const s: CrowdSettings = {
-      count: get('count', 'Agents', 1, 500, true),
-      minSeconds: get('min-length', 'Shortest', minLen, 600, false),
-      maxSeconds: get('max-length', 'Longest', minLen, 600, false),
-      steps: get('steps', 'Steps', 1, m.diffusion.timesteps, true),
-      seed: get('seed', 'Seed', 0, 2 ** 32 - 1, true),
-      loop: $<HTMLInputElement>('loop').checked,
-      closeness: this.queueModel?.clip ? Number($<HTMLInputElement>('closeness').value) / 100 : 0,
-    };
-    if (s.maxSeconds < s.minSeconds) problems.push(`Longest: ${s.maxSeconds} s is shorter than Shortest, ${s.minSeconds} s`);
-    if (problems.length) throw new ModelFileError('Check the crowd settings', problems);
-    return s;
-  }
-
   generate(): void {
     const m = this.manifest;
     if (!m || !this.queue || !this.renderer || this.state.status === 'generating') return;
     clearError();
     let s: CrowdSettings, direction: Direction, walk: ReturnType<typeof straightWalk> | null;
     try {
-      s = this.readSettings(m);
+      s = readSettings(m, !!this.queueModel?.clip);
       direction = readDirection();
       walk = direction.kind === 'mill' ? null : straightWalk(m, this.queueModel!.clip);
     } catch (e) {
@@ -456,7 +387,7 @@ export class CrowdPage {
     const seed = crypto.getRandomValues(new Uint32Array(1))[0];
     let closeness = agent.spec.closeness, loop = agent.spec.loop, steps = agent.spec.steps;
     try {
-      const s = this.readSettings(this.manifest);
+      const s = readSettings(this.manifest, !!this.queueModel?.clip);
       ({ closeness, loop, steps } = s);
     } catch { /* keep the agent's own settings when the form is not valid */ }
     if (!this.queue.busy) {
@@ -512,60 +443,6 @@ export class CrowdPage {
     $('agent-hidden').hidden = !hidden;
   }
 
-  private downloadAgent(): void {
-    const i = this.state.selected, agent = i === null ? null : this.agents[i];
-    if (!agent || !this.manifest) return;
-    try {
-      const opts = exportOptions();
-      saveText(agentBvh(this.manifest, agent, opts), agentFileName(this.manifest.name, agent.spec, this.manifest.frame_time, this.agents.length, 'bvh', opts));
-    } catch (e) {
-      this.fail('Could not write the BVH file', e);
-    }
-  }
-
-  private downloadZip(): void {
-    const m = this.manifest;
-    if (!m) return;
-    try {
-      const agents = this.agents.filter((g): g is Agent => !!g);
-      const bytes = crowdZip(m, agents, this.agents.length, undefined, exportOptions());
-      const url = URL.createObjectURL(new Blob([bytes as BlobPart], { type: 'application/zip' }));
-      const a = document.createElement('a');
-      a.href = url;
-      a.download = `${m.name.replace(/[^A-Za-z0-9_-]+/g, '_')}_crowd_seed${agents[0]?.spec.seed ?? 0}_${agents.length}.zip`;
-      document.body.appendChild(a);
-      a.click();
-      a.remove();
-      setTimeout(() => URL.revokeObjectURL(url), 10_000);
-    } catch (e) {
-      this.fail('Could not write the crowd zip', e);
-    }
-  }
-
-  /** As GLB: the selected agent (one file), or with `whole` the crowd (a zip of one per agent, export/crowdGlb.ts). */
-  private async downloadGlb(whole: boolean): Promise<void> {
-    const m = this.manifest, i = this.state.selected, opts = exportOptions();
-    if (!m) return;
-    const btn = $<HTMLButtonElement>(whole ? 'download-zip-glb' : 'agent-download-glb'), label = btn.textContent;
-    btn.disabled = true;
-    btn.textContent = 'Writing…';
-    try {
-      if (whole) {
-        const agents = this.agents.filter((g): g is Agent => !!g);
-        const name = `${m.name.replace(/[^A-Za-z0-9_-]+/g, '_')}_crowd_seed${agents[0]?.spec.seed ?? 0}_${agents.length}_glb.zip`;
-        saveBytes(await crowdGlbZip(m, agents, this.agents.length, opts) as BlobPart, name, 'application/zip');
-      } else {
-        const agent = i === null ? null : this.agents[i];
-        if (agent) saveBytes(await agentGlb(m, agent, this.agents.length, opts), agentFileName(m.name, agent.spec, m.frame_time, this.agents.length, 'glb', opts), 'model/gltf-binary');
-      }
-    } catch (e) {
-      this.fail(whole ? 'Could not write the crowd GLB zip' : 'Could not write the GLB file', e);
-    } finally {
-      btn.textContent = label;
-      btn.disabled = false;
-    }
-  }
-
   /** Benchmark aid: n agents reusing the generated motions, placed afresh with the same seed. */
   private replicate(n: number): void {
     const src = this.agents.filter((g): g is Agent => !!g), r = this.renderer, m = this.manifest;
@@ -594,11 +471,11 @@ export class CrowdPage {
       this.generate();
     });
     $('cancel').addEventListener('click', () => this.cancelCrowd());
-    $('download-zip').addEventListener('click', () => this.downloadZip());
+    $('download-zip').addEventListener('click', () => this.downloads.downloadZip());
     $('agent-regenerate').addEventListener('click', () => this.regenerate());
-    $('agent-download').addEventListener('click', () => this.downloadAgent());
-    $('agent-download-glb').addEventListener('click', () => void this.downloadGlb(false));
-    $('download-zip-glb').addEventListener('click', () => void this.downloadGlb(true));
+    $('agent-download').addEventListener('click', () => this.downloads.downloadAgent());
+    $('agent-download-glb').addEventListener('click', () => void this.downloads.downloadGlb(false));
+    $('download-zip-glb').addEventListener('click', () => void this.downloads.downloadGlb(true));
     bindExportControls(null);
     $('agent-close').addEventListener('click', () => this.select(null));
     $('agent-hide').addEventListener('click', () => this.toggleHidden());
