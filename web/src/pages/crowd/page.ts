@@ -5,26 +5,27 @@
  * frame stepping, fps), lets a click select an agent (a panel at the top of the side panel with
  * its own viewer, regenerate with a new seed, BVH download, hide or solo it), frames the crowd
  * from a camera preset, and downloads the whole crowd as a zip (./downloads.ts). The crowd form
- * is read by ./settings.ts; an agent and what tests read back are ./agents.ts. Every failure a
- * user can act on lands in the page's error panel, over the stage.
+ * is read by ./settings.ts; an agent and what tests read back are ./agents.ts; the agent's panel
+ * and hiding agents ./agentPanel.ts. Every failure a user can act on lands in the page's error
+ * panel, over the stage.
  *
  * Timeline: every agent starts at time 0 and the timeline is as long as the longest agent
  * (timeline.ts, crowdDuration); shorter agents repeat within it, and at its end the whole crowd
  * starts over together (the transport's Loop) or stops.
  */
-import { FootLocker, ManifestError, closenessStep, decode, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest, sampleSeed } from '../../core/index';
+import { FootLocker, ManifestError, closenessStep, decode, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest } from '../../core/index';
 import type { Manifest, Placement } from '../../core/index';
 import { Cancelled, Engine, EngineError } from '../../runtime/engine';
 import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { PoseData } from '../../runtime/protocol';
-import { CrowdRenderer, agentColor, softwareRenderer } from '../../view/crowdRenderer';
+import { CrowdRenderer, softwareRenderer } from '../../view/crowdRenderer';
 import { Playback, type Drawable } from '../../view/playback';
-import { makeRig, rigPositions, type Rig } from '../../view/rig';
+import { makeRig, type Rig } from '../../view/rig';
 import { VIEWS, type ViewName } from '../../view/stage';
 import { $, bindFileDrop, clearError, formatSeconds, showError, typingIn } from '../../view/ui';
 import { bindExportControls } from '../../view/exportControls';
-import { Viewer } from '../../view/viewer';
 import { posed, type Agent, type CrowdState } from './agents';
+import { AgentPanel } from './agentPanel';
 import { aim, readDirection, showDirectionFields, straightWalk, travelAngle, type Direction } from './direction';
 import { CrowdDownloads } from './downloads';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
@@ -45,7 +46,6 @@ export class CrowdPage {
   private renderer: CrowdRenderer | null = null;
   private placer: Placer | null = null;
   private agents: (Agent | null)[] = [];
-  private detail: Viewer | null = null;
   private playback: Playback | null = null;
   private visibility = new Visibility();
   private stats = { frames: 0, frameMs: 0, poseMs: 0, drawMs: 0, since: performance.now() };
@@ -57,6 +57,11 @@ export class CrowdPage {
   private framedRadius = 0;
   /** Where the herd goes (./direction.ts), as the last Generate read it. */
   private direction: Direction = { kind: 'mill' };
+  /** The selected agent's panel, and hiding agents on the stage. */
+  private panel = new AgentPanel({
+    visibility: this.visibility, state: () => this.state, manifest: () => this.manifest, rig: () => this.rig, agents: () => this.agents,
+    renderer: () => this.renderer, playback: () => this.playback,
+  });
   /** The selected agent's and the whole crowd's BVH and GLB downloads. */
   private downloads = new CrowdDownloads({
     manifest: () => this.manifest, agents: () => this.agents, selected: () => this.state.selected, fail: (headline, e) => this.fail(headline, e),
@@ -168,10 +173,8 @@ export class CrowdPage {
       this.playback ??= this.startPlayback();
       this.playback.frameTime = m.frame_time;
       bindExportControls(m.frame_time);
-      this.detail?.renderer.dispose();
-      this.detail = null;
-      $('detail-view').replaceChildren();
-      this.select(null);
+      this.panel.reset();
+      this.panel.select(null);
       this.renderer.shadows = $<HTMLInputElement>('shadows').checked;
       // Solid instanced bones unless the browser renders on the CPU, where one set of lines is far cheaper.
       const gpu = softwareRenderer(this.renderer.renderer.getContext());
@@ -181,7 +184,7 @@ export class CrowdPage {
       this.renderer.poser.carry = $<HTMLInputElement>('carry').checked;
       this.agents = [];
       this.visibility.showAll();
-      this.showHidden();
+      this.panel.showHidden();
       this.updateDuration();
       $('gen-info').textContent = '';
       $('progress').hidden = true;
@@ -264,9 +267,9 @@ export class CrowdPage {
     this.agents = new Array(s.count).fill(null);
     this.placer = new Placer(s.seed, s.count);
     this.visibility.showAll();
-    this.showHidden();
+    this.panel.showHidden();
     this.updateDuration();
-    this.select(null);
+    this.panel.select(null);
     $('gen-info').textContent = '';
     this.state.count = s.count;
     this.state.shown = 0;
@@ -314,7 +317,7 @@ export class CrowdPage {
     this.state.shown = this.agents.filter((g) => g).length;
     this.updateDuration();
     this.playback?.invalidate();
-    if (this.state.selected === spec.index) this.select(spec.index);
+    if (this.state.selected === spec.index) this.panel.select(spec.index);
   }
 
   private idle(err: unknown): void {
@@ -359,27 +362,6 @@ export class CrowdPage {
 
   // ---- one agent -------------------------------------------------------------------------------
 
-  private select(i: number | null): void {
-    this.state.selected = i;
-    this.renderer?.select(i);
-    const agent = i === null ? null : this.agents[i];
-    $('agent-section').hidden = !agent;
-    this.playback?.invalidate();
-    if (!agent || !this.rig || !this.manifest) return;
-    this.showHidden();
-    const m = this.manifest, s = agent.spec, ft = m.frame_time;
-    $('agent-title').textContent = `#${s.index}`;
-    $('agent-info').textContent = `seed ${s.seed}, variant ${s.variant} (sample seed ${sampleSeed(s.seed, s.variant)}); ` +
-      `${(s.frames * ft).toFixed(1)} s, ${s.steps} steps${s.loop ? ', seamless loop' : ''}` +
-      `${s.closeness ? `, closeness ${Math.round(s.closeness * 100)}%` : ''}; heading ${(agent.placement.heading * 180 / Math.PI).toFixed(0)}°.`;
-    if (!this.detail) {
-      this.detail = new Viewer($('detail-view'));
-      this.detail.setRig(this.rig);
-      this.detail.controls.addEventListener('change', () => this.playback?.invalidate());
-    }
-    this.detail.setActors([{ label: `agent ${s.index}`, color: `#${agentColor(s.index).getHexString()}`, positions: rigPositions(this.rig, agent.pose), frames: agent.pose.frames }]);
-  }
-
   private regenerate(): void {
     const i = this.state.selected, agent = i === null ? null : this.agents[i];
     if (!agent || !this.queue || !this.manifest) return;
@@ -406,41 +388,8 @@ export class CrowdPage {
       g.pose = on ? { ...this.feet.lock(g.raw).pose, cycle: g.cycle } : g.raw;
       if (!this.visibility.isHidden(i)) this.renderer?.setAgent(i, posed(g));
     });
-    if (this.state.selected !== null) this.select(this.state.selected);
+    if (this.state.selected !== null) this.panel.select(this.state.selected);
     this.playback?.invalidate();
-  }
-
-  // ---- hide and solo ---------------------------------------------------------------------------
-
-  /** Hide or show the selected agent. */
-  private toggleHidden(): void {
-    const i = this.state.selected;
-    if (i !== null && this.visibility.set(i, !this.visibility.isHidden(i))) this.applyVisibility([i]);
-  }
-
-  private solo(): void {
-    const i = this.state.selected;
-    if (i !== null) this.applyVisibility(this.visibility.solo(i, this.agents.length));
-  }
-
-  /** Put the agents whose visibility changed on (or off) the stage. */
-  private applyVisibility(changed: number[]): void {
-    for (const i of changed) {
-      const g = this.agents[i];
-      if (g) this.renderer?.setAgent(i, this.visibility.isHidden(i) ? null : posed(g));
-    }
-    this.showHidden();
-    this.playback?.invalidate();
-  }
-
-  /** The Show all button and the selected agent's Hide / Show label. */
-  private showHidden(): void {
-    const n = this.visibility.size, all = $<HTMLButtonElement>('show-all');
-    all.hidden = n === 0;
-    all.textContent = `Show all (${n} hidden)`;
-    const i = this.state.selected, hidden = i !== null && this.visibility.isHidden(i);
-    $('agent-hide').textContent = hidden ? 'Show' : 'Hide';
-    $('agent-hidden').hidden = !hidden;
   }
 
   /** Benchmark aid: n agents reusing the generated motions, placed afresh with the same seed. */
@@ -453,8 +402,8 @@ export class CrowdPage {
     this.placer = new Placer(src[0].spec.seed, count);
     this.agents = new Array(count).fill(null);
     this.visibility.showAll();
-    this.showHidden();
-    this.select(null);
+    this.panel.showHidden();
+    this.panel.select(null);
     for (let i = 0; i < count; i++) {
       const g = src[i % src.length];
       this.arrive({ ...g.spec, index: i }, { ...g.raw, cycle: g.cycle });
@@ -477,10 +426,10 @@ export class CrowdPage {
     $('agent-download-glb').addEventListener('click', () => void this.downloads.downloadGlb(false));
     $('download-zip-glb').addEventListener('click', () => void this.downloads.downloadGlb(true));
     bindExportControls(null);
-    $('agent-close').addEventListener('click', () => this.select(null));
-    $('agent-hide').addEventListener('click', () => this.toggleHidden());
-    $('agent-solo').addEventListener('click', () => this.solo());
-    $('show-all').addEventListener('click', () => this.applyVisibility(this.visibility.showAll()));
+    $('agent-close').addEventListener('click', () => this.panel.select(null));
+    $('agent-hide').addEventListener('click', () => this.panel.toggleHidden());
+    $('agent-solo').addEventListener('click', () => this.panel.solo());
+    $('show-all').addEventListener('click', () => this.panel.applyVisibility(this.visibility.showAll()));
     $<HTMLSelectElement>('model-select').addEventListener('change', (ev) => {
       const path = (ev.target as HTMLSelectElement).value;
       void this.open(() => fetchModel(path), `models/${path}`);
@@ -519,7 +468,7 @@ export class CrowdPage {
     vp.addEventListener('pointerup', (ev) => {
       if (!down || Math.hypot(ev.clientX - down[0], ev.clientY - down[1]) > 5 || !this.renderer) return;
       down = null;
-      this.select(this.renderer.pick(ev.clientX, ev.clientY));
+      this.panel.select(this.renderer.pick(ev.clientX, ev.clientY));
       // The agent's panel is the side panel's first section: bring it into view.
       if (this.state.selected !== null) $('panel').scrollTo({ top: 0 });
     });
@@ -536,6 +485,6 @@ export class CrowdPage {
       const f = this.state.timing();
       $('frame-text').textContent = `${f.frameMs.toFixed(1)} ms/frame, posing ${f.poseMs.toFixed(1)} ms`;
     }
-    if (!$('agent-section').hidden) this.detail?.render(time);
+    this.panel.render(time);
   }
 }
