@@ -109,8 +109,7 @@ class ChannelNorm(nn.Module):
         self.eps = eps
 
     def forward(self, h: torch.Tensor) -> torch.Tensor:
-        if not torch.onnx.is_in_onnx_export():  # eager torch: the same function, fused (frames_last)
-            return self.frames_last(h.transpose(1, 2)).transpose(1, 2)
+        """The written-out ops the ONNX export traces; eager torch calls frames_last instead."""
         mu = h.mean(dim=1, keepdim=True)
         d = h - mu
         var = (d * d).mean(dim=1, keepdim=True)
