@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..motion.features import heading_angle, up_rotation
-from ..motion.metrics import mean_jitter, rest_size_positions
+from ..motion.metrics import heading_free_poses, mean_jitter, rest_size_positions
 from ..motion.motion import Motion
 
 
@@ -16,11 +16,6 @@ def track(motion: Motion, heading_axis, up: int) -> tuple[np.ndarray, np.ndarray
     heading (F,) radians about the up axis `up`, from the root's `heading_axis`) of a motion."""
     pos, glob = rest_size_positions(motion)
     return pos, glob, heading_angle(glob[:, 0], np.asarray(heading_axis, dtype=np.float64), up)
-
-
-def _heading_free(pos: np.ndarray, theta: np.ndarray, up: int) -> np.ndarray:
-    """Joints about the root with the heading removed, (F, K, 3)."""
-    return np.einsum("fab,fkb->fka", up_rotation(up, -theta), pos - pos[:, :1])
 
 
 def _ground_path(pos: np.ndarray, theta: np.ndarray, up: int) -> np.ndarray:
@@ -34,7 +29,7 @@ def piece_fidelity(out: tuple, src: tuple, a: int, o: int, n: int, up: int) -> t
     the root without heading, root path after aligning the piece's first frame's ground position
     and heading with the source's); out, src: (positions (F, K, 3), heading (F,)) in rest sizes."""
     (p, th), (q, ts) = out, src
-    pose = np.abs(_heading_free(p[o:o + n], th[o:o + n], up) - _heading_free(q[a:a + n], ts[a:a + n], up)).max()
+    pose = np.abs(heading_free_poses(p[o:o + n], th[o:o + n], up) - heading_free_poses(q[a:a + n], ts[a:a + n], up)).max()
     path = np.abs(_ground_path(p[o:o + n], th[o:o + n], up) - _ground_path(q[a:a + n], ts[a:a + n], up)).max()
     return float(pose), float(path)
 
