@@ -1,8 +1,10 @@
 /**
  * Where models come from: the bundled list (models/index.json, served from web/public/models/)
- * or files a user drops or picks at run time (model.onnx + manifest.json, optionally clip.bvh and
- * clip.f32). Either way the result is a ModelFiles; nothing is validated here beyond "is it
- * there and is it JSON" — parseManifest and the worker's checkModelIO do the rest.
+ * or files a user drops or picks at run time (model.onnx + manifest.json, optionally clip.bvh,
+ * clip.f32 and a character: character.glb in a bundled folder, any one .glb / .gltf / .fbx among
+ * dropped files). Either way the result is a ModelFiles; nothing is validated here beyond "is it
+ * there and is it JSON" — parseManifest and the worker's checkModelIO do the rest, and the
+ * character is read by view/character.ts.
  */
 
 export interface ModelIndexEntry {
@@ -31,6 +33,8 @@ export interface ModelFiles {
   clipBvhName: string | null;
   /** NORMALIZED clip features, (C, clip_frames) float32. */
   clipFeatures: Float32Array | null;
+  /** A skinned character whose bones are named as the joints (GLB, glTF or FBX bytes), with its file name for messages; null when the model has none. */
+  character: { bytes: ArrayBuffer; name: string } | null;
   /** Dropped or picked files: the names read, and those left alone (checkpoint.pt, ...). */
   used: string[];
   ignored: string[];
@@ -54,13 +58,21 @@ function parseJson(text: string, source: string): unknown {
   }
 }
 
-async function fetchOk(url: string, what: string): Promise<Response> {
+/**
+ * The response for `url`; a ModelFileError naming `what` and the URL when it fails, except that
+ * with `missingOk` a missing file gives null: HTTP 404, or an HTML page (the dev server answers a
+ * missing file with the app's index.html; no file asked for this way is HTML).
+ */
+async function fetchOk(url: string, what: string): Promise<Response>;
+async function fetchOk(url: string, what: string, missingOk: true): Promise<Response | null>;
+async function fetchOk(url: string, what: string, missingOk = false): Promise<Response | null> {
   let r: Response;
   try {
     r = await fetch(url);
   } catch (e) {
     throw new ModelFileError(`could not fetch ${what}`, [`${url}: ${(e as Error).message}`]);
   }
+  if (missingOk && (r.status === 404 || (r.ok && /^text\/html/i.test(r.headers.get('content-type') ?? '')))) return null;
   if (!r.ok) throw new ModelFileError(`could not fetch ${what}`, [`${url}: HTTP ${r.status} ${r.statusText}`]);
   return r;
 }
@@ -94,7 +106,7 @@ export function fillModelSelect(sel: HTMLSelectElement, index: ModelIndex, label
   return first;
 }
 
-/** The files of a bundled model folder (path relative to models/). */
+/** The files of a bundled model folder (path relative to models/); its character.glb is optional (HTTP 404: none). */
 export async function fetchModel(path: string): Promise<ModelFiles> {
   const folder = new URL(path.replace(/\/?$/, '/'), base());
   const source = `models/${path}/manifest.json`;
@@ -109,23 +121,32 @@ export async function fetchModel(path: string): Promise<ModelFiles> {
   };
   const bvh = await optional(manifest?.clip?.bvh);
   const f32 = await optional(manifest?.clip?.features);
+  const charName = `models/${path}/${CHARACTER_FILE}`;
+  const char = await fetchOk(new URL(CHARACTER_FILE, folder).href, `the model's character ${charName}`, true);
   return {
     source, manifest, model, modelName: `models/${path}/${file}`,
     clipBvh: bvh ? await bvh.text() : null,
     clipBvhName: bvh ? `models/${path}/${manifest.clip!.bvh}` : null,
     clipFeatures: f32 ? new Float32Array(await f32.arrayBuffer()) : null,
+    character: char ? { bytes: await char.arrayBuffer(), name: charName } : null,
     used: [], ignored: [],
   };
 }
 
+/** The character file a bundled model folder may hold. */
+export const CHARACTER_FILE = 'character.glb';
+/** Extensions of a character among dropped or picked model files. */
+const CHARACTER_EXTS = ['.glb', '.gltf', '.fbx'];
+
 /**
- * Sort dropped or picked files by extension: exactly one .onnx and one .json, at most one .bvh
- * and one .f32; anything else (the trainer's checkpoint.pt, a README) is ignored and listed in
+ * Sort dropped or picked files by extension: exactly one .onnx and one .json, at most one .bvh,
+ * one .f32 and one character (.glb, .gltf or .fbx); anything else (the trainer's checkpoint.pt, a README) is ignored and listed in
  * `ignored`. A BVH alone is a clip, not a model: the error says how to train it.
  */
 export async function readDroppedFiles(files: File[]): Promise<ModelFiles> {
   const by = (ext: string) => files.filter((f) => f.name.toLowerCase().endsWith(ext));
   const onnx = by('.onnx'), json = by('.json'), bvh = by('.bvh'), f32 = by('.f32');
+  const chars = files.filter((f) => CHARACTER_EXTS.some((e) => f.name.toLowerCase().endsWith(e)));
   if (!onnx.length && !json.length && bvh.length) {
     throw new ModelFileError(`${bvh.map((f) => f.name).join(', ')} ${bvh.length > 1 ? 'are clips' : 'is a clip'}, not a model: train it first`, [
       `a model is the folder the trainer writes: model.onnx and manifest.json (with clip.bvh and clip.f32 beside them)`,
@@ -137,8 +158,9 @@ export async function readDroppedFiles(files: File[]): Promise<ModelFiles> {
   if (json.length !== 1) problems.push(`expected one manifest .json file, got ${json.length}${names(json)}`);
   if (bvh.length > 1) problems.push(`expected at most one training clip .bvh, got ${bvh.length}${names(bvh)}`);
   if (f32.length > 1) problems.push(`expected at most one clip features .f32, got ${f32.length}${names(f32)}`);
+  if (chars.length > 1) problems.push(`expected at most one character (${CHARACTER_EXTS.join(', ')}), got ${chars.length}${names(chars)}`);
   if (problems.length) throw new ModelFileError('these files are not one model', problems);
-  const used = [onnx[0], json[0], ...bvh, ...f32];
+  const used = [onnx[0], json[0], ...bvh, ...f32, ...chars];
   const source = `dropped ${json[0].name}`;
   return {
     source,
@@ -148,6 +170,7 @@ export async function readDroppedFiles(files: File[]): Promise<ModelFiles> {
     clipBvh: bvh[0] ? await bvh[0].text() : null,
     clipBvhName: bvh[0]?.name ?? null,
     clipFeatures: f32[0] ? new Float32Array(await f32[0].arrayBuffer()) : null,
+    character: chars[0] ? { bytes: await chars[0].arrayBuffer(), name: chars[0].name } : null,
     used: used.map((f) => f.name),
     ignored: files.filter((f) => !used.includes(f)).map((f) => f.name),
   };
