@@ -1,0 +1,40 @@
+/**
+ * node scripts/make-character-fixture.mjs: writes the test characters of tests/fixtures/ (what
+ * they hold: tests/fixtures/character-fixture.ts), on the skeleton of the bundled spider's
+ * web/public/models/spider/clip.bvh:
+ *   character-spider.glb   the spider's joints under mixed names (mixamorig:, Armature|, case,
+ *                          spaces), own bone axes, other units, a turned and scaled armature, a
+ *                          twist bone and a leaf bone the skeleton lacks, its last leaf joint missing
+ *   character-nomatch.glb  the same body with bones named Bone.000, Bone.001, ... (no joint matches)
+ *   character-static.glb   a plain box, no skin (not a character)
+ * The browser test drops them; tests/web/retarget.test.ts fails when they differ from a fresh build.
+ * The TypeScript sources run unchanged, loaded through vite.
+ */
+import { readFileSync, renameSync, writeFileSync } from 'node:fs';
+import { fileURLToPath } from 'node:url';
+import { createServer } from 'vite';
+
+const clip = fileURLToPath(new URL('../web/public/models/spider/clip.bvh', import.meta.url));
+const dir = fileURLToPath(new URL('../tests/fixtures/', import.meta.url));
+
+// GLTFExporter reads its buffers with a FileReader, which node lacks (it has Blob).
+globalThis.FileReader ??= class {
+  result = null;
+  onloadend = null;
+  readAsArrayBuffer(blob) { void blob.arrayBuffer().then((b) => { this.result = b; this.onloadend?.(); }); }
+};
+
+const server = await createServer({ server: { middlewareMode: true }, appType: 'custom', logLevel: 'error' });
+try {
+  const core = await server.ssrLoadModule(fileURLToPath(new URL('../web/src/core/index.ts', import.meta.url)));
+  const mod = await server.ssrLoadModule(fileURLToPath(new URL('../tests/fixtures/character-fixture.ts', import.meta.url)));
+  const sk = core.parseBvh(readFileSync(clip, 'utf8'), clip).skeleton;
+  for (const [file, make] of Object.entries(mod.fixtures(sk))) {
+    const glb = await mod.toGlb(make());
+    writeFileSync(`${dir}${file}.tmp`, new Uint8Array(glb));
+    renameSync(`${dir}${file}.tmp`, `${dir}${file}`);
+    process.stderr.write(`wrote tests/fixtures/${file} (${glb.byteLength} bytes)\n`);
+  }
+} finally {
+  await server.close();
+}
