@@ -17,17 +17,12 @@ import { createServer } from 'vite';
 const clip = fileURLToPath(new URL('../web/public/models/spider/clip.bvh', import.meta.url));
 const dir = fileURLToPath(new URL('../tests/fixtures/', import.meta.url));
 
-// GLTFExporter reads its buffers with a FileReader, which node lacks (it has Blob).
-globalThis.FileReader ??= class {
-  result = null;
-  onloadend = null;
-  readAsArrayBuffer(blob) { void blob.arrayBuffer().then((b) => { this.result = b; this.onloadend?.(); }); }
-};
-
 const server = await createServer({ server: { middlewareMode: true }, appType: 'custom', logLevel: 'error' });
+const load = (path) => server.ssrLoadModule(fileURLToPath(new URL(path, import.meta.url)));
 try {
-  const core = await server.ssrLoadModule(fileURLToPath(new URL('../web/src/core/index.ts', import.meta.url)));
-  const mod = await server.ssrLoadModule(fileURLToPath(new URL('../tests/fixtures/character-fixture.ts', import.meta.url)));
+  await load('../tests/web/glb.ts'); // gives node the FileReader that GLTFExporter reads its buffers with
+  const core = await load('../web/src/core/index.ts');
+  const mod = await load('../tests/fixtures/character-fixture.ts');
   const sk = core.parseBvh(readFileSync(clip, 'utf8'), clip).skeleton;
   for (const [file, make] of Object.entries(mod.fixtures(sk))) {
     const glb = await mod.toGlb(make());
