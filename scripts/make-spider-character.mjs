@@ -17,16 +17,11 @@ const at = args.indexOf('--out');
 const clip = fileURLToPath(new URL('../web/public/models/spider/clip.bvh', import.meta.url));
 const out = at >= 0 ? args[at + 1] : fileURLToPath(new URL('../web/public/models/spider/character.glb', import.meta.url));
 
-// GLTFExporter reads its buffers with a FileReader, which node lacks (it has Blob).
-globalThis.FileReader ??= class {
-  result = null;
-  onloadend = null;
-  readAsArrayBuffer(blob) { void blob.arrayBuffer().then((b) => { this.result = b; this.onloadend?.(); }); }
-};
-
 const server = await createServer({ server: { middlewareMode: true }, appType: 'custom', logLevel: 'error' });
+const load = (path) => server.ssrLoadModule(fileURLToPath(new URL(path, import.meta.url)));
 try {
-  const mod = await server.ssrLoadModule(fileURLToPath(new URL('./spiderCharacter.ts', import.meta.url)));
+  await load('../tests/web/glb.ts'); // gives node the FileReader that GLTFExporter reads its buffers with
+  const mod = await load('./spiderCharacter.ts');
   const glb = await mod.spiderCharacterGlb(readFileSync(clip, 'utf8'), 'web/public/models/spider/clip.bvh');
   writeFileSync(`${out}.tmp`, new Uint8Array(glb));
   renameSync(`${out}.tmp`, out);

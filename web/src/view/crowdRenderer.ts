@@ -18,11 +18,16 @@
  * SwiftShader 9200 instances of even a single triangle cost ~140 ms a frame, 9200 line segments
  * ~30 ms (measured on this machine); the page picks lines when the WebGL renderer is a software
  * one, and solid instanced bones otherwise.
+ *
+ * With a character (setBodies, view/crowdBodies.ts) every agent can instead be drawn as its own
+ * skinned copy of it (showBodies), posed from the same Poser call that places its points; the
+ * points are still posed (picking and framing use them) but neither they nor the bones are drawn.
  */
 import * as THREE from 'three';
 import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { BACKGROUND, fitShadow, frameSphere, orbitInContainer, shadowGround, type ViewName } from './stage';
 import type { Rig } from './rig';
+import type { CrowdBodies } from './crowdBodies';
 import { Poser, type PosedAgent } from './poser';
 
 const SELECTED = new THREE.Color(0xffffff);
@@ -54,6 +59,9 @@ export class CrowdRenderer {
   private lines: THREE.LineSegments;
   private linePos: Float32Array;
   private style: 'mesh' | 'lines' = 'mesh';
+  /** The character's copies, and whether they are drawn instead of the sticks. */
+  private bodies: CrowdBodies | null = null;
+  private bodiesOn = false;
   private light = new THREE.DirectionalLight(0xffffff, 2.0);
   private ground: THREE.Mesh;
   private grid: THREE.GridHelper | null = null;
@@ -159,8 +167,39 @@ export class CrowdRenderer {
   /** Bones as solid instanced cylinders ('mesh') or as one set of line segments ('lines'). */
   set boneStyle(style: 'mesh' | 'lines') {
     this.style = style;
-    this.bones.visible = style === 'mesh';
-    this.lines.visible = style === 'lines';
+    this.showSticks();
+  }
+
+  /** Draw agents as copies of a character (null: none); they show while showBodies is on. The renderer owns (disposes) them. */
+  setBodies(bodies: CrowdBodies | null): void {
+    if (this.bodies) {
+      this.group.remove(this.bodies.group);
+      this.bodies.dispose();
+    }
+    this.bodies = bodies;
+    if (bodies) {
+      this.group.add(bodies.group);
+      bodies.shadows = this.light.castShadow;
+      this.agents.forEach((a, i) => { if (a) { bodies.setAgent(i, a); this.paint(i); } });
+    }
+    this.showBodies = this.bodiesOn;
+  }
+
+  /** Bodies (when there is a character) or sticks. */
+  set showBodies(on: boolean) {
+    this.bodiesOn = on && !!this.bodies;
+    if (this.bodies) this.bodies.group.visible = this.bodiesOn;
+    this.showSticks();
+  }
+
+  get showBodies(): boolean {
+    return this.bodiesOn;
+  }
+
+  private showSticks(): void {
+    this.bones.visible = !this.bodiesOn && this.style === 'mesh';
+    this.lines.visible = !this.bodiesOn && this.style === 'lines';
+    this.joints.visible = !this.bodiesOn;
   }
 
   get boneStyle(): 'mesh' | 'lines' {
@@ -171,6 +210,7 @@ export class CrowdRenderer {
     this.renderer.shadowMap.enabled = on;
     this.light.castShadow = on;
     this.bones.castShadow = on;
+    if (this.bodies) this.bodies.shadows = on;
     (this.bones.material as THREE.Material).needsUpdate = true;
   }
 
@@ -178,6 +218,7 @@ export class CrowdRenderer {
   setAgent(i: number, agent: PosedAgent | null): void {
     this.agents[i] = agent;
     if (!agent) this.hide(i);
+    this.bodies?.setAgent(i, agent);
     this.paint(i);
     // Draw instances only up to the last shown agent (the vertex work of hidden ones is not free).
     let last = -1;
@@ -190,6 +231,7 @@ export class CrowdRenderer {
   /** Hide every agent. */
   clear(): void {
     this.agents.fill(null);
+    this.bodies?.clear();
     this.points.fill(FAR);
     (this.bones.instanceMatrix.array as Float32Array).fill(0);
     this.bones.count = 0;
@@ -230,6 +272,7 @@ export class CrowdRenderer {
       lineColors.setXYZ(2 * (i * S + k) + 1, c.r, c.g, c.b);
     }
     colors.needsUpdate = lineColors.needsUpdate = this.bones.instanceColor!.needsUpdate = true;
+    this.bodies?.paint(i, i === this.selected ? agentColor(i) : c, i === this.selected);
   }
 
   /** Pose every shown agent at playback time t and draw. */
@@ -237,13 +280,16 @@ export class CrowdRenderer {
     const t0 = performance.now();
     const P = this.rig.points, segs = this.rig.segments, S = segs.length;
     const bm = this.bones.instanceMatrix.array as Float32Array, lp = this.linePos, mesh = this.style === 'mesh';
-    const pts = this.points;
+    const pts = this.points, bodies = this.bodiesOn ? this.bodies : null;
+    bodies?.beginFrame();
     for (let i = 0; i < this.capacity; i++) {
       const agent = this.agents[i];
       if (!agent) continue;
       const base = i * P * 3;
       this.poser.pose(agent, t, pts, base);
-      if (mesh) {
+      if (bodies) {
+        bodies.pose(i, agent, this.poser);
+      } else if (mesh) {
         for (let n = 0; n < S; n++) writeBone(bm, (i * S + n) * 16, pts, base + segs[n][0] * 3, base + segs[n][1] * 3);
       } else {
         for (let n = 0; n < S; n++) {
@@ -253,10 +299,13 @@ export class CrowdRenderer {
         }
       }
     }
-    // Upload only what is in use, not the whole capacity.
-    if (mesh) upload(this.bones.instanceMatrix, this.bones.count * 16);
-    else upload(this.lines.geometry.attributes.position as THREE.BufferAttribute, this.lines.geometry.drawRange.count * 3);
-    upload(this.joints.geometry.attributes.position as THREE.BufferAttribute, this.joints.geometry.drawRange.count * 3);
+    // Upload only what is in use, not the whole capacity; nothing of the sticks while bodies are
+    // drawn (three uploads each body's bone matrices itself, in render()).
+    if (!bodies) {
+      if (mesh) upload(this.bones.instanceMatrix, this.bones.count * 16);
+      else upload(this.lines.geometry.attributes.position as THREE.BufferAttribute, this.lines.geometry.drawRange.count * 3);
+      upload(this.joints.geometry.attributes.position as THREE.BufferAttribute, this.joints.geometry.drawRange.count * 3);
+    }
     const t1 = performance.now();
     this.controls.update();
     this.renderer.render(this.scene, this.camera);

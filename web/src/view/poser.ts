@@ -32,9 +32,12 @@ export class Poser {
   private ia: number;
   private ib: number;
   private up: number;
-  /** Rigid ground transforms (cos, sin, ta, tb) of the two blended frames. */
-  private tA = new Float64Array(4);
-  private tB = new Float64Array(4);
+  /** The last pose() call's two blended frames f0 and f1 of the agent's motion and f1's weight w
+   *  (f1 is f0 + 1, or 0 of the next cycle, or f0 at the end of a motion that does not loop), and
+   *  their rigid ground transforms (cos, sin, ta, tb): placement o G^k of each frame's cycle. */
+  readonly last = { f0: 0, f1: 0, w: 0 };
+  readonly tA = new Float64Array(4);
+  readonly tB = new Float64Array(4);
 
   constructor(private parents: number[], private endSites: Skeleton['end_sites'], up: 1 | 2, private frameTime: number, public carry = true) {
     const J = parents.length, E = endSites.length;
@@ -97,6 +100,7 @@ export class Poser {
     }
     this.transform(agent, k0, this.tA);
     this.transform(agent, k1, this.tB);
+    this.last.f0 = f0; this.last.f1 = f1; this.last.w = w;
     const ia = this.ia, ib = this.ib, iu = this.up, tA = this.tA, tB = this.tB;
     for (let n = 0; n < this.points; n++) {
       const A = n < J ? this.posA : this.endA, B = n < J ? this.posB : this.endB, q = (n < J ? n : n - J) * 3;
