@@ -3,7 +3,8 @@
  * crowd as it was (8 DDIM steps), in one run; writes the "## Crowd: calibrated steps" section of
  * docs/benchmarks.md (issue 16).
  *
- * usage: node scripts/bench-steps.mjs [--no-build] [--out docs/benchmarks.md]
+ * usage: node scripts/bench-steps.mjs [--no-build] [--short] [--out docs/benchmarks.md]
+ * (--short: only the first and the "now" rows)
  * For each setting, a fresh crowd page (the production build in headless Chromium,
  * tests/browser/server.mjs) generates 50 and then 200 agents of 10 s each (seamless loops, the
  * page's default closeness, i.e. the model's calibrated variety, seed 1), click to last agent
@@ -60,7 +61,13 @@ async function generate(page, count) {
 }
 
 const loadBefore = load();
-const settings = [{ label: 'before: DDIM, 8 steps', query: '?sampler=ddim', steps: 8 }, { label: 'now: the calibrated default', query: '' }];
+// One worker with 2 threads was the crowd's engine until the worker pool (runtime/pool.ts).
+const settings = [
+  { label: 'before issue 16: DDIM, 8 steps, 1 worker', query: '?sampler=ddim&workers=1&threads=2', steps: 8 },
+  { label: 'the calibrated default, 1 worker', query: '?workers=1&threads=2' },
+  { label: 'now: the calibrated default, the worker pool', query: '', now: true },
+  { label: 'the calibrated default, the worker pool, batches of 8', query: '?batch=8' },
+].filter((s) => !args.includes('--short') || s.now || s.label.startsWith('before'));
 const rows = [];
 for (const s of settings) {
   const page = await openCrowd(s.query);
@@ -75,20 +82,21 @@ for (const s of settings) {
     log(`[bench-steps] ${s.label}: ${n} agents, ${steps} steps: ${(r.wallMs / 1000).toFixed(1)} s, ${r.netCalls} network calls in ${r.batches} batches`);
   }
   const sampler = (await page.innerText('#gen-info')).match(/batches, \d+ (\w+) steps/)?.[1] ?? '?';
-  rows.push({ ...s, steps, closeness, sampler, res, info });
+  const engine = info.match(/ONNX Runtime wasm, ([^.;]*)/)?.[1] ?? '?';
+  rows.push({ ...s, steps, closeness, sampler, res, info, engine });
   await page.close();
 }
 await browser.close();
 await server.close();
 
 const f1 = (ms) => (ms / 1000).toFixed(1);
-const [before, now] = rows;
+const before = rows[0], now = rows.find((r) => r.now);
 const body = `Measured by \`node scripts/bench-steps.mjs\` on ${new Date().toISOString().slice(0, 16).replace('T', ' ')} UTC: ${cpus().length} CPU cores (${cpus()[0]?.model ?? '?'}), no GPU, load average ${loadBefore} (1 / 5 / 15 min) at the start and ${load()} at the end; other work shares the cores.
-Model: ${now.info.split(';')[0]}. Agents of ${SECONDS} s, seamless loops, closeness ${now.closeness} (the model's calibrated variety), seed 1; click to last agent shown, both settings in this one run.
+Model: ${now.info.split(';')[0]}. Agents of ${SECONDS} s, seamless loops, closeness ${now.closeness} (the model's calibrated variety), seed 1; click to last agent shown, every setting in this one run, each on a fresh page after a warm-up crowd of 8. "worker pool": the crowd's default, one sampling worker per core (runtime/pool.ts), batches run side by side.
 
-| setting | sampler | steps | 50 agents (s) | network calls | 200 agents (s) | network calls |
-|---|---|---|---|---|---|---|
-${rows.map((r) => `| ${r.label} | ${r.sampler} | ${r.steps} | ${f1(r.res[50].wallMs)} | ${r.res[50].netCalls} | ${f1(r.res[200].wallMs)} | ${r.res[200].netCalls} |`).join('\n')}
+| setting | ONNX Runtime | sampler | steps | 50 agents (s) | network calls | 200 agents (s) | network calls |
+|---|---|---|---|---|---|---|---|
+${rows.map((r) => `| ${r.label} | ${r.engine} | ${r.sampler} | ${r.steps} | ${f1(r.res[50].wallMs)} | ${r.res[50].netCalls} | ${f1(r.res[200].wallMs)} | ${r.res[200].netCalls} |`).join('\n')}
 
 - Goal "50 agents of ${SECONDS} s at full quality in <= 4 s": ${now.res[50].wallMs <= 4000 ? 'met' : 'not met'} (${f1(now.res[50].wallMs)} s; ${f1(before.res[50].wallMs)} s before).
 - Goal "200 agents in <= 15 s": ${now.res[200].wallMs <= 15000 ? 'met' : 'not met'} (${f1(now.res[200].wallMs)} s; ${f1(before.res[200].wallMs)} s before).

@@ -133,4 +133,52 @@ describe('generation queue', () => {
     expect(await ended).toBeNull();
     expect(arrived).toEqual([]);
   });
+
+  it('with parallel lanes runs that many batches at once, hands every agent over once, and idles once', async () => {
+    let running = 0, most = 0, idles = 0;
+    const arrived: number[] = [];
+    const progress: number[] = [];
+    let idle: (e: unknown) => void = () => {};
+    const finished = new Promise((r) => { idle = r; });
+    const runner = async (job: GenerateParams, onStep: (d: number, t: number) => void) => {
+      running++;
+      most = Math.max(most, running);
+      // Batches of different lengths take different times, so lanes finish out of step.
+      for (let s = 1; s <= job.frames / 5; s++) { await new Promise((r) => setTimeout(r, 1)); onStep(s, job.frames / 5); }
+      running--;
+      return Array.from({ length: job.batch }, () => fakePose(job.frames));
+    };
+    const q = new GenerationQueue(model, runner, {
+      agent: (s) => arrived.push(s.index), progress: (d, t) => progress.push(d / t), idle: (e) => { idles++; idle(e); },
+    }, 2, 3);
+    const specs = planCrowd({ count: 13, seed: 1, minSeconds: 1, maxSeconds: 3, steps: 3, loop: false, closeness: 0 }, model);
+    q.add(specs);
+    expect(q.busy).toBe(true);
+    expect(await finished).toBeNull();
+    expect(most).toBe(3);
+    expect([...arrived].sort((a, b) => a - b)).toEqual(specs.map((s) => s.index));
+    for (let i = 1; i < progress.length; i++) expect(progress[i]).toBeGreaterThanOrEqual(progress[i - 1] - 1e-12);
+    expect(progress[progress.length - 1]).toBe(1);
+    expect(idles).toBe(1);
+    expect(q.busy).toBe(false);
+  });
+
+  it('with parallel lanes a failing batch stops every lane; idle reports it once, after the running batches end', async () => {
+    let started = 0, idles = 0, idleErr: unknown = 'not yet';
+    const ended = new Promise<void>((r) => {
+      const q = new GenerationQueue(model, async (job) => {
+        const k = started++;
+        await new Promise((res) => setTimeout(res, k === 0 ? 1 : 5));
+        if (k === 0) throw new Error('boom');
+        return [fakePose(job.frames)];
+      }, { agent: () => {}, progress: () => {}, idle: (e) => { idles++; idleErr = e; r(); } }, 1, 2);
+      q.add(planCrowd({ count: 6, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0 }, model));
+    });
+    await ended;
+    await new Promise((res) => setTimeout(res, 20));
+    expect((idleErr as Error).message).toBe('boom');
+    expect(idles).toBe(1);
+    expect(started).toBe(2); // the second lane's batch ran to its end; nothing after the failure started
+  });
 });
+

@@ -15,10 +15,13 @@
  */
 import { FootLocker, ManifestError, closenessStep, decode, denormalize, lockSummary, loopPad, makeDiffusion, parseManifest } from '../../core/index';
 import type { Manifest, Placement } from '../../core/index';
-import { Cancelled, Engine, EngineError } from '../../runtime/engine';
+import { Cancelled, EngineError } from '../../runtime/engine';
+import { EnginePool } from '../../runtime/pool';
 import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { PoseData } from '../../runtime/protocol';
+import { CrowdBodies, loadCrowdBodies } from '../../view/crowdBodies';
 import { CrowdRenderer, softwareRenderer } from '../../view/crowdRenderer';
+import { CharacterError } from '../../view/retarget';
 import { Playback, type Drawable } from '../../view/playback';
 import { makeRig, type Rig } from '../../view/rig';
 import { VIEWS, type ViewName } from '../../view/stage';
@@ -30,13 +33,17 @@ import { aim, readDirection, showDirectionFields, straightWalk, travelAngle, typ
 import { CrowdDownloads } from './downloads';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
-import { batchSize, crowdSampler, readSettings } from './settings';
+import { batchSize, crowdSampler, poolSize, readSettings, workersText } from './settings';
 import { Visibility, crowdDuration } from './timeline';
 
 export type { CrowdState } from './agents';
 
+/** Agents the stage holds at most. */
+const CAPACITY = 500;
+
 export class CrowdPage {
-  private engine = new Engine();
+  private shape = poolSize();
+  private engine = new EnginePool(this.shape.workers);
   private manifest: Manifest | null = null;
   private rig: Rig | null = null;
   /** "Lock feet": each agent's motion locked once, against the training clip (shared/FOOTLOCK.md). */
@@ -71,7 +78,7 @@ export class CrowdPage {
   constructor() {
     const self = this;
     this.state = {
-      status: 'starting', model: null, info: null, files: null, count: 0, shown: 0, progress: 0, selected: null, glRenderer: null, lastRun: null,
+      status: 'starting', model: null, info: null, files: null, character: null, count: 0, shown: 0, progress: 0, selected: null, glRenderer: null, lastRun: null,
       timing: () => {
         const s = self.stats, n = Math.max(1, s.frames);
         return { frames: s.frames, frameMs: s.frames ? (performance.now() - s.since) / s.frames : 0, poseMs: s.poseMs / n, drawMs: s.drawMs / n };
@@ -86,6 +93,7 @@ export class CrowdPage {
       transport: () => self.playback?.snapshot() ?? null,
       camera: () => (self.renderer ? [...self.renderer.camera.position.toArray(), ...self.renderer.controls.target.toArray()] : null),
       hidden: () => self.visibility.list(),
+      bodiesShown: () => self.renderer?.bodiesShown() ?? 0,
       replicate: (n) => self.replicate(n),
     };
     this.bind();
@@ -111,7 +119,7 @@ export class CrowdPage {
    */
   private fail(headline: string, e: unknown): void {
     if (e instanceof ManifestError) showError(headline, e.problems);
-    else if (e instanceof EngineError || e instanceof ModelFileError) {
+    else if (e instanceof EngineError || e instanceof ModelFileError || e instanceof CharacterError) {
       showError(e.message && e.message !== headline ? `${headline}: ${e.message}` : headline, e.problems);
     } else showError(headline, [e instanceof Error ? e.message : String(e)]);
   }
@@ -140,8 +148,9 @@ export class CrowdPage {
     try {
       const files = await get();
       const m = parseManifest(files.manifest, files.source);
-      const threads = Math.max(1, Math.min(navigator.hardwareConcurrency || 1, 8));
-      const info = await this.engine.load(files.manifest, files.source, files.model, threads);
+      // The model's character (model folder: character.glb) loads meanwhile; a failure only costs the bodies.
+      const character = files.character ? loadCrowdBodies(files.character, m.skeleton, m.features.up_axis, CAPACITY).catch((e: unknown) => e) : null;
+      const info = await this.engine.load(files.manifest, files.source, files.model, this.shape.threads);
       const C = m.features.num_channels, clipFrames = m.training.clip_frames;
       const clip = files.clipFeatures && files.clipFeatures.length === C * clipFrames ? files.clipFeatures : null;
       this.cancelCrowd();
@@ -164,11 +173,11 @@ export class CrowdPage {
         agent: (spec, pose) => this.arrive(spec, pose),
         progress: (done, total) => this.progress(done, total),
         idle: (err) => this.idle(err),
-      }, batchSize());
+      }, batchSize(), this.engine.size);
       const viewport = $('viewport');
       this.renderer?.renderer.dispose();
       viewport.replaceChildren();
-      this.renderer = new CrowdRenderer(viewport, this.rig, 500);
+      this.renderer = new CrowdRenderer(viewport, this.rig, CAPACITY);
       this.renderer.controls.addEventListener('change', () => this.playback?.invalidate());
       this.playback ??= this.startPlayback();
       this.playback.frameTime = m.frame_time;
@@ -182,6 +191,7 @@ export class CrowdPage {
       $<HTMLInputElement>('solid-bones').checked = !gpu.software;
       this.renderer.boneStyle = gpu.software ? 'lines' : 'mesh';
       this.renderer.poser.carry = $<HTMLInputElement>('carry').checked;
+      const bodies = this.useBodies(await character);
       this.agents = [];
       this.visibility.showAll();
       this.panel.showHidden();
@@ -197,8 +207,8 @@ export class CrowdPage {
       this.state.info = info;
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
       $('model-info').textContent = `${m.name}: ${m.skeleton.names.length} joints, ${(1 / m.frame_time).toFixed(1)} fps, ` +
-        `${m.model.parameters.toLocaleString('en')} parameters; ONNX Runtime wasm, ${info.threads} thread${info.threads > 1 ? 's' : ''}` +
-        (clip ? '.' : '; no training clip features, so closeness is unavailable.') +
+        `${m.model.parameters.toLocaleString('en')} parameters; ONNX Runtime wasm, ${workersText(this.engine.size, info.threads)}` +
+        (clip ? '.' : '; no training clip features, so closeness is unavailable.') + bodies +
         (files.used.length ? ` Read ${files.used.join(', ')}${files.ignored.length ? `; ignored ${files.ignored.join(', ')} (not used by the page)` : ''}.` : '');
       this.setStatus('ready');
     } catch (e) {
@@ -206,6 +216,24 @@ export class CrowdPage {
       $('model-info').textContent = this.manifest ? before : 'No model loaded.';
       this.fail(`Could not open ${what}`, e);
     }
+  }
+
+  /**
+   * Agents drawn as the model's character (`loaded`: its CrowdBodies, or why it could not be
+   * used, said in the error panel; null: it has none) with the Bodies box on, else as sticks.
+   * Returns the model line's sentence about it (the joints the character has no bone for, once).
+   */
+  private useBodies(loaded: unknown): string {
+    const bodies = loaded instanceof CrowdBodies ? loaded : null;
+    if (loaded && !bodies) this.fail('Could not use the model\'s character, so the agents are sticks', loaded);
+    this.renderer!.setBodies(bodies);
+    const box = $<HTMLInputElement>('bodies');
+    box.disabled = !bodies;
+    box.checked = this.renderer!.showBodies = !!bodies;
+    this.state.character = bodies?.name ?? null;
+    if (!bodies) return '';
+    const missing = bodies.binding.missing;
+    return ` Bodies: ${bodies.name}${missing.length ? `, which has no bone for ${missing.length} joint${missing.length > 1 ? 's' : ''} (${missing.join(', ')})` : ''}.`;
   }
 
   /** Dropped or picked files: open them as a model, unless the page is busy. */
@@ -453,6 +481,7 @@ export class CrowdPage {
     option('carry', (r, on) => { r.poser.carry = on; });
     $<HTMLInputElement>('lock-feet').addEventListener('change', (ev) => this.showLocked((ev.target as HTMLInputElement).checked));
     option('solid-bones', (r, on) => { r.boneStyle = on ? 'mesh' : 'lines'; });
+    option('bodies', (r, on) => { r.showBodies = on; });
     option('shadows', (r, on) => { r.shadows = on; });
     $('frame-all').addEventListener('click', () => this.frameAll());
     $('view').addEventListener('change', () => this.frameAll());

@@ -135,13 +135,24 @@ export class GenerationQueue {
   private queued: Queued[] = [];
   private doneWork = 0;
   private totalWork = 0;
-  private running = false;
+  /** Work done so far inside each batch now running, by lane. */
+  private partial: number[];
+  /** Lanes now running, and how many. */
+  private running = new Set<number>();
+  private lanes = 0;
+  private error: unknown = null;
   private generation = 0;
 
-  constructor(private model: QueueModel, private runner: Runner, private events: QueueEvents, readonly maxBatch = 1) {}
+  /** maxBatch: agents per network call; parallel: batches run at once (one per worker of the
+   *  runner's pool, runtime/pool.ts). Agents are handed over as their batch finishes, so with
+   *  parallel > 1 they may arrive out of order. */
+  constructor(private model: QueueModel, private runner: Runner, private events: QueueEvents, readonly maxBatch = 1,
+    readonly parallel = 1) {
+    this.partial = new Array(Math.max(1, parallel)).fill(0);
+  }
 
   get busy(): boolean {
-    return this.running;
+    return this.lanes > 0;
   }
 
   /** Queue agents at the back (a new crowd) or, with front, ahead of everything (a regeneration). */
@@ -150,42 +161,59 @@ export class GenerationQueue {
     this.totalWork += items.reduce((s, q) => s + q.work, 0);
     if (front) this.queued.unshift(...items);
     else this.queued.push(...items);
-    this.events.progress(this.doneWork, this.totalWork);
-    if (!this.running) void this.pump();
+    this.report();
+    // Open every idle lane while there is work (pump marks its lane running before it awaits).
+    for (let lane = 0; lane < this.partial.length && this.queued.length; lane++) {
+      if (!this.running.has(lane)) void this.pump(lane);
+    }
   }
 
-  /** Drop everything queued; the running batch's result is ignored. The caller also cancels the worker. */
+  /** Drop everything queued; the running batches' results are ignored. The caller also cancels the worker. */
   clear(): void {
     this.queued = [];
     this.generation++;
     this.doneWork = 0;
     this.totalWork = 0;
+    this.partial.fill(0);
   }
 
-  private async pump(): Promise<void> {
-    this.running = true;
-    let error: unknown = null;
-    while (this.queued.length) {
+  private report(): void {
+    this.events.progress(this.doneWork + this.partial.reduce((a, b) => a + b, 0), this.totalWork);
+  }
+
+  /** One lane: runs queued batches one after another until the queue is empty or a batch failed. */
+  private async pump(lane: number): Promise<void> {
+    this.running.add(lane);
+    this.lanes++;
+    while (this.queued.length && this.error === null) {
       const item = this.queued.shift()!;
       const gen = this.generation;
       try {
         const poses = await this.runner(makeJob(item.specs, this.model), (done, total) => {
-          if (gen === this.generation) this.events.progress(this.doneWork + (done / total) * item.work, this.totalWork);
+          if (gen !== this.generation) return;
+          this.partial[lane] = (done / total) * item.work;
+          this.report();
         });
         if (gen !== this.generation) continue;
+        this.partial[lane] = 0;
         this.doneWork += item.work;
         item.specs.forEach((s, b) => this.events.agent(s, poses[b]));
-        this.events.progress(this.doneWork, this.totalWork);
+        this.report();
       } catch (e) {
         if (gen !== this.generation) continue; // cleared while it ran: the failure is a cancel
-        error = e;
+        this.partial[lane] = 0;
+        this.error = e;
         this.queued = [];
-        break;
       }
     }
-    this.running = false;
+    this.running.delete(lane);
+    this.lanes--;
+    if (this.lanes > 0) return;
+    const error = this.error;
+    this.error = null;
     this.doneWork = 0;
     this.totalWork = 0;
+    this.partial.fill(0);
     this.events.idle(error);
   }
 }

@@ -5,6 +5,7 @@
 import { SAMPLER_MODES, defaultSampler } from '../../core/index';
 import type { Manifest, SamplerMode } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
+import { poolShape } from '../../runtime/pool';
 import { $, readNumber } from '../../view/ui';
 import type { CrowdSettings } from './queue';
 
@@ -14,6 +15,20 @@ const MAX_BATCH = 4;
 /** Agents per network call: ?batch=N in the page URL, else MAX_BATCH. */
 export function batchSize(): number {
   return Math.max(1, Math.floor(Number(new URLSearchParams(location.search).get('batch'))) || MAX_BATCH);
+}
+
+/** Sampling workers and WASM threads per worker: one worker per core (runtime/pool.ts poolShape);
+ *  crowd.html?workers=N&threads=M overrides either, for benchmarks. */
+export function poolSize(): { workers: number; threads: number } {
+  const q = new URLSearchParams(location.search), shape = poolShape(navigator.hardwareConcurrency || 1);
+  const asked = (name: string) => Math.floor(Number(q.get(name)));
+  return { workers: Math.min(8, asked('workers') || shape.workers), threads: Math.min(8, asked('threads') || shape.threads) };
+}
+
+/** "2 workers, 1 thread each" / "1 thread": the pool for the model line. */
+export function workersText(workers: number, threads: number): string {
+  const t = `${threads} thread${threads > 1 ? 's' : ''}`;
+  return workers > 1 ? `${workers} workers, ${t} each` : t;
 }
 
 /** The crowd's sampler and its default steps: the model's calibrated ones, or ?sampler=NAME
