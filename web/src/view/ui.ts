@@ -2,6 +2,7 @@
  * Small DOM helpers: typed element lookup, the in-page error panel, and number fields read with
  * their limits (a bad value becomes a sentence naming the field and what was expected).
  */
+import { isCharacterFile } from './character';
 
 export function $<T extends HTMLElement = HTMLElement>(id: string): T {
   const el = document.getElementById(id);
@@ -66,11 +67,18 @@ export function releaseFocusAfterClicks(): void {
 }
 
 /** Files dropped anywhere on the page or picked with the #file-input picker go to `open`; the
- *  #dropzone lights up while files are dragged over the page. */
-export function bindFileDrop(open: (files: File[]) => void): void {
+ *  #dropzone lights up while files are dragged over the page. With `openCharacter`, files that
+ *  hold a character (.glb, .gltf, .fbx) and no model (.onnx, .json) go there instead, so a
+ *  character dropped alone leaves the model loaded. */
+export function bindFileDrop(open: (files: File[]) => void, openCharacter?: (files: File[]) => void): void {
+  const route = (files: File[]) => {
+    const model = files.some((f) => /\.(onnx|json)$/i.test(f.name));
+    if (openCharacter && !model && files.some((f) => isCharacterFile(f.name))) openCharacter(files);
+    else open(files);
+  };
   $<HTMLInputElement>('file-input').addEventListener('change', (ev) => {
     const input = ev.target as HTMLInputElement;
-    open([...(input.files ?? [])]);
+    route([...(input.files ?? [])]);
     input.value = '';
   });
   const zone = $('dropzone');
@@ -79,7 +87,7 @@ export function bindFileDrop(open: (files: File[]) => void): void {
   window.addEventListener('drop', (ev) => {
     ev.preventDefault();
     zone.classList.remove('over');
-    open([...(ev.dataTransfer?.files ?? [])]);
+    route([...(ev.dataTransfer?.files ?? [])]);
   });
 }
 

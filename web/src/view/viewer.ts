@@ -72,6 +72,10 @@ export class Viewer {
   /** Drawn with the motions in file coordinates (the Z-up turn applied): paths on the ground. */
   readonly overlay = new THREE.Group();
   private size = 1;
+  /** Whether the stick figures are drawn (false: only what else is posed with them, a character). */
+  private sticks = true;
+  /** Called by render(t) after the sticks are posed and before drawing (the page poses its characters). */
+  beforeDraw: ((t: number) => void) | null = null;
   private lastFollow = new THREE.Vector3();
   /** Time of the last render, seconds. */
   private lastT = 0;
@@ -175,6 +179,7 @@ export class Viewer {
         m.frustumCulled = false;
       }
       bones.count = rig.segments.length;
+      joints.visible = bones.visible = this.sticks;
       const group = new THREE.Group();
       group.add(joints, bones);
       this.world.add(group);
@@ -239,6 +244,19 @@ export class Viewer {
     if (!hit) return null;
     this.world.updateMatrixWorld();
     return this.world.worldToLocal(hit);
+  }
+
+  /** Draw the stick figures or not (every shown motion, now and after setActors). */
+  setSticks(visible: boolean): void {
+    this.sticks = visible;
+    for (const sh of this.shown) sh.joints.visible = sh.bones.visible = visible;
+  }
+
+  /** Fractional frame shown motion i is drawn at, at time t seconds. */
+  frameAt(i: number, t: number): number {
+    const sh = this.shown[i];
+    if (!sh) throw new Error(`no shown motion ${i}`);
+    return this.frameOf(sh.actor, t);
   }
 
   /** Hide or show shown motion i (its place in the row stays). */
@@ -376,6 +394,7 @@ export class Viewer {
         this.grid.position.z = Math.round(lt.z / cell) * cell;
       }
     }
+    this.beforeDraw?.(t);
     this.controls.update();
     this.renderer.render(this.scene, this.camera);
   }

@@ -19,7 +19,9 @@ import { makeRig, rigPositions } from '../../view/rig';
 import { $, bindFileDrop, clearError, formatSeconds, showError, typingIn } from '../../view/ui';
 import { bindExportControls } from '../../view/exportControls';
 import type { ViewName } from '../../view/stage';
+import { CharacterError } from '../../view/retarget';
 import { Viewer, type Actor } from '../../view/viewer';
+import { Character } from './character';
 import { clipActor } from './clip';
 import { Downloads } from './downloads';
 import { EDIT_NAMES, fillSources, readEdit, type EditRequest } from './edit';
@@ -46,6 +48,7 @@ export class App {
   private editing: Editing;
   private downloads: Downloads;
   private endless: Endless;
+  private character: Character;
   /** Counts generations, so a chunk of endless playback for motions since replaced is dropped. */
   private generation = 0;
   readonly state: AppState;
@@ -53,6 +56,10 @@ export class App {
   constructor() {
     this.viewer = new Viewer($('viewport'));
     this.playback = new Playback(this.viewer);
+    this.character = new Character({
+      viewer: this.viewer, poses: () => this.shownPoses(),
+      skeleton: () => this.model && { skeleton: this.model.manifest.skeleton, up: this.model.manifest.features.up_axis },
+    });
     this.editing = new Editing({
       viewer: this.viewer, playback: this.playback, model: () => this.model, variations: () => this.variations,
       lastEdit: () => this.lastEdit, shown: () => this.shownActors().length,
@@ -87,6 +94,7 @@ export class App {
       sources: () => self.editing.sources().map((s) => s.label),
       endless: () => ({ on: self.endless.on, chunks: self.endless.chunks }),
       drawn: () => self.editing.drawn.map((p) => [...p]),
+      character: () => self.character.state(),
     };
     this.bindControls();
   }
@@ -158,6 +166,7 @@ export class App {
       applyDefaults(this.model);
       $('gen-info').textContent = '';
       $('progress').hidden = true;
+      await this.character.modelOpened(files.character);
       this.showMotions();
       $('model-info').textContent =
         `${manifest.name}: ${manifest.skeleton.names.length} joints, learned from ${manifest.training.source_file} ` +
@@ -275,6 +284,23 @@ export class App {
     return [...clip, ...this.variations.map((v) => v.actor)];
   }
 
+  /** The shown motions' poses, in shownActors' order. */
+  private shownPoses() {
+    const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked ? [this.model.clip.pose] : [];
+    return [...clip, ...this.variations.map((v) => v.pose)];
+  }
+
+  /** Files with a character and no model: show it on the motions; the model stays. */
+  private async openCharacter(files: File[]): Promise<void> {
+    clearError();
+    try {
+      await this.character.drop(files);
+      this.playback.invalidate();
+    } catch (e) {
+      this.fail('Could not use the dropped character', e, false);
+    }
+  }
+
   /** "Lock feet" toggled: show and download the locked (or generated) motions, computed once each. */
   private showLocked(on: boolean): void {
     if (!this.model) return;
@@ -290,7 +316,10 @@ export class App {
    *  `layout`: lay them out again (false: the same motions grew, drawn where they are). */
   private showMotions(frame = true, layout = true): void {
     const actors = this.shownActors(), m = this.model!.manifest;
-    if (layout) this.viewer.setActors(actors, frame);
+    if (layout) {
+      this.viewer.setActors(actors, frame);
+      this.character.layout();
+    }
     actors.forEach((a, i) => this.viewer.setVisible(i, !this.hidden.has(a)));
     this.playback.setDuration(Math.max(0, ...actors.map((a) => (a.frames - 1) * m.frame_time)));
     const clip = this.model?.clip && $<HTMLInputElement>('show-clip').checked;
@@ -368,7 +397,7 @@ export class App {
   private fail(headline: string, e: unknown, setError = true): void {
     if (e instanceof ManifestError) {
       showError(headline, e.problems);
-    } else if (e instanceof EngineError || e instanceof ModelFileError) {
+    } else if (e instanceof EngineError || e instanceof ModelFileError || e instanceof CharacterError) {
       // Their message is a one-line summary ("broken.json is not valid JSON"), the problems the details.
       showError(e.message ? `${headline}: ${e.message}` : headline, e.problems);
     } else {
@@ -432,6 +461,6 @@ export class App {
         return;
       }
       void this.open(() => readDroppedFiles(files));
-    });
+    }, (files) => void this.openCharacter(files));
   }
 }

@@ -9,12 +9,14 @@ import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from '../
 import type { PlaybackSnapshot } from '../../view/playback';
 import type { Rig } from '../../view/rig';
 import type { Actor } from '../../view/viewer';
+import type { CharacterState } from './character';
 
 export interface Loaded {
   manifest: Manifest;
   rig: Rig;
   info: RuntimeInfo;
-  clip: Actor | null;
+  /** The training clip as drawn, with its pose; null when the folder has no clip. */
+  clip: (Actor & { pose: LocalPose }) | null;
   /** The normalized training clip (C, clip_frames) that a variety below 1 starts from, or null. */
   clipFeatures: Float32Array | null;
   /** "Lock feet": each variation locked once, against the training clip (shared/FOOTLOCK.md). */
@@ -75,6 +77,8 @@ export interface AppState {
   endless(): { on: boolean; chunks: number };
   /** The ground points (a, b) of the path drawn so far. */
   drawn(): number[][];
+  /** The character shown on the motions (./character.ts), or null: none. */
+  character(): CharacterState | null;
 }
 
 /** Locked once ("Lock feet"), then the fixed values win again: the joints whose rotations the
