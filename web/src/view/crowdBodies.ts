@@ -27,9 +27,8 @@ import { loadCharacter } from './character';
 import type { Poser, PosedAgent } from './poser';
 import { bindCharacter, bindClone, poseCharacter, type CharacterBinding } from './retarget';
 
-/** How much of the agent's colour tints its body (0: the character's own colours). */
-const TINT = 0.55;
-const WHITE = new THREE.Color(1, 1, 1);
+/** How far each body's colours go from the character's own towards its agent's colour (0: not at all, 1: all the way). */
+const TINT = 0.6;
 
 interface Body {
   root: THREE.Object3D;
@@ -48,7 +47,6 @@ export class CrowdBodies {
   private ib: number;
   private up: number;
   private place = new THREE.Matrix4();
-  private tint = new THREE.Color();
   private castShadow = false;
 
   /** `binding`: the loaded character bound to the skeleton (never posed itself); `capacity`: agent slots; `upAxis`: the skeleton's (1: Y, 2: Z). */
@@ -75,18 +73,22 @@ export class CrowdBodies {
     body.root.visible = true;
   }
 
+  /** How many bodies are shown. */
+  shown(): number {
+    return this.bodies.reduce((n, b) => n + (b?.root.visible ? 1 : 0), 0);
+  }
+
   /** Hide every body. */
   clear(): void {
     for (const b of this.bodies) if (b) b.root.visible = false;
   }
 
-  /** Colour agent i's body: the character's colours tinted by `color`, lit up when selected. */
+  /** Colour agent i's body: the character's colours moved towards `color` (TINT), lit up when selected. */
   paint(i: number, color: THREE.Color, selected: boolean): void {
     const b = this.bodies[i];
     if (!b) return;
-    this.tint.copy(WHITE).lerp(color, TINT);
     b.materials.forEach((m, k) => {
-      m.color.copy(b.base[k]).multiply(this.tint);
+      m.color.copy(b.base[k]).lerp(color, TINT);
       m.emissive?.setScalar(selected ? 0.35 : 0);
     });
   }

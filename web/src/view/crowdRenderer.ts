@@ -196,6 +196,11 @@ export class CrowdRenderer {
     return this.bodiesOn;
   }
 
+  /** How many agents are drawn as bodies (0 while sticks are drawn). */
+  bodiesShown(): number {
+    return this.bodiesOn && this.bodies ? this.bodies.shown() : 0;
+  }
+
   private showSticks(): void {
     this.bones.visible = !this.bodiesOn && this.style === 'mesh';
     this.lines.visible = !this.bodiesOn && this.style === 'lines';

@@ -27,6 +27,8 @@ export interface CrowdState {
   info: RuntimeInfo | null;
   /** The files read and those ignored, when the model came from dropped or picked files. */
   files: { used: string[]; ignored: string[] } | null;
+  /** The character the agents can be drawn as (its file), null when the model has none or it could not be used. */
+  character: string | null;
   /** Crowd size asked for, agents shown, overall progress 0..1. */
   count: number;
   shown: number;
@@ -48,6 +50,8 @@ export interface CrowdState {
   camera(): number[] | null;
   /** Agents hidden on the stage. */
   hidden(): number[];
+  /** How many agents are drawn as bodies now (0 while the stage draws sticks). */
+  bodiesShown(): number;
   /** Show n agents reusing the motions generated so far (cycling through them), newly placed: for rendering benchmarks. */
   replicate(n: number): void;
 }
