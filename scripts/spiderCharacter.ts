@@ -15,8 +15,12 @@
  *   tapered tube of LEG_SIDES sides along the joints, closed by a point at the tip. Each part of
  *   the tube between two joints follows the joint it hangs from; around every joint the weights
  *   blend linearly from the parent's part to the child's over +-h (h: a quarter of the shorter
- *   neighbouring part, at most 2.5 tube radii), 50/50 at the joint itself; the first joint blends
- *   with Thorax the same way. At most two joints per vertex, the weights sum to 1.
+ *   neighbouring part, at most 2.5 tube radii), 50/50 at the joint itself, with rings at -h, 0
+ *   and +h; the first joint blends with Thorax the same way. At most two joints per vertex, the
+ *   weights sum to 1.
+ * It is low-poly on purpose (742 vertices): a crowd draws one copy per agent, and a browser
+ * without a GPU skins every vertex on the CPU (twice the vertices measured twice the frame time
+ * of 200 bodies on SwiftShader).
  * The GLB is export/gltf.ts's glbScene with this body instead of the stick figure: one scene
  * "spider" holding the armature (a node per BVH joint, named as in the BVH, at its OFFSET; End
  * Sites as "<joint>_End" leaves) and the skinned mesh "spider_body", one material, no animation.
@@ -32,7 +36,7 @@ export const CHARACTER_NAME = 'spider';
 /** The body's colour (sRGB), a dark amber brown. */
 export const CHARACTER_COLOR = '#8a5a32';
 /** Sides of every leg and palp tube, and of the waist. */
-const LEG_SIDES = 6;
+const LEG_SIDES = 5;
 
 type V3 = [number, number, number];
 /** One vertex's skin: two joints and the first one's weight (the second gets 1 - w). */
@@ -78,7 +82,7 @@ function withSkin(geo: THREE.BufferGeometry, skin: (v: number) => Skin): THREE.B
 
 /** An ellipsoid with semi-axes (rx, ry, rz) along (X, Y, Z) turned so that Z points along `axis`, centred at c, rigid with joint j. */
 function ellipsoid(c: THREE.Vector3, r: V3, axis: THREE.Vector3, j: number): THREE.BufferGeometry {
-  const g = new THREE.SphereGeometry(1, 14, 10);
+  const g = new THREE.SphereGeometry(1, 10, 7);
   g.deleteAttribute('uv');
   const turn = new THREE.Quaternion().setFromUnitVectors(new THREE.Vector3(0, 0, 1), axis.clone().normalize());
   g.applyMatrix4(new THREE.Matrix4().compose(c, turn, new THREE.Vector3(...r))); // normals by the normal matrix
@@ -188,8 +192,8 @@ export function spiderBody(sk: Skeleton): THREE.BufferGeometry {
     const rings: number[] = [];
     for (let k = 0; k < pts.length - 1; k++) {
       const h = half(k);
-      if (k > 0) rings.push(arc[k] - h, arc[k] - h / 2);
-      rings.push(arc[k], arc[k] + h / 2, arc[k] + h);
+      if (k > 0) rings.push(arc[k] - h);
+      rings.push(arc[k], arc[k] + h);
     }
     rings.push(arc[pts.length - 1] - 0.5 * (arc[pts.length - 1] - arc[pts.length - 2]));
     rings.sort((a, b) => a - b);
