@@ -3,7 +3,8 @@
  * through the usual prefixes and separators; a character whose bind pose has its own bone axes,
  * other units, a turned and scaled armature, a bone the skeleton lacks and a missing joint puts
  * every matched bone on its joint's FK position (within 1e-4 of the skeleton's size) at several
- * frames of the spider clip, keeps the extra bones' bind transforms, and does the same read back
+ * frames of the spider clip, keeps the extra bones' bind transforms; a bind pose off the rest
+ * pose (legs turned down) gets world(bone) = C Wj C^-1 Bind and keeps its pose at rest; and it does the same read back
  * from a GLB through loadCharacter; files that are not characters, or match no joint, are refused
  * with a message naming them. The committed fixtures are what scripts/make-character-fixture.mjs
  * writes.
@@ -123,6 +124,38 @@ describe('retargeting', () => {
     });
     const a = bonePositions(b, pose, 10)[0]!, c = bonePositions(b, pose, 11)[0]!, m = bonePositions(b, pose, 10.5)[0]!;
     m.forEach((v, k) => expect(v).toBeCloseTo((a[k] + c[k]) / 2, 9));
+  });
+
+  it('a bind pose off the rest pose (legs turned, an A-pose) keeps its offset: world(bone) = C Wj C^-1 Bind', () => {
+    const o = { ...defaultOptions(sk), axes: '+90 about X' as const };
+    const { scene, armature } = buildCharacter(sk, o);
+    const coxae = sk.names.map((n, j) => (/Coxa$/.test(n) ? j : -1)).filter((j) => j >= 0);
+    const b0 = bindCharacter(scene, sk, 1, 'test character');
+    const turn = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(0, 0, 1), 0.5);
+    for (const j of coxae) b0.bones[j]!.quaternion.multiply(turn); // the legs lowered, in the bind pose itself
+    const b = bindCharacter(scene, sk, 1, 'test character');
+    expect(b.misfit).toBeGreaterThan(0.05); // the page says so
+    const J = sk.names.length, { glob } = fk(sk.parents, pose);
+    const C = new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), Math.PI / 2);
+    const inArmature = (bone: THREE.Object3D) => armature.getWorldQuaternion(new THREE.Quaternion()).invert().multiply(bone.getWorldQuaternion(new THREE.Quaternion()));
+    const bind = b.bones.map((x) => x && inArmature(x));
+    const m4 = new THREE.Matrix4();
+    let worst = 0;
+    for (const f of FRAMES) {
+      bonePositions(b, pose, f);
+      b.bones.forEach((x, j) => {
+        if (!x) return;
+        const g = glob.subarray((f * J + j) * 9, (f * J + j) * 9 + 9);
+        m4.set(g[0], g[1], g[2], 0, g[3], g[4], g[5], 0, g[6], g[7], g[8], 0, 0, 0, 0, 1);
+        const want = C.clone().multiply(new THREE.Quaternion().setFromRotationMatrix(m4)).multiply(C.clone().invert()).multiply(bind[j]!);
+        worst = Math.max(worst, inArmature(x).angleTo(want));
+      });
+    }
+    expect(worst).toBeLessThan(1e-6);
+    // At the rest pose every bone keeps its bind local rotation (the lowered legs stay lowered).
+    const rest: LocalPose = { frames: 1, joints: J, trans: new Float64Array(sk.offsets.flat()), rots: new Float64Array(sk.names.flatMap(() => [1, 0, 0, 0, 1, 0, 0, 0, 1])) };
+    poseCharacter(b, rest, 0);
+    b.order.forEach((x, i) => expect(x.quaternion.angleTo(b.bindLocal[i])).toBeLessThan(1e-6));
   });
 
   it('a SkeletonUtils clone poses on its own with the shared binding', () => {
