@@ -2,12 +2,14 @@
  * node scripts/bench-crowd.mjs: how the crowd page (web/crowd.html) performs in headless
  * Chromium on the default model; writes the "## Crowd" section of docs/benchmarks.md.
  *
- * usage: node scripts/bench-crowd.mjs [--no-build] [--url URL] [--steps K] [--out docs/benchmarks.md]
+ * usage: node scripts/bench-crowd.mjs [--no-build] [--url URL] [--steps K] [--out docs/benchmarks.md] [--bodies]
  *   --url: benchmark an already running server of the production build instead of serving dist/.
+ *   --bodies: only the crowd drawn as the model's character against sticks, written to the
+ *   "## Crowd: bodies" section instead (scripts/bench-crowd-bodies.mjs).
  * Measured, through the page's own form and window.__crowd:
  * - generation: a crowd of 50 and of 200 agents, every agent 10 s long (seamless loops, pure
  *   noise start, K DDIM steps, the page's batching), click to last agent shown;
- * - frame time of the animated crowd for 50, 200 and 500 agents: the mean interval between
+ * - frame time of the animated crowd (drawn as sticks) for 50, 200 and 500 agents: the mean interval between
  *   requestAnimationFrame callbacks over 4 s, and per frame the posing cost (FK of every agent,
  *   blending, bone matrices) and the renderer.render() call. 200 and 500 agents reuse the 50
  *   generated motions (window.__crowd.replicate), newly placed: drawing cost does not depend on
@@ -22,6 +24,7 @@ import { cpus, loadavg } from 'node:os';
 import { join, resolve } from 'node:path';
 import { chromium } from 'playwright-core';
 import { CHROMIUM_ARGS_LIST, ROOT, serve } from '../tests/browser/server.mjs';
+import { bodiesSection } from './bench-crowd-bodies.mjs';
 
 const SECTION = '## Crowd';
 const args = process.argv.slice(2);
@@ -90,11 +93,35 @@ async function frames(count) {
   await page.evaluate(() => window.__crowd.resetTiming());
   await page.waitForTimeout(4000);
   const t = await page.evaluate(() => window.__crowd.timing());
-  const style = await page.evaluate(() => (document.getElementById('solid-bones').checked ? 'solid bones' : 'line bones'));
+  const style = await page.evaluate(() => (window.__crowd.bodiesShown() ? `${window.__crowd.bodiesShown()} bodies`
+    : document.getElementById('solid-bones').checked ? 'solid bones' : 'line bones'));
   log(`[bench-crowd] ${count} agents, ${style}: ${t.frameMs.toFixed(1)} ms/frame over ${t.frames} frames, posing ${t.poseMs.toFixed(2)} ms, render call ${t.drawMs.toFixed(2)} ms`);
   return t;
 }
 
+/** Write `body` as the section `heading` of the benchmarks file (replacing it when there). */
+function writeSection(heading, body) {
+  const text = existsSync(out) ? readFileSync(out, 'utf8') : '# Benchmarks\n';
+  const block = `${heading}\n\n${body.trim()}\n`;
+  const re = new RegExp(`^${heading}\\n[\\s\\S]*?(?=^## |(?![\\s\\S]))`, 'm');
+  const next = re.test(text) ? text.replace(re, `${block}\n`).trimEnd() + '\n' : `${text.trimEnd()}\n\n${block}`;
+  writeFileSync(`${out}.tmp`, next);
+  renameSync(`${out}.tmp`, out);
+  log(`[bench-crowd] wrote ${heading} to ${out}`);
+}
+const manifestOf = (model) => JSON.parse(readFileSync(join(process.env.HERD_MODELS ? resolve(process.env.HERD_MODELS) : join(ROOT, 'dist', 'models'), model, 'manifest.json'), 'utf8'));
+
+if (args.includes('--bodies')) {
+  const body = await bodiesSection({ page, info, renderer, loadBefore, load, generate, frames, log, seconds: SECONDS, steps, manifest: manifestOf(info.model) });
+  await browser.close();
+  if (server) await server.close();
+  console.log(body);
+  writeSection('## Crowd: bodies', body);
+  process.exit(0);
+}
+
+// The sticks: the "Bodies" box off (the page turns it on for a model with a character).
+if (!(await page.isDisabled('#bodies'))) await page.setChecked('#bodies', false);
 // Three runs of the headline case (the machine is shared: the spread shows how much that matters).
 const gen50runs = [await generate(50), await generate(50), await generate(50)];
 const gen50 = [...gen50runs].sort((a, b) => a.wallMs - b.wallMs)[1];
@@ -126,7 +153,7 @@ const loadAfter = load();
 await browser.close();
 if (server) await server.close();
 
-const m = JSON.parse(readFileSync(join(process.env.HERD_MODELS ? resolve(process.env.HERD_MODELS) : join(ROOT, 'dist', 'models'), info.model, 'manifest.json'), 'utf8'));
+const m = manifestOf(info.model);
 const fps = (t) => (1000 / t.frameMs).toFixed(1);
 const pct = (t) => `${((100 * t.poseMs) / t.frameMs).toFixed(1)}%`;
 const row = (n, bones, t) => `| ${n} | ${bones} | ${t.frameMs.toFixed(1)} | ${fps(t)} | ${t.poseMs.toFixed(2)} | ${pct(t)} | ${t.drawMs.toFixed(2)} |`;
@@ -181,11 +208,4 @@ ${f.mesh[500].poseMs.toFixed(2)} ms: the page's own CPU work fits a 16.7 ms fram
 browser was not available to measure.
 `;
 console.log(body);
-
-const text = existsSync(out) ? readFileSync(out, 'utf8') : '# Benchmarks\n';
-const block = `${SECTION}\n\n${body.trim()}\n`;
-const re = new RegExp(`^${SECTION}\\n[\\s\\S]*?(?=^## |(?![\\s\\S]))`, 'm');
-const next = re.test(text) ? text.replace(re, `${block}\n`).trimEnd() + '\n' : `${text.trimEnd()}\n\n${block}`;
-writeFileSync(`${out}.tmp`, next);
-renameSync(`${out}.tmp`, out);
-log(`[bench-crowd] wrote ${out}`);
+writeSection(SECTION, body);
