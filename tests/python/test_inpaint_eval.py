@@ -5,6 +5,7 @@ import pytest
 from trainer.contract.vectors import small_motion
 from trainer.evaluation import editing_measures as em
 from trainer.evaluation.editing_eval import edits, limb
+from trainer.motion.metrics import mean_jitter
 from trainer.motion.motion import Motion
 
 
@@ -28,7 +29,7 @@ def test_joins_jitter_and_path_distance():
     pos = np.zeros((5, 2, 3))
     pos[:, :, 0] = np.array([0.0, 1.0, 2.0, 4.0, 6.0])[:, None]
     np.testing.assert_allclose(em.frame_change(pos), [1, 1, 2, 2])
-    s, n = em.generated_jitter(pos, np.array([0, 0, 1, 0, 0], bool))  # the one acceleration centred on frame 2
+    s, n = mean_jitter(pos, np.array([0, 0, 1, 0, 0], bool))  # the one acceleration centred on frame 2
     assert (s, n) == (2.0, 2)
     poly = np.array([[0.0, 0.0], [0.0, 10.0], [10.0, 10.0]])
     d = em.distance_to_polyline(np.array([[1.0, 5.0], [5.0, 12.0], [0.0, 0.0], [-3.0, -4.0]]), poly)

@@ -40,7 +40,7 @@ from ..learn.manifest import load_model_dir
 from ..learn.sample import (OnnxNet, clip_features, default_sampler, default_variety, restore_locked,
                             sample_features, to_motion)
 from ..learn.smoothing import smooth_time
-from ..motion.metrics import metric_positions, score, skate_ratio
+from ..motion.metrics import mean_jitter, metric_positions, score, skate_ratio
 from . import editing_measures as em
 from .footlock_eval import default_models
 
@@ -141,7 +141,7 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
         """(join steps, generated jitter ratio, next steps after the joins) of normalized motions z."""
         pos = [em.track(m, hax, up)[0] for m in motions_of(z, start)]
         return ([float(em.frame_change(p)[t]) for p in pos for t in pairs],
-                em.jitter_ratio_of([em.generated_jitter(p, ~fixed) for p in pos], src_pos),
+                em.jitter_ratio_of([mean_jitter(p, ~fixed) for p in pos], src_pos),
                 [float(em.frame_change(p)[t]) for p in pos for t in em.next_steps(fixed)])
 
     def locked(motions, inp):
@@ -157,7 +157,7 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
             sc = score(ref, ms, up)
             pos = [em.track(m, hax, up)[0] for m in ms]
             plain_cache[(frames, v)] = (z, ms, calls, sc, em.jitter_ratio_of(
-                [em.generated_jitter(p, np.ones(frames, bool)) for p in pos], src_pos))
+                [mean_jitter(p, np.ones(frames, bool)) for p in pos], src_pos))
         return plain_cache[(frames, v)]
 
     result = {"clip": name, "model": str(model_dir.relative_to(ROOT)) if model_dir.is_relative_to(ROOT) else str(model_dir),
@@ -197,7 +197,7 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
             row["joins"] = [float(em.frame_change(p)[t]) for p in gen_pos for t in pairs]
             row["naive_joins"] = [float(em.frame_change(p)[t]) for p in naive_pos for t in pairs]
             row["naive_blend_joins"] = join_numbers(blend_joins(naive, inp.mask, width), None, pairs, fixed)[0]
-            row["jitter_generated"] = em.jitter_ratio_of([em.generated_jitter(p, ~fixed) for p in gen_pos], src_pos)
+            row["jitter_generated"] = em.jitter_ratio_of([mean_jitter(p, ~fixed) for p in gen_pos], src_pos)
             row["widths"] = []
             for rule, of in WIDTHS:  # the same samples blended at other widths (0: not blended)
                 w = of(int(manifest["model"]["receptive_field"]))
@@ -216,7 +216,7 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
             row["pose_error"] = max(em.part_fidelity(p, g, src_pos, src_glob, points, part, parents[part])
                                     for p, g, _ in out_tracks)
             gen_pos = [em.track(m, hax, up)[0] for m in ms]
-            row["jitter_generated"] = em.jitter_ratio_of([em.generated_jitter(p, np.ones(frames, bool)) for p in gen_pos],
+            row["jitter_generated"] = em.jitter_ratio_of([mean_jitter(p, np.ones(frames, bool)) for p in gen_pos],
                                                          src_pos)
         if path is not None:
             side_fwd = _ground(lk, up)
@@ -235,7 +235,7 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
             row["plain_skate"] = psc["skate_ratio"]
             row["plain_skate_locked"] = skate_ratio(clip_pos, [metric_positions(m) for m in locked(pms, None)], up)
             gen_pos = [em.track(m, hax, up)[0] for m in ms]
-            row["jitter_generated"] = em.jitter_ratio_of([em.generated_jitter(p, np.ones(frames, bool)) for p in gen_pos],
+            row["jitter_generated"] = em.jitter_ratio_of([mean_jitter(p, np.ones(frames, bool)) for p in gen_pos],
                                                          src_pos)
             if name in plots.get("paths", ()):
                 plots.setdefault("paths_data", []).append((name, e["name"], poly, side_fwd))

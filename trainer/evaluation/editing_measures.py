@@ -67,15 +67,6 @@ def next_steps(fixed: np.ndarray) -> list[int]:
     return out
 
 
-def generated_jitter(pos: np.ndarray, generated: np.ndarray) -> tuple[float, int]:
-    """mean_jitter over the accelerations centred on generated frames (generated: (L,) bool)."""
-    if pos.shape[0] < 3:
-        return 0.0, 0
-    acc = np.linalg.norm(pos[2:] - 2.0 * pos[1:-1] + pos[:-2], axis=-1)  # centred on frames 1..L-2
-    on = generated[1:-1]
-    return float(acc[on].sum()), int(on.sum() * acc.shape[1])
-
-
 def jitter_ratio_of(parts: list[tuple[float, int]], clip_pos: np.ndarray) -> float:
     """Mean acceleration of the pooled (sum, count) parts over the clip's mean acceleration."""
     s_in, n_in = mean_jitter(clip_pos)

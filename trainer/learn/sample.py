@@ -247,23 +247,26 @@ def run(args: argparse.Namespace) -> int:
 
     manifest = check_request(args)  # every option, the model and --out, before any work
     args.mode, args.steps = default_sampler(manifest, args.mode, args.steps)
-    edit = getattr(args, "edit", None)  # the inpainting request check_request built (trainer/learn/edit_request.py)
+    edit = args.edit  # the inpainting request check_request built (trainer/learn/edit_request.py)
     frames = edit.frames if edit is not None else None
     if args.seconds is not None:
         frames = max(1, int(round(args.seconds / manifest["frame_time"])))
-    start = manifest["start"] if args.at_clip_start else None
+    frames = int(frames or manifest["training"]["clip_frames"])
     inpaint = edit.inpaint(args.n) if edit is not None else None
     if inpaint is not None:
-        start = inpaint.start
         print(edit.line)
+    # An edit starts where its request says (the path's start, else the kept source's with
+    # --at-clip-start: edit_request.build_request); sample_motions takes it from inpaint.
+    start = manifest["start"] if args.at_clip_start and inpaint is None else None
     if args.smoothing is not None and args.smoothing < 0:
         raise UserError("--smoothing must be at least 0")
     if args.variety is None:
-        args.variety = default_variety(manifest, clip_features(args.model_dir, manifest) is not None, args.mode)
+        args.variety = default_variety(manifest, args.clip_z is not None, args.mode)
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
-    motions = generate(args.model_dir, args.n, frames, args.steps, args.seed, args.eta, args.mode, True, start,
-                       args.smoothing, args.variety, inpaint)
+    motions = sample_motions(manifest, OnnxNet(Path(args.model_dir) / manifest["model"]["file"]), args.n, frames,
+                             args.steps, args.seed, args.eta, args.mode, True, variety=args.variety, clip=args.clip_z,
+                             smoothing=args.smoothing, start=start, inpaint=inpaint)
     if not args.no_foot_lock:  # shared/FOOTLOCK.md
         from .footlock_samples import clip_reference, lock_samples
 

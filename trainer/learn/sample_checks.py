@@ -64,12 +64,11 @@ def check_out(out: str) -> None:
             d.rmdir()
 
 
-def check_edit(args: argparse.Namespace, manifest: dict):
+def check_edit(args: argparse.Namespace, manifest: dict, clip):
     """The inpainting request of --keep/--joints/--path/--speed/--source (trainer/learn/edit_request.py),
     None without one; UserError for a piece outside the source, an unknown joint, a bad path, a
     length too short for the pieces, overlapping pieces or a source on another skeleton."""
     from .edit_request import build_request
-    from .sample import clip_features
 
     keep, path = getattr(args, "keep", None), getattr(args, "path", None)
     joints, speed, source = getattr(args, "joints", None), getattr(args, "speed", None), getattr(args, "source", None)
@@ -79,13 +78,16 @@ def check_edit(args: argparse.Namespace, manifest: dict):
     lo = manifest["model"]["min_frames"]
     if frames is not None and frames < lo:
         raise UserError(f"--seconds {args.seconds:g} is {frames} frames; this model needs at least {lo} (model.min_frames)")
-    clip = clip_features(args.model_dir, manifest)
     return build_request(manifest, clip, frames, keep, joints, path, speed, source,
                          getattr(args, "at_clip_start", False))
 
 
 def check_request(args: argparse.Namespace) -> dict:
-    """The model folder's manifest once every option, the model and --out have been checked."""
+    """The model folder's manifest once every option, the model and --out have been checked. Sets
+    args.clip_z (the folder's normalized clip features, trainer.learn.sample.clip_features, read
+    once here) and args.edit (check_edit)."""
+    from .sample import clip_features
+
     _finite("--seconds", args.seconds, 0.0, strict=True)
     _finite("--smoothing", args.smoothing, 0.0)
     _finite("--eta", args.eta, 0.0)
@@ -97,7 +99,8 @@ def check_request(args: argparse.Namespace) -> dict:
     frames = manifest["training"]["clip_frames"]
     if args.seconds is not None:
         frames = max(1, round(args.seconds / manifest["frame_time"]))
-    args.edit = check_edit(args, manifest)
+    args.clip_z = clip_features(args.model_dir, manifest)
+    args.edit = check_edit(args, manifest, args.clip_z)
     if args.edit is not None:
         frames = args.edit.frames
     C = manifest["features"]["num_channels"]

@@ -256,11 +256,14 @@ def sinmdm_scores(inp: Track, gens: list[Track], up_axis: int, w: int = 24) -> d
 # The whole score
 # ---------------------------------------------------------------------------------------------
 
-def mean_jitter(pos: np.ndarray) -> tuple[float, int]:
-    """Sum of |p[t+1] - 2 p[t] + p[t-1]| over frames and joints, and how many terms; pos (F, K, 3)."""
+def mean_jitter(pos: np.ndarray, frames: np.ndarray | None = None) -> tuple[float, int]:
+    """Sum of |p[t+1] - 2 p[t] + p[t-1]| over frames and joints, and how many terms; pos (F, K, 3).
+    frames: (F,) bool, only the accelerations centred on these frames (None: all)."""
     if pos.shape[0] < 3:
         return 0.0, 0
-    acc = np.linalg.norm(pos[2:] - 2.0 * pos[1:-1] + pos[:-2], axis=-1)
+    acc = np.linalg.norm(pos[2:] - 2.0 * pos[1:-1] + pos[:-2], axis=-1)  # centred on frames 1..F-2
+    if frames is not None:
+        acc = acc[frames[1:-1]]
     return float(acc.sum()), int(acc.size)
 
 
