@@ -5,10 +5,11 @@
  * replacing the model, the page says which joint it lacks, and every matched bone stands on its
  * joint of the drawn motion (the clip and each variation, within 1e-4 of the body's size) at
  * several frames; files that are not characters, or whose bones match no joint, are explained in
- * the error panel naming the file, and the shown character stays.
+ * the error panel naming the file, and the shown character stays; a .gltf opens with its .bin
+ * dropped beside it, and alone says what it lacks.
  */
 import assert from 'node:assert/strict';
-import { writeFileSync } from 'node:fs';
+import { readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 import { generate } from './app.test.mjs';
 
@@ -95,6 +96,28 @@ export const tests = [
         assert.equal((await character(page))?.name, before?.name, `a refused file changed the character (${path})`);
         assert.equal(await state(page, () => window.__herd.status), 'ready');
       }
+      assert.deepEqual(page.problems, []);
+    },
+  },
+  {
+    name: 'a .gltf with its .bin dropped together opens; without the .bin it is explained',
+    async run(ctx) {
+      const page = await ctx.openApp();
+      // The fixture GLB split into a glTF JSON and its binary buffer, referenced by name.
+      const glb = readFileSync(join(ctx.root, 'tests/fixtures/character-spider.glb'));
+      const jsonLen = glb.readUInt32LE(12), binAt = 20 + jsonLen;
+      const json = JSON.parse(glb.subarray(20, binAt).toString('utf8'));
+      json.buffers[0].uri = 'spider-body.bin';
+      const gltf = join(ctx.tmp, 'spider.gltf'), bin = join(ctx.tmp, 'spider-body.bin');
+      writeFileSync(gltf, JSON.stringify(json));
+      writeFileSync(bin, glb.subarray(binAt + 8, binAt + 8 + glb.readUInt32LE(binAt)));
+      await dropFiles(page, [gltf]);
+      assert.match(await page.innerText('#errors'), /spider\.gltf could not be read as glTF[^]*needs them dropped with it/);
+      await dropFiles(page, [gltf, bin]);
+      assert.equal(await page.isHidden('#errors'), true, await page.innerText('#errors'));
+      const c = await character(page);
+      assert.equal(c.name, 'spider.gltf');
+      assert.equal(c.matched, c.joints - 1);
       assert.deepEqual(page.problems, []);
     },
   },

@@ -62,6 +62,8 @@ export class Character {
   private dropped: Loaded | null = null;
   private from: CharacterState['from'] = 'model';
   private name = '';
+  /** Said before the info line once: why the dropped character was let go. */
+  private note = '';
 
   constructor(private host: CharacterHost) {
     this.stage = new CharacterStage(host.viewer);
@@ -73,6 +75,7 @@ export class Character {
   /** A model was opened: keep the dropped character when it fits, else use the model's own (if any). */
   async modelOpened(own: ModelFiles['character']): Promise<void> {
     const sk = this.host.skeleton();
+    this.note = '';
     this.use(null, 'model', '');
     if (!sk) return;
     if (this.dropped) {
@@ -81,6 +84,7 @@ export class Character {
         return;
       } catch (e) {
         if (!(e instanceof CharacterError)) throw e;
+        this.note = `${this.dropped.name} is not shown: ${e.message}. `;
         this.dropped = null;
       }
     }
@@ -108,6 +112,7 @@ export class Character {
     const root = await loadCharacter(await file.arrayBuffer(), file.name, resources);
     const binding = bindCharacter(root, sk.skeleton, sk.up, file.name);
     this.dropped = { root, name: file.name };
+    this.note = '';
     this.use(binding, 'dropped', file.name);
   }
 
@@ -149,11 +154,11 @@ export class Character {
   private describe(): void {
     const b = this.stage.binding;
     if (!b) {
-      $('character-info').textContent = NONE;
+      $('character-info').textContent = this.note + NONE;
       return;
     }
     const J = b.bones.length, n = J - b.missing.length;
-    let text = `${this.name}${this.from === 'model' ? " (the model's character)" : ''}: ${n} of ${J} joints have a bone`;
+    let text = `${this.note}${this.name}${this.from === 'model' ? " (the model's character)" : ''}: ${n} of ${J} joints have a bone`;
     if (b.missing.length) text += `; no bone for ${some(b.missing)}, which move no part of the body`;
     if (b.extra.length) text += `; ${b.extra.length} bone${b.extra.length > 1 ? 's' : ''} the skeleton lacks keep${b.extra.length > 1 ? '' : 's'} the bind pose`;
     text += '.';
