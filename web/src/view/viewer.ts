@@ -10,7 +10,9 @@
  * Positions are precomputed per motion (FK of every frame, joints then End Sites, file units) and
  * interpolated between frames at draw time. Bones are matched by the manifest's joint indices,
  * never by name. Z-up skeletons (manifest.features.up_axis == 2) are turned to three.js's Y-up
- * by one rotation of the whole world group; the ground sits at features.ground_height.
+ * by one rotation of the whole world group; the ground sits at features.ground_height. A page
+ * draws more with the motions in `overlay` (file coordinates): a character posed in beforeDraw
+ * at frameAt(i, t), with the sticks hidden by setSticks(false).
  */
 import * as THREE from 'three';
 import type { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
