@@ -5,6 +5,7 @@
 import { describe, expect, it } from 'vitest';
 import { Visibility, crowdDuration } from '../../web/src/pages/crowd/timeline';
 import { boundingSphere } from '../../web/src/view/crowdRenderer';
+import { busyFrameMs } from '../../web/src/view/playback';
 
 describe('crowd timeline', () => {
   it('is as long as the longest agent, first frame to last, and 0 with no agents', () => {
@@ -39,5 +40,15 @@ describe('crowd frame-all sphere', () => {
     expect(s.centre).toEqual([1, 2, 0]);
     expect(s.radius).toBeCloseTo(Math.sqrt(5), 6);
     expect(boundingSphere(pts, P, [false, false, false, true])).toBeNull();
+  });
+});
+
+describe('drawing while the workers generate', () => {
+  it('draws at most twice a second, at least every 4 s, and otherwise takes a tenth of the time', () => {
+    expect(busyFrameMs(0)).toBe(500);
+    expect(busyFrameMs(16.7)).toBe(500); // a cheap frame: the old 2 fps
+    expect(busyFrameMs(80)).toBe(800); // 50 bodies on a software renderer
+    expect(busyFrameMs(242)).toBe(2420); // 200 bodies
+    expect(busyFrameMs(1e6)).toBe(4000);
   });
 });

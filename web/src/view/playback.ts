@@ -42,6 +42,13 @@ export interface PlaybackSnapshot {
   fps: number;
 }
 
+/** The least time between draws while a page's workers generate: drawing then takes about a
+ *  tenth of the time at most (`cost`: Playback.drawCost, ms), at least every 4 s and at most
+ *  twice a second, so the motions arriving show while the cores stay with the sampling. */
+export function busyFrameMs(cost: number): number {
+  return Math.min(4000, Math.max(500, 10 * cost));
+}
+
 export class Playback {
   time = 0;
   duration = 0;
@@ -52,6 +59,10 @@ export class Playback {
   frameTime = 1 / 30;
   /** Frames drawn per second, measured over the last second. */
   fps = 0;
+  /** What the last draw cost, ms: from the tick that drew to the next tick, so a renderer that
+   *  rasterizes after render() returns (a software one in the GPU process) is counted too. */
+  drawCost = 0;
+  private drewAt = -1;
   private dirty = true;
   private last = performance.now();
   private lastDraw = -Infinity;
@@ -145,6 +156,10 @@ export class Playback {
   private tick(now: number): void {
     const dt = Math.min(0.1, (now - this.last) / 1000);
     this.last = now;
+    if (this.drewAt >= 0) {
+      this.drawCost = now - this.drewAt;
+      this.drewAt = -1;
+    }
     if (this.playing && this.duration > 0) {
       this.time += dt * this.speed;
       if (this.time > this.duration) {
@@ -160,6 +175,7 @@ export class Playback {
       this.dirty = false;
       this.lastDraw = now;
       this.stage.render(this.time);
+      this.drewAt = now;
       this.fpsCount++;
       this.showTime();
     }
