@@ -2,8 +2,9 @@
  * The crowd's bodies (web/src/view/crowdBodies.ts) end to end: the bundled model's default crowd
  * is drawn as copies of its character (models/spider/character.glb), the "Bodies" box switches
  * to sticks and back, and the stage's pixels say so (the picture changes, comes back, and a body
- * covers each agent's root); model files dropped with a character draw it, and a dropped file that is not a
- * character leaves the model open with sticks and says why.
+ * covers each agent's root); model files dropped with a character draw it, so does a character
+ * dropped alone (the model stays), and a file that is not a character is refused, naming it
+ * (with model files: they open, drawn as sticks; alone: the bodies stay).
  */
 import assert from 'node:assert/strict';
 import { mkdirSync, readFileSync, writeFileSync } from 'node:fs';
@@ -61,7 +62,7 @@ export const tests = [
       assert.equal(await page.evaluate(() => window.__crowd.character), 'models/spider/character.glb');
       assert.equal(await page.isChecked('#bodies'), true, 'Bodies is not on by default for a model with a character');
       assert.equal(await page.isDisabled('#bodies'), false);
-      assert.match(await page.innerText('#model-info'), /Bodies: models\/spider\/character\.glb\.$/);
+      assert.equal(await page.innerText('#character-info'), 'Bodies: models/spider/character.glb.');
       await generateCrowd(page, { count: 6, min: 2, max: 3, steps: 2, seed: 5 });
       assert.equal(await page.evaluate(() => window.__crowd.bodiesShown()), 6);
       const canvas = page.locator('#viewport canvas');
@@ -94,7 +95,7 @@ export const tests = [
     },
   },
   {
-    name: 'crowd bodies: model files dropped with a character draw it; a file that is not a character leaves sticks and says why',
+    name: 'crowd bodies: model files dropped with a character draw it, so does a character dropped alone; a file that is not a character is refused, naming it',
     async run(ctx) {
       const page = await openCrowd(ctx);
       const index = await (await page.request.get(`${ctx.url}models/index.json`)).json();
@@ -109,24 +110,45 @@ export const tests = [
       for (const [name, data] of Object.entries(files)) writeFileSync(join(dir, name), data);
       const model = Object.keys(files).filter((f) => !f.endsWith('.glb')).map((f) => join(dir, f));
 
-      await page.setInputFiles('#file-input', [...model, join(dir, 'my spider.glb')]);
-      await page.waitForFunction(() => window.__crowd.status === 'ready' && window.__crowd.model === 'dropped-spider', null, { timeout: 60_000 });
-      assert.equal(await page.evaluate(() => document.getElementById('errors').hidden), true, await page.innerText('#errors'));
-      assert.equal(await page.evaluate(() => window.__crowd.character), 'my spider.glb');
-      assert.equal(await page.isChecked('#bodies'), true);
-      await generateCrowd(page, { count: 2, min: 2, max: 2, steps: 2, seed: 1 });
-      assert.equal(await page.evaluate(() => window.__crowd.bodiesShown()), 2);
+      const bodiesShown = () => page.evaluate(() => window.__crowd.bodiesShown());
+      const character = () => page.evaluate(() => window.__crowd.character);
+      const noErrors = async () => assert.equal(await page.evaluate(() => document.getElementById('errors').hidden), true, await page.innerText('#errors'));
 
+      // Model files with a file that is not a character: the model opens, drawn as sticks, and the page says why.
       await page.setInputFiles('#file-input', [...model, join(dir, 'box.glb')]);
-      await page.waitForFunction(() => window.__crowd.status === 'ready' && window.__crowd.character === null, null, { timeout: 60_000 });
-      const text = await page.innerText('#errors');
+      await page.waitForFunction(() => window.__crowd.status === 'ready' && window.__crowd.model === 'dropped-spider', null, { timeout: 60_000 });
+      let text = await page.innerText('#errors');
       assert.match(text, /Could not use the model's character, so the agents are sticks/);
       assert.match(text, /box\.glb is not a character/);
-      assert.equal(await page.evaluate(() => window.__crowd.model), 'dropped-spider');
+      assert.equal(await character(), null);
       assert.equal(await page.isChecked('#bodies'), false);
       assert.equal(await page.isDisabled('#bodies'), true);
-      await generateCrowd(page, { count: 2, min: 2, max: 2, steps: 2, seed: 1 }).catch(() => {}); // the old error stays until the run clears it
-      assert.equal(await page.evaluate(() => window.__crowd.bodiesShown()), 0);
+      assert.equal(await page.innerText('#character-info'), '');
+      await generateCrowd(page, { count: 2, min: 2, max: 2, steps: 2, seed: 1 });
+      assert.equal(await bodiesShown(), 0);
+
+      // A character dropped alone: the agents become bodies, the model stays.
+      await page.setInputFiles('#file-input', [join(dir, 'my spider.glb')]);
+      await page.waitForFunction(() => window.__crowd.character === 'my spider.glb', null, { timeout: 30_000 });
+      await noErrors();
+      assert.equal(await page.evaluate(() => window.__crowd.model), 'dropped-spider');
+      assert.equal(await page.isChecked('#bodies'), true);
+      assert.equal(await bodiesShown(), 2);
+      assert.equal(await page.innerText('#character-info'), 'Bodies: my spider.glb.');
+
+      // A non-character dropped alone is refused, naming it; the bodies stay.
+      await page.setInputFiles('#file-input', [join(dir, 'box.glb')]);
+      await page.waitForFunction(() => !document.getElementById('errors').hidden, null, { timeout: 30_000 });
+      text = await page.innerText('#errors');
+      assert.match(text, /Could not use box\.glb as the agents' character/);
+      assert.equal(await character(), 'my spider.glb');
+      assert.equal(await bodiesShown(), 2);
+
+      // Model files with a character: it draws the crowd.
+      await page.setInputFiles('#file-input', [...model, join(dir, 'my spider.glb')]);
+      await page.waitForFunction(() => window.__crowd.status === 'ready' && window.__crowd.character === 'my spider.glb' && document.getElementById('errors').hidden, null, { timeout: 60_000 });
+      await generateCrowd(page, { count: 3, min: 2, max: 2, steps: 2, seed: 1 });
+      assert.equal(await bodiesShown(), 3);
       assert.deepEqual(page.problems, []);
     },
   },

@@ -19,16 +19,16 @@ import { Cancelled, EngineError } from '../../runtime/engine';
 import { EnginePool } from '../../runtime/pool';
 import { ModelFileError, fetchIndex, fetchModel, fillModelSelect, readDroppedFiles, type ModelFiles } from '../../runtime/models';
 import type { PoseData } from '../../runtime/protocol';
-import { CrowdBodies, loadCrowdBodies } from '../../view/crowdBodies';
 import { CrowdRenderer, softwareRenderer } from '../../view/crowdRenderer';
 import { CharacterError } from '../../view/retarget';
-import { Playback, type Drawable } from '../../view/playback';
+import { Playback, busyFrameMs, type Drawable } from '../../view/playback';
 import { makeRig, type Rig } from '../../view/rig';
 import { VIEWS, type ViewName } from '../../view/stage';
 import { $, bindFileDrop, clearError, formatSeconds, showError, typingIn } from '../../view/ui';
 import { bindExportControls } from '../../view/exportControls';
 import { posed, type Agent, type CrowdState } from './agents';
 import { AgentPanel } from './agentPanel';
+import { CrowdCharacter } from './character';
 import { aim, readDirection, showDirectionFields, straightWalk, travelAngle, type Direction } from './direction';
 import { CrowdDownloads } from './downloads';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
@@ -72,6 +72,11 @@ export class CrowdPage {
   /** The selected agent's and the whole crowd's BVH and GLB downloads. */
   private downloads = new CrowdDownloads({
     manifest: () => this.manifest, agents: () => this.agents, selected: () => this.state.selected, fail: (headline, e) => this.fail(headline, e),
+  });
+  /** The agents drawn as the model's (or a dropped) character, or as sticks. */
+  private character = new CrowdCharacter({
+    renderer: () => this.renderer, manifest: () => this.manifest, state: () => this.state, fail: (headline, e) => this.fail(headline, e),
+    invalidate: () => this.playback?.invalidate(),
   });
   readonly state: CrowdState;
 
@@ -149,7 +154,7 @@ export class CrowdPage {
       const files = await get();
       const m = parseManifest(files.manifest, files.source);
       // The model's character (model folder: character.glb) loads meanwhile; a failure only costs the bodies.
-      const character = files.character ? loadCrowdBodies(files.character, m.skeleton, m.features.up_axis, CAPACITY).catch((e: unknown) => e) : null;
+      const character = this.character.load(files.character, m, CAPACITY);
       const info = await this.engine.load(files.manifest, files.source, files.model, this.shape.threads);
       const C = m.features.num_channels, clipFrames = m.training.clip_frames;
       const clip = files.clipFeatures && files.clipFeatures.length === C * clipFrames ? files.clipFeatures : null;
@@ -191,7 +196,7 @@ export class CrowdPage {
       $<HTMLInputElement>('solid-bones').checked = !gpu.software;
       this.renderer.boneStyle = gpu.software ? 'lines' : 'mesh';
       this.renderer.poser.carry = $<HTMLInputElement>('carry').checked;
-      const bodies = this.useBodies(await character);
+      this.character.use(await character);
       this.agents = [];
       this.visibility.showAll();
       this.panel.showHidden();
@@ -208,7 +213,7 @@ export class CrowdPage {
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
       $('model-info').textContent = `${m.name}: ${m.skeleton.names.length} joints, ${(1 / m.frame_time).toFixed(1)} fps, ` +
         `${m.model.parameters.toLocaleString('en')} parameters; ONNX Runtime wasm, ${workersText(this.engine.size, info.threads)}` +
-        (clip ? '.' : '; no training clip features, so closeness is unavailable.') + bodies +
+        (clip ? '.' : '; no training clip features, so closeness is unavailable.') +
         (files.used.length ? ` Read ${files.used.join(', ')}${files.ignored.length ? `; ignored ${files.ignored.join(', ')} (not used by the page)` : ''}.` : '');
       this.setStatus('ready');
     } catch (e) {
@@ -216,24 +221,6 @@ export class CrowdPage {
       $('model-info').textContent = this.manifest ? before : 'No model loaded.';
       this.fail(`Could not open ${what}`, e);
     }
-  }
-
-  /**
-   * Agents drawn as the model's character (`loaded`: its CrowdBodies, or why it could not be
-   * used, said in the error panel; null: it has none) with the Bodies box on, else as sticks.
-   * Returns the model line's sentence about it (the joints the character has no bone for, once).
-   */
-  private useBodies(loaded: unknown): string {
-    const bodies = loaded instanceof CrowdBodies ? loaded : null;
-    if (loaded && !bodies) this.fail('Could not use the model\'s character, so the agents are sticks', loaded);
-    this.renderer!.setBodies(bodies);
-    const box = $<HTMLInputElement>('bodies');
-    box.disabled = !bodies;
-    box.checked = this.renderer!.showBodies = !!bodies;
-    this.state.character = bodies?.name ?? null;
-    if (!bodies) return '';
-    const missing = bodies.binding.missing;
-    return ` Bodies: ${bodies.name}${missing.length ? `, which has no bone for ${missing.length} joint${missing.length > 1 ? 's' : ''} (${missing.join(', ')})` : ''}.`;
   }
 
   /** Dropped or picked files: open them as a model, unless the page is busy. */
@@ -261,7 +248,8 @@ export class CrowdPage {
       canvas: $('viewport'),
       software: false,
     };
-    return new Playback(stage, { minFrameMs: () => (this.state.status === 'generating' ? 500 : 0) });
+    const playback: Playback = new Playback(stage, { minFrameMs: () => (this.state.status === 'generating' ? busyFrameMs(playback.drawCost) : 0) });
+    return playback;
   }
 
   /** Timeline length: the longest agent's (timeline.ts). */
@@ -462,7 +450,7 @@ export class CrowdPage {
       const path = (ev.target as HTMLSelectElement).value;
       void this.open(() => fetchModel(path), `models/${path}`);
     });
-    bindFileDrop((files) => this.openFiles(files));
+    bindFileDrop((files) => this.openFiles(files), (files) => void this.character.drop(files));
     const closeness = $<HTMLInputElement>('closeness');
     const showCloseness = () => {
       const c = Number(closeness.value) / 100, T = this.manifest?.diffusion.timesteps ?? 1000;
