@@ -80,6 +80,10 @@ describe('bone names', () => {
     expect(() => bindCharacter(scene, sk, 1, 'bones.glb')).toThrow(CharacterError);
     expect(() => bindCharacter(scene, sk, 1, 'bones.glb')).toThrow(/none of the \d+ bones of bones\.glb matches a joint/);
     expect(() => bindCharacter(staticScene(), sk, 1, 'box.glb')).toThrow(/box\.glb is not a character: it has no skinned mesh/);
+    const bone = new THREE.Bone();
+    bone.name = sk.names[0];
+    bone.add(new THREE.SkinnedMesh(new THREE.BufferGeometry(), new THREE.MeshBasicMaterial()));
+    expect(() => bindCharacter(bone, sk, 1, 'bone root')).toThrow(/bone root: its root is a bone/);
   });
 });
 

@@ -102,9 +102,8 @@ export interface CharacterBinding {
   parentOf: Int32Array;
   jointOf: Int32Array;
   placed: Uint8Array;
-  /** Per posed bone: bind local rotation and position, and bind world rotation in S. */
+  /** Per posed bone: bind local rotation, and bind world rotation in S. */
   bindLocal: THREE.Quaternion[];
-  bindPosition: THREE.Vector3[];
   bindWorld: THREE.Quaternion[];
   /** Per placed bone: the inverse of its parent's world matrix in S (constant: every bone above a
    *  placed one matches no joint and keeps its bind pose), null for the others and under the armature. */
@@ -182,6 +181,7 @@ export function checkCharacter(root: THREE.Object3D, source: string): THREE.Bone
  */
 export function bindCharacter(root: THREE.Object3D, sk: Skeleton, upAxis: 1 | 2, source = root.name || 'the character'): CharacterBinding {
   const all = checkCharacter(root, source);
+  if ((root as THREE.Bone).isBone) throw new CharacterError(`${source}: its root is a bone`, ['bind the group that holds the bones and the mesh (a loaded scene)']);
   const J = sk.names.length;
   const m = matchBones(all.map((b) => b.name), sk.names);
   const first = m.boneOfJoint.findIndex((i) => i >= 0);
@@ -194,10 +194,10 @@ export function bindCharacter(root: THREE.Object3D, sk: Skeleton, upAxis: 1 | 2,
   // The armature: the parent of the top bone above the first matched one; posed: the bone trees under it.
   let top: THREE.Object3D = all[m.boneOfJoint[first]];
   while (top.parent && (top.parent as THREE.Bone).isBone) top = top.parent;
-  const armature = top.parent;
+  const armature = top.parent!; // root is no bone, so the top bone has a parent
   const order: THREE.Bone[] = [];
   const walk = (b: THREE.Bone) => { order.push(b); for (const c of b.children) if ((c as THREE.Bone).isBone) walk(c as THREE.Bone); };
-  for (const c of armature ? armature.children : [top]) if ((c as THREE.Bone).isBone) walk(c as THREE.Bone);
+  for (const c of armature.children) if ((c as THREE.Bone).isBone) walk(c as THREE.Bone);
   const index = new Map(order.map((b, i) => [b, i]));
   const bones: (THREE.Bone | null)[] = sk.names.map((_, j) => {
     const b = m.boneOfJoint[j] >= 0 ? all[m.boneOfJoint[j]] : null;
@@ -207,10 +207,10 @@ export function bindCharacter(root: THREE.Object3D, sk: Skeleton, upAxis: 1 | 2,
   bones.forEach((b, j) => { if (b) jointOf[index.get(b)!] = j; });
   order.forEach((b, i) => { parentOf[i] = (b.parent as THREE.Bone).isBone ? index.get(b.parent as THREE.Bone)! : -1; });
 
-  // Bind pose in S: local rotations and positions as they are now, world ones relative to the armature.
+  // Bind pose in S: local rotations as they are now, world rotations and positions relative to the armature.
   root.updateMatrixWorld(true);
-  const toS = armature ? armature.matrixWorld.clone().invert() : new THREE.Matrix4();
-  const bindLocal = order.map((b) => b.quaternion.clone()), bindPosition = order.map((b) => b.position.clone());
+  const toS = armature.matrixWorld.clone().invert();
+  const bindLocal = order.map((b) => b.quaternion.clone());
   const bindWorld: THREE.Quaternion[] = [], bindPosS: THREE.Vector3[] = [];
   const bindS = order.map((b) => new THREE.Matrix4().multiplyMatrices(toS, b.matrixWorld));
   order.forEach((_, i) => {
@@ -246,12 +246,12 @@ export function bindCharacter(root: THREE.Object3D, sk: Skeleton, upAxis: 1 | 2,
   const offset = bindPosS[i0].clone().sub(rest[j0].clone().applyQuaternion(turn).multiplyScalar(s));
   // fileFromRoot = Sim^-1 * (armature relative to the root)^-1, Sim = T(d) R(C) S(s).
   const sim = new THREE.Matrix4().compose(offset, turn, new THREE.Vector3(s, s, s));
-  const armatureInRoot = armature ? root.matrixWorld.clone().invert().multiply(armature.matrixWorld) : new THREE.Matrix4();
+  const armatureInRoot = root.matrixWorld.clone().invert().multiply(armature.matrixWorld);
   const fileFromRoot = sim.invert().multiply(armatureInRoot.invert());
   return {
     root, bones, missing: sk.names.filter((_, j) => !bones[j]),
     extra: order.filter((_, i) => jointOf[i] < 0).map((b) => b.name),
-    order, parentOf, jointOf, placed, bindLocal, bindPosition, bindWorld, parentInverse,
+    order, parentOf, jointOf, placed, bindLocal, bindWorld, parentInverse,
     axes: best.axes, turn, scale: s, offset, misfit: SS > 0 ? Math.sqrt(bestErr / SS) : 0, fileFromRoot,
     parents: [...sk.parents], scratch: scratch(J, order.length),
   };
