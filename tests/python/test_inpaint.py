@@ -325,3 +325,41 @@ def test_cli_path_follows_a_circle(model_dir, tmp_path, capsys):
         ground = m.data[:, [0, 2]]  # the root's X and Z position channels
         r = np.linalg.norm(ground - [20.0, 0.0], axis=1)
         assert np.abs(r - 20.0).max() < 1e-3 * m.skeleton.rest_size() + 20.0 * (1 - np.cos(np.pi / 128))
+
+
+def test_cli_combines_a_part_of_the_source_with_the_rest_of_another_motion(model_dir, tmp_path, capsys):
+    other = small_motion(40)
+    other.data[:, -3:] += 20.0  # the Tail turned 20 degrees about each of its axes
+    save_bvh(other, tmp_path / "other.bvh")
+    out = tmp_path / "c"
+    assert _cli(model_dir, out, "--combine-with", str(tmp_path / "other.bvh"), "--joints", "Neck:1", "--no-foot-lock") == 0
+    said = capsys.readouterr().out
+    assert "Neck:1 (and below) from the clip with the rest of" in said and "40 frames" in said
+    _, clip_rots = local_transforms(read_bvh(model_dir / "clip.bvh"))
+    _, other_rots = local_transforms(read_bvh(tmp_path / "other.bvh"))
+    files = sorted(out.glob("*.bvh"))
+    assert len(files) == 2
+    for f in files:
+        m = read_bvh(f)
+        _, rots = local_transforms(m)
+        assert m.num_frames == 40
+        # Head (3) lies in the picked part below the meeting joints (Spine, Neck:1); the Tail (4) is the rest.
+        assert np.abs(rots[:, 3] - clip_rots[:40, 3]).max() < 1e-3
+        assert np.abs(rots[:, 4] - other_rots[:, 4]).max() < 1e-3
+        assert np.abs(rots[:, 4] - clip_rots[:40, 4]).max() > 0.1
+
+
+@pytest.mark.parametrize("extra,message", [
+    (["--combine-with", "B"], "--combine-with B: needs --joints"),
+    (["--combine-with", "B", "--joints", "Neck:1", "--keep", "0:0.5@0"], "so --keep does not apply"),
+    (["--combine-with", "B", "--joints", "Nope"], "--joints Nope: no such joint"),
+    (["--combine-with", "B", "--joints", "Neck:1", "--seconds", "1.5"], "shorter than the 45 frames asked for"),
+])
+def test_cli_refuses_bad_combinations_in_one_line(model_dir, tmp_path, capsys, extra, message):
+    save_bvh(small_motion(40), tmp_path / "B")
+    extra = [str(tmp_path / "B") if e == "B" else e for e in extra]
+    message = message.replace("--combine-with B", f"--combine-with {tmp_path / 'B'}")
+    out = tmp_path / "o"
+    assert _cli(model_dir, out, *extra) == 1
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1 and not out.exists()

@@ -1,7 +1,7 @@
 """A directed-generation request (shared/DIFFUSION.md "Conditioning by inpainting") from what the
 user asked: the source motion, kept pieces, joints and a path -> one (C, L) x_known and mask, the
 output length and the start state. Used by `python -m trainer sample` (--source, --keep, --joints,
---path, --speed; checked by trainer/learn/sample_checks.py before any sampling) and by the Python
+--path, --speed, --combine-with; checked by trainer/learn/sample_checks.py before any sampling) and by the Python
 API (trainer.learn.sample.generate(..., inpaint=request.inpaint(n))).
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from ..errors import UserError
 from ..motion.features import FeatureSpec, encode
 from ..motion.motion import Skeleton
 from .inpaint import Inpaint, describe, keep_mask, merge, pieces_length
-from .inpaint_parts import joint_channels
+from .inpaint_parts import combine_parts, joint_channels
 from .inpaint_path import circle_points, clean_points, clip_travel, line_points, path_root
 
 
@@ -168,3 +168,31 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
         x_known, mask = merge((x_known, mask), (px, pm))
     line = describe(keep_only, spec, manifest["skeleton"]["names"], path)
     return EditRequest(x_known, mask, frames, start, line)
+
+
+def combine_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None, joints: str | None,
+                    source: str | None, combine_with: str, at_clip_start: bool = False) -> EditRequest:
+    """"--joints NAMES of --source (default: the model's clip) with the rest of --combine-with":
+    trainer.learn.inpaint_parts.combine_parts on the two motions' first `frames` frames (None: as
+    many as the shorter has), every channel fixed except the pose channels of the joints where the
+    two parts meet, which the network generates to harmonize them. The root's path comes from the
+    motion that gives the root (the source when the root is named), and so does the start state
+    with --at-clip-start."""
+    if joints is None:
+        raise UserError(f"--combine-with {combine_with}: needs --joints, the joints (and below) taken from the source")
+    names = [n.strip() for n in joints.split(",")]
+    spec = FeatureSpec.from_json(manifest["features"])
+    joint_channels(spec, manifest["skeleton"], names)  # an unknown joint: one line naming it
+    a, a_start = source_features(manifest, clip_z, source)
+    b, b_start = source_features(manifest, None, combine_with)
+    L = min(a.shape[1], b.shape[1]) if frames is None else frames
+    for what, x in (("--source " + (source or "(the model's clip)"), a), ("--combine-with " + combine_with, b)):
+        if x.shape[1] < L:
+            raise UserError(f"{what}: {x.shape[1]} frames, shorter than the {L} frames asked for; ask for fewer with --seconds")
+    x_known, mask = combine_parts(a[:, :L], b[:, :L], spec, manifest["skeleton"], names)
+    root_named = manifest["skeleton"]["names"][0] in names
+    start = (a_start if root_named else b_start) if at_clip_start else None
+    line = (f"edit: {', '.join(names)} (and below) from {source or 'the clip'} with the rest of {combine_with}, "
+            f"{L} frames; {int((mask == 0).any(axis=1).sum())} channels where they meet generated")
+    return EditRequest(x_known, mask, L, start, line)
+

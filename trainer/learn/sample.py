@@ -230,7 +230,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="copy the source's seconds SRC_START..SRC_END into the output at OUT_START and generate the "
                         "rest around it (repeatable: two make an in-between, one of a single frame a keyframe)")
     p.add_argument("--joints", default=None, metavar="NAME[,NAME...]",
-                   help="--keep fixes only these joints and their subtrees (the root's channels only when the root is named)")
+                   help="--keep (or --combine-with) fixes only these joints and their subtrees of the source (the root's channels only when the root is named)")
+    p.add_argument("--combine-with", default=None, metavar="FILE.bvh",
+                   help="body parts: --joints (and below) of the source (--source, default the model's clip) with the "
+                        "rest of this BVH, the joints where they meet generated to join them (no --keep or --path)")
     p.add_argument("--path", default=None, metavar="line|circle:RADIUS|points:FILE.json",
                    help="the root follows this ground path (points: JSON [[side, forward], ...] in the clip's units)")
     p.add_argument("--speed", type=float, default=None, metavar="UNITS_PER_S",

@@ -68,16 +68,25 @@ def check_edit(args: argparse.Namespace, manifest: dict, clip):
     """The inpainting request of --keep/--joints/--path/--speed/--source (trainer/learn/edit_request.py),
     None without one; UserError for a piece outside the source, an unknown joint, a bad path, a
     length too short for the pieces, overlapping pieces or a source on another skeleton."""
-    from .edit_request import build_request
+    from .edit_request import build_request, combine_request
 
     keep, path = getattr(args, "keep", None), getattr(args, "path", None)
     joints, speed, source = getattr(args, "joints", None), getattr(args, "speed", None), getattr(args, "source", None)
-    if not keep and path is None and joints is None and speed is None and source is None:
+    combine = getattr(args, "combine_with", None)
+    if not keep and path is None and joints is None and speed is None and source is None and combine is None:
         return None
     frames = None if args.seconds is None else max(1, round(args.seconds / manifest["frame_time"]))
     lo = manifest["model"]["min_frames"]
     if frames is not None and frames < lo:
         raise UserError(f"--seconds {args.seconds:g} is {frames} frames; this model needs at least {lo} (model.min_frames)")
+    if combine is not None:
+        for name, v in (("--keep", keep), ("--path", path), ("--speed", speed)):
+            if v is not None:
+                raise UserError(f"--combine-with {combine}: takes the whole length of both motions, so {name} does not apply")
+        request = combine_request(manifest, clip, frames, joints, source, combine, getattr(args, "at_clip_start", False))
+        if request.frames < lo:
+            raise UserError(f"--combine-with {combine}: {request.frames} frames in common; this model needs at least {lo} (model.min_frames)")
+        return request
     return build_request(manifest, clip, frames, keep, joints, path, speed, source,
                          getattr(args, "at_clip_start", False))
 
