@@ -7,6 +7,8 @@
  *                          twist bone and a leaf bone the skeleton lacks, its last leaf joint missing
  *   character-nomatch.glb  the same body with bones named Bone.000, Bone.001, ... (no joint matches)
  *   character-static.glb   a plain box, no skin (not a character)
+ *   character-spider.fbx   character-spider.glb's character as ASCII FBX 7.4, three bones' node
+ *                          rotations off the skin's bind pose (tests/fixtures/character-fbx.ts)
  * The browser test drops them; tests/web/retarget.test.ts fails when they differ from a fresh build.
  * The TypeScript sources run unchanged, loaded through vite.
  */
@@ -30,6 +32,10 @@ try {
     renameSync(`${dir}${file}.tmp`, `${dir}${file}`);
     process.stderr.write(`wrote tests/fixtures/${file} (${glb.byteLength} bytes)\n`);
   }
+  const fbx = (await load('../tests/fixtures/character-fbx.ts')).spiderFbx(sk);
+  writeFileSync(`${dir}character-spider.fbx.tmp`, fbx);
+  renameSync(`${dir}character-spider.fbx.tmp`, `${dir}character-spider.fbx`);
+  process.stderr.write(`wrote tests/fixtures/character-spider.fbx (${fbx.length} bytes)\n`);
 } finally {
   await server.close();
 }

@@ -6,7 +6,8 @@
  * joint of the drawn motion (the clip and each variation, within 1e-4 of the body's size) at
  * several frames; files that are not characters, or whose bones match no joint, are explained in
  * the error panel naming the file, and the shown character stays; a .gltf opens with its .bin
- * dropped beside it, and alone says what it lacks.
+ * dropped beside it, and alone says what it lacks; an FBX (tests/fixtures/character-spider.fbx)
+ * plays on the joints too.
  */
 import assert from 'node:assert/strict';
 import { readFileSync, writeFileSync } from 'node:fs';
@@ -25,6 +26,24 @@ async function dropFiles(page, paths) {
   await state(page, () => { document.getElementById('errors').hidden = true; });
   await page.setInputFiles('#file-input', paths);
   await page.waitForFunction((b) => (window.__herd.character()?.name ?? null) !== b || !document.getElementById('errors').hidden, before, { timeout: 30_000 });
+}
+
+/** Every matched bone of the character on every shown motion stands on its drawn joint (within
+ *  1e-4 of the body's size at that frame) at the first, a third and the last frame. */
+async function bonesOnJoints(page, shown, matched) {
+  for (let i = 0; i < shown; i++) {
+    const frames = await state(page, ([k]) => window.__herd.shown[k].frames, [i]);
+    for (const f of [0, Math.floor(frames / 3), frames - 1]) {
+      const [bones, pts] = await state(page, ([k, g]) => [window.__herd.character().bones(k, g), window.__herd.displayed(k, g)], [i, f]);
+      const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
+      pts.forEach((v, n) => { lo[n % 3] = Math.min(lo[n % 3], v); hi[n % 3] = Math.max(hi[n % 3], v); });
+      const size = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+      let worst = 0;
+      bones.forEach((b, j) => { if (b) worst = Math.max(worst, Math.hypot(b[0] - pts[3 * j], b[1] - pts[3 * j + 1], b[2] - pts[3 * j + 2])); });
+      assert.ok(worst <= 1e-4 * size, `motion ${i} frame ${f}: a bone is ${worst} from its joint (body size ${size})`);
+      assert.equal(bones.filter((b) => b).length, matched);
+    }
+  }
 }
 
 export const tests = [
@@ -53,23 +72,7 @@ export const tests = [
       const info = await page.innerText('#character-info');
       assert.ok(info.includes(`${c.joints - 1} of ${c.joints} joints have a bone; no bone for ${c.missing[0]}`), info);
 
-      const J = c.joints;
-      for (let i = 0; i < shown; i++) {
-        const frames = await state(page, ([k]) => window.__herd.shown[k].frames, [i]);
-        for (const f of [0, Math.floor(frames / 3), frames - 1]) {
-          const [bones, pts] = await state(page, ([k, g]) => [window.__herd.character().bones(k, g), window.__herd.displayed(k, g)], [i, f]);
-          const lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
-          pts.forEach((v, n) => { lo[n % 3] = Math.min(lo[n % 3], v); hi[n % 3] = Math.max(hi[n % 3], v); });
-          const size = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
-          let worst = 0;
-          for (let j = 0; j < J; j++) {
-            if (!bones[j]) continue;
-            worst = Math.max(worst, Math.hypot(bones[j][0] - pts[3 * j], bones[j][1] - pts[3 * j + 1], bones[j][2] - pts[3 * j + 2]));
-          }
-          assert.ok(worst <= 1e-4 * size, `motion ${i} frame ${f}: a bone is ${worst} from its joint (body size ${size})`);
-          assert.equal(bones.filter((b) => b).length, J - 1);
-        }
-      }
+      await bonesOnJoints(page, shown, c.joints - 1);
       // Sticks only, and back.
       await page.selectOption('#character-show', 'sticks');
       assert.equal((await character(page)).show, 'sticks');
@@ -100,7 +103,7 @@ export const tests = [
     },
   },
   {
-    name: 'a .gltf with its .bin dropped together opens; without the .bin it is explained',
+    name: 'a .gltf with its .bin dropped together opens, and without the .bin is explained; an FBX plays on the joints',
     async run(ctx) {
       const page = await ctx.openApp();
       // The fixture GLB split into a glTF JSON and its binary buffer, referenced by name.
@@ -118,6 +121,11 @@ export const tests = [
       const c = await character(page);
       assert.equal(c.name, 'spider.gltf');
       assert.equal(c.matched, c.joints - 1);
+      // The FBX fixture (node rotations off the skin's bind pose) on the clip.
+      await dropFiles(page, [join(ctx.root, 'tests/fixtures/character-spider.fbx')]);
+      assert.equal(await page.isHidden('#errors'), true, await page.innerText('#errors'));
+      assert.equal((await character(page)).name, 'character-spider.fbx');
+      await bonesOnJoints(page, await state(page, () => window.__herd.shown.length), c.joints - 1);
       assert.deepEqual(page.problems, []);
     },
   },

@@ -19,6 +19,7 @@ import { characterFormat, loadCharacter } from '../../web/src/view/character';
 import {
   CharacterError, bindCharacter, bindClone, matchBones, normalizeBoneName, poseCharacter, standOnSkeleton, type CharacterBinding,
 } from '../../web/src/view/retarget';
+import { spiderFbx } from '../fixtures/character-fbx';
 import { buildCharacter, defaultOptions, staticScene, toGlb, type FixtureOptions } from '../fixtures/character-fixture';
 import './glb'; // a FileReader for GLTFExporter
 import { ROOT } from './util';
@@ -180,6 +181,22 @@ describe('character files', () => {
     const b = bindCharacter(root, sk, 1);
     expect(b.missing).toEqual([sk.names[sk.names.length - 1]]);
     expect(worstMiss(b, pose)).toBeLessThan(1e-4 * SIZE);
+  });
+
+  it('an FBX read back with loadCharacter retargets the same, its bones put back in the skin\'s bind pose', async () => {
+    const text = spiderFbx(sk);
+    expect(readFileSync(resolve(ROOT, 'tests/fixtures/character-spider.fbx'), 'utf8') === text, 'tests/fixtures/character-spider.fbx is stale: run node scripts/make-character-fixture.mjs').toBe(true);
+    const bytes = new TextEncoder().encode(text).buffer;
+    expect(characterFormat(bytes, 'x')).toBe('fbx');
+    const root = await loadCharacter(bytes, 'fixture.fbx');
+    const b = bindCharacter(root, sk, 1);
+    expect(b.missing).toEqual([sk.names[sk.names.length - 1]]);
+    expect(b.misfit).toBeLessThan(1e-6);
+    expect(worstMiss(b, pose)).toBeLessThan(1e-4 * SIZE);
+    // The file's node transforms were off the bind pose: without toBindPose the fit shows it.
+    const { FBXLoader } = await import('three/examples/jsm/loaders/FBXLoader.js');
+    const raw = new FBXLoader().parse(bytes, '');
+    expect(bindCharacter(raw, sk, 1, 'raw').misfit).toBeGreaterThan(0.01);
   });
 
   it('files that are not characters are refused, naming the file', async () => {

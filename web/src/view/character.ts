@@ -4,8 +4,10 @@
  * "Kaydara FBX Binary"; glTF JSON: "{"; ASCII FBX: a "; FBX" header or "FBXHeaderExtension"), and
  * only when those say nothing by the name's extension. The root returned is named after the file
  * (errors then name it), and its skinned meshes are drawn with shadows and never culled (their
- * bounds are the bind pose's, and the motion moves them). Anything that fails is a CharacterError
- * naming the file.
+ * bounds are the bind pose's, and the motion moves them). Its bones are put in the pose their
+ * skin was bound in (toBindPose), which is the bind pose retarget.ts starts from: a file's node
+ * transforms may hold another (an FBX saved on an animation frame). Anything that fails is a
+ * CharacterError naming the file.
  */
 import * as THREE from 'three';
 import { FBXLoader } from 'three/examples/jsm/loaders/FBXLoader.js';
@@ -74,6 +76,7 @@ export async function loadCharacter(bytes: ArrayBuffer, fileName: string, resour
   }
   root.name = fileName;
   checkCharacter(root, fileName);
+  toBindPose(root);
   root.traverse((o) => {
     if ((o as THREE.SkinnedMesh).isSkinnedMesh) {
       o.frustumCulled = false;
@@ -81,4 +84,31 @@ export async function loadCharacter(bytes: ArrayBuffer, fileName: string, resour
     }
   });
   return root;
+}
+
+/**
+ * Put every bone of a skin where the skin was bound, so its mesh shows undeformed: in three.js's
+ * attached bind mode a vertex is drawn at boneWorld boneInverse bindMatrix v, so the mesh is as
+ * modelled when boneWorld = meshWorld bindMatrix^-1 boneInverse^-1. Parents first; a bone shared by
+ * several skins takes the first's. Bones of no skin and meshes in detached mode are left as they are.
+ */
+export function toBindPose(root: THREE.Object3D): void {
+  root.updateMatrixWorld(true);
+  const want = new Map<THREE.Object3D, THREE.Matrix4>();
+  root.traverse((o) => {
+    const m = o as THREE.SkinnedMesh;
+    if (!m.isSkinnedMesh || m.bindMode !== THREE.AttachedBindMode) return;
+    const base = m.matrixWorld.clone().multiply(m.bindMatrix.clone().invert());
+    m.skeleton.bones.forEach((b, i) => {
+      if (b && !want.has(b)) want.set(b, base.clone().multiply(m.skeleton.boneInverses[i].clone().invert()));
+    });
+  });
+  const local = new THREE.Matrix4();
+  root.traverse((o) => {
+    const w = want.get(o);
+    if (!w) return;
+    local.copy(o.parent ? o.parent.matrixWorld : new THREE.Matrix4()).invert().multiply(w);
+    local.decompose(o.position, o.quaternion, o.scale);
+    o.updateMatrixWorld(true);
+  });
 }
