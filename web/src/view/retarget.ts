@@ -37,7 +37,8 @@
  * space, so the character travels as the motion does, scaled to its size; every other bone
  * keeps its bind local position (a joint's position channels other than at the top are not
  * carried). Local scales are never written and are taken to be uniform. The bind pose is the
- * bones' local transforms as the character is when bound (a loaded file's node transforms).
+ * bones' local transforms as the character is when bound (character.ts loadCharacter first puts
+ * them in the pose the skin was bound in).
  *
  * When the character's bind pose has the skeleton's rest positions (up to C, s, d), each matched
  * bone lands on its joint's FK position at every frame; an A-pose character bound to a T-pose
