@@ -196,6 +196,11 @@ export class CrowdRenderer {
     return this.bodiesOn;
   }
 
+  /** The character the bodies are copies of (its binding, never posed itself), or null. */
+  get character(): CrowdBodies['binding'] | null {
+    return this.bodies?.binding ?? null;
+  }
+
   /** How many agents are drawn as bodies (0 while sticks are drawn). */
   bodiesShown(): number {
     return this.bodiesOn && this.bodies ? this.bodies.shown() : 0;

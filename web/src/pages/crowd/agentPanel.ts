@@ -1,11 +1,14 @@
 /**
  * The crowd page's selected agent: its panel at the top of the side panel (what it is, its own
- * viewer) and Hide / Solo / Show all on the stage (the rules: ./timeline.ts, Visibility).
+ * viewer, which shows the agent as the stage does: its body while the stage draws bodies, through
+ * view/characterStage.ts, else its sticks) and Hide / Solo / Show all on the stage (the rules:
+ * ./timeline.ts, Visibility).
  */
 import { sampleSeed } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { agentColor, type CrowdRenderer } from '../../view/crowdRenderer';
 import type { Playback } from '../../view/playback';
+import { CharacterStage } from '../../view/characterStage';
 import { rigPositions, type Rig } from '../../view/rig';
 import { $ } from '../../view/ui';
 import { Viewer } from '../../view/viewer';
@@ -26,6 +29,11 @@ export interface PanelHost {
 
 export class AgentPanel {
   private detail: Viewer | null = null;
+  /** The agent's body in its viewer, and the motion it plays. */
+  private body: CharacterStage | null = null;
+  private pose: Agent['pose'] | null = null;
+  /** Whether the agent's viewer draws the body (null: not decided yet for this viewer). */
+  private showing: boolean | null = null;
 
   constructor(private host: PanelHost) {}
 
@@ -47,20 +55,31 @@ export class AgentPanel {
       this.detail = new Viewer($('detail-view'));
       this.detail.setRig(rig);
       this.detail.controls.addEventListener('change', () => this.host.playback()?.invalidate());
+      const body = this.body = new CharacterStage(this.detail);
+      this.detail.beforeDraw = (t) => this.pose && body.pose([this.pose], t);
     }
     this.detail.setActors([{ label: `agent ${s.index}`, color: `#${agentColor(s.index).getHexString()}`, positions: rigPositions(rig, agent.pose), frames: agent.pose.frames }]);
+    this.pose = agent.pose;
+    this.body?.layout();
   }
 
   /** A new model: the agent's viewer goes (the next selection makes one for the new rig). */
   reset(): void {
     this.detail?.renderer.dispose();
-    this.detail = null;
+    this.detail = this.body = this.pose = this.showing = null;
     $('detail-view').replaceChildren();
   }
 
-  /** The agent's viewer at playback time `time`, while its panel is open. */
+  /** The agent's viewer at playback time `time`, while its panel is open: its body or its sticks, as the stage draws it. */
   render(time: number): void {
-    if (!$('agent-section').hidden) this.detail?.render(time);
+    if ($('agent-section').hidden || !this.detail || !this.body) return;
+    const r = this.host.renderer(), character = r?.character ?? null, show = !!r?.showBodies;
+    if (this.body.binding !== character) this.body.set(character);
+    if (this.showing !== show) {
+      this.showing = this.body.show = show;
+      this.detail.setSticks(!show);
+    }
+    this.detail.render(time);
   }
 
   /** Hide or show the selected agent. */
