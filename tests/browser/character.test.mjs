@@ -17,8 +17,13 @@ import { generate } from './app.test.mjs';
 const state = (page, fn, arg) => page.evaluate(fn, arg);
 const character = (page) => state(page, () => {
   const c = window.__herd.character();
-  return c && { ...c, bones: undefined };
+  return c && { ...c, bones: undefined, drawn: c.drawn() };
 });
+/** Wait until the copies of the character drawn are `want` (one boolean per shown motion; the page draws them at its next frame). */
+async function expectDrawn(page, want, why) {
+  const ok = await page.waitForFunction((w) => JSON.stringify(window.__herd.character().drawn()) === w, JSON.stringify(want), { timeout: 10_000 }).then(() => true, () => false);
+  assert.ok(ok, `${why}: drawn ${JSON.stringify(await state(page, () => window.__herd.character().drawn()))}, expected ${JSON.stringify(want)}`);
+}
 
 /** Drop files by the picker and wait until the page has taken them (the character changed or an error shows). */
 async function dropFiles(page, paths) {
@@ -73,10 +78,16 @@ export const tests = [
       assert.ok(info.includes(`${c.joints - 1} of ${c.joints} joints have a bone; no bone for ${c.missing[0]}`), info);
 
       await bonesOnJoints(page, shown, c.joints - 1);
-      // Sticks only, and back.
+      // One copy per shown motion, hidden with its motion; sticks only hides them all.
+      await expectDrawn(page, Array(shown).fill(true), 'one copy per shown motion');
+      await page.click('#variation-list li.variation >> nth=0 >> button.visibility');
+      await expectDrawn(page, Array.from({ length: shown }, (_, i) => i !== 1), 'the hidden variation keeps its character drawn');
+      await page.click('#variation-list li.variation >> nth=0 >> button.visibility');
       await page.selectOption('#character-show', 'sticks');
       assert.equal((await character(page)).show, 'sticks');
+      await expectDrawn(page, Array(shown).fill(false), 'sticks only still draws characters');
       await page.selectOption('#character-show', 'body');
+      await expectDrawn(page, Array(shown).fill(true), 'back to the character');
       assert.deepEqual(page.problems, []);
     },
   },

@@ -66,6 +66,11 @@ export class CharacterStage {
     });
   }
 
+  /** Whether each copy was drawn at the last pose(): shown, with its motion visible. */
+  drawn(): boolean[] {
+    return this.copies.map((c) => c.holder.visible);
+  }
+
   /** Per joint, the three.js world position of its bone on copy i posed on `pose` at frame f (null: no bone). */
   bonePositions(i: number, pose: LocalPose, f: number): (number[] | null)[] {
     const c = this.copies[i];

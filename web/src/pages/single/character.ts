@@ -35,6 +35,8 @@ export interface CharacterState {
   info: string;
   /** Per joint, the three.js world position of its bone on shown motion i at frame f (null: no bone). */
   bones(i: number, frame: number): (number[] | null)[];
+  /** Per shown motion, whether its copy of the character was drawn at the last frame. */
+  drawn(): boolean[];
 }
 
 export interface CharacterHost {
@@ -130,6 +132,7 @@ export class Character {
       missing: [...b.missing], extra: [...b.extra], axes: b.axes, scale: b.scale, misfit: b.misfit, show,
       info: $('character-info').textContent ?? '',
       bones: (i, frame) => this.stage.bonePositions(i, this.host.poses()[i], frame),
+      drawn: () => this.stage.drawn(),
     };
   }
 
