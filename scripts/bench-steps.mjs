@@ -25,6 +25,7 @@ const opt = (name, dflt) => { const i = args.indexOf(name); return i >= 0 ? args
 const out = resolve(opt('--out', join(ROOT, 'docs', 'benchmarks.md')));
 const SECONDS = 10;
 const log = (s) => process.stderr.write(`${s}\n`);
+const f1 = (ms) => (ms / 1000).toFixed(1);
 const load = () => loadavg().map((v) => v.toFixed(1)).join(' / ');
 
 if (!args.includes('--no-build')) {
@@ -79,7 +80,8 @@ for (const s of settings) {
   for (const n of [50, 200]) {
     const r = await generate(page, n);
     res[n] = r;
-    log(`[bench-steps] ${s.label}: ${n} agents, ${steps} steps: ${(r.wallMs / 1000).toFixed(1)} s, ${r.netCalls} network calls in ${r.batches} batches`);
+    log(`[bench-steps] ${s.label}: ${n} agents, ${steps} steps: ${(r.wallMs / 1000).toFixed(1)} s, ${r.netCalls} network calls in ${r.batches} batches; ` +
+      `workers: sampling ${f1(r.times.sampleMs)} s (session.run ${f1(r.times.netMs)} s), decoding ${f1(r.times.decodeMs)} s; page: arrivals ${f1(r.times.arriveMs)} s`);
   }
   const sampler = (await page.innerText('#gen-info')).match(/batches, \d+ (\w+) steps/)?.[1] ?? '?';
   const engine = info.match(/ONNX Runtime wasm, ([^.;]*)/)?.[1] ?? '?';
@@ -89,7 +91,6 @@ for (const s of settings) {
 await browser.close();
 await server.close();
 
-const f1 = (ms) => (ms / 1000).toFixed(1);
 const before = rows[0], now = rows.find((r) => r.now);
 const body = `Measured by \`node scripts/bench-steps.mjs\` on ${new Date().toISOString().slice(0, 16).replace('T', ' ')} UTC: ${cpus().length} CPU cores (${cpus()[0]?.model ?? '?'}), no GPU, load average ${loadBefore} (1 / 5 / 15 min) at the start and ${load()} at the end; other work shares the cores.
 Model: ${now.info.split(';')[0]}. Agents of ${SECONDS} s, seamless loops, closeness ${now.closeness} (the model's calibrated variety), seed 1; click to last agent shown, every setting in this one run, each on a fresh page after a warm-up crowd of 8. "worker pool": the crowd's default, one sampling worker per core (runtime/pool.ts), batches run side by side.
@@ -97,6 +98,15 @@ Model: ${now.info.split(';')[0]}. Agents of ${SECONDS} s, seamless loops, closen
 | setting | ONNX Runtime | sampler | steps | 50 agents (s) | network calls | 200 agents (s) | network calls |
 |---|---|---|---|---|---|---|---|
 ${rows.map((r) => `| ${r.label} | ${r.engine} | ${r.sampler} | ${r.steps} | ${f1(r.res[50].wallMs)} | ${r.res[50].netCalls} | ${f1(r.res[200].wallMs)} | ${r.res[200].netCalls} |`).join('\n')}
+
+Where the 200-agent runs' time went: summed over batches, the workers' sampling loops (of which inside
+ONNX Runtime's session.run) and their decoding, and the page's handling of each arriving agent (foot
+locking, placing; on the main thread); with several workers the sums exceed the wall time. "per agent and
+call": session.run time over agents x network calls per agent.
+
+| setting | wall (s) | sampling (s) | in session.run (s) | per agent and call (ms) | decoding (s) | page: arrivals (s) |
+|---|---|---|---|---|---|---|
+${rows.map((r) => { const x = r.res[200], t = x.times, perAgent = x.netCalls / x.batches; return `| ${r.label} | ${f1(x.wallMs)} | ${f1(t.sampleMs)} | ${f1(t.netMs)} | ${(t.netMs / (200 * perAgent)).toFixed(1)} | ${f1(t.decodeMs)} | ${f1(t.arriveMs)} |`; }).join('\n')}
 
 - Goal "50 agents of ${SECONDS} s at full quality in <= 4 s": ${now.res[50].wallMs <= 4000 ? 'met' : 'not met'} (${f1(now.res[50].wallMs)} s; ${f1(before.res[50].wallMs)} s before).
 - Goal "200 agents in <= 15 s": ${now.res[200].wallMs <= 15000 ? 'met' : 'not met'} (${f1(now.res[200].wallMs)} s; ${f1(before.res[200].wallMs)} s before).

@@ -37,7 +37,9 @@ export interface CrowdState {
   /** The WebGL renderer string (e.g. SwiftShader: software rendering). */
   glRenderer: string | null;
   /** The last finished crowd generation. */
-  lastRun: { count: number; steps: number; seconds: number[]; wallMs: number; batches: number; netCalls: number; loop: boolean; closeness: number } | null;
+  lastRun: { count: number; steps: number; seconds: number[]; wallMs: number; batches: number; netCalls: number;
+    /** Summed over the run's batches: the workers' sampling loops, their session.run calls and decoding; the page's arrival handling; ms. */
+    times: { sampleMs: number; netMs: number; decodeMs: number; arriveMs: number }; loop: boolean; closeness: number } | null;
   /** Mean frame interval and per-frame posing / draw-call cost over the frames since resetTiming(). */
   timing(): { frames: number; frameMs: number; poseMs: number; drawMs: number };
   resetTiming(): void;

@@ -60,6 +60,9 @@ export class CrowdPage {
   private runSettings: CrowdSettings | null = null;
   private runBatches = 0;
   private runNetCalls = 0;
+  /** This run's worker time summed over batches (sampling loop, in session.run, decoding) and the
+   *  page's own time handling arrivals (foot locking, placing), ms: where a crowd's time goes. */
+  private runTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, arriveMs: 0 };
   private cancelled = false;
   private framedRadius = 0;
   /** Where the herd goes (./direction.ts), as the last Generate read it. */
@@ -173,6 +176,9 @@ export class CrowdPage {
       this.queue = new GenerationQueue(this.queueModel, (job, onStep) => this.engine.generate(job, onStep).then((r) => {
         this.runBatches++;
         this.runNetCalls += r.timings.netCalls;
+        this.runTimes.sampleMs += r.timings.sampleMs;
+        this.runTimes.netMs += r.timings.netMs;
+        this.runTimes.decodeMs += r.timings.decodeMs;
         return r.poses;
       }), {
         agent: (spec, pose) => this.arrive(spec, pose),
@@ -293,6 +299,7 @@ export class CrowdPage {
     this.runStart = performance.now();
     this.runBatches = 0;
     this.runNetCalls = 0;
+    this.runTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, arriveMs: 0 };
     this.setStatus('generating');
     $('progress').hidden = false;
     this.queue.add(planCrowd(s, this.queueModel!));
@@ -316,6 +323,13 @@ export class CrowdPage {
 
   /** A motion arrived: place the agent (its old spot first, after a regeneration) and show it. */
   private arrive(spec: AgentSpec, raw: PoseData): void {
+    const t0 = performance.now();
+    this.place(spec, raw);
+    this.runTimes.arriveMs += performance.now() - t0;
+  }
+
+  /** An agent's motion arrived: lock its feet, place it, show it. */
+  private place(spec: AgentSpec, raw: PoseData): void {
     const m = this.manifest!, rig = this.rig!, placer = this.placer!, r = this.renderer!;
     const lock = this.feet!.lock(raw), pose = $<HTMLInputElement>('lock-feet').checked ? lock.pose : raw;
     const old = this.agents[spec.index];
@@ -342,7 +356,7 @@ export class CrowdPage {
     if (s && !err && !this.cancelled && this.state.shown === this.agents.length) {
       const wallMs = performance.now() - this.runStart;
       this.state.lastRun = {
-        count: s.count, steps: s.steps, wallMs, batches: this.runBatches, netCalls: this.runNetCalls, loop: s.loop, closeness: s.closeness,
+        count: s.count, steps: s.steps, wallMs, batches: this.runBatches, netCalls: this.runNetCalls, times: { ...this.runTimes }, loop: s.loop, closeness: s.closeness,
         seconds: this.agents.map((g) => g!.spec.frames * this.manifest!.frame_time),
       };
       $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.runBatches} batches, ${s.steps} ${this.queueModel!.sampler} steps` +
