@@ -26,6 +26,9 @@ def test_names_and_fewest_passing_calls():
 def test_write_makes_the_tables_and_one_plot_per_model(tmp_path: Path):
     md = steps_doc.write({"n": 5, "seed": 0, "models": [ENTRY]}, tmp_path / "steps")
     text = md.read_text()
-    assert "| Crab-dance-long | 0.97 | 49 | 8 | dpmpp2m 8 | yes |" in text
+    assert "| Crab-dance-long | 0.97 | 49 | 8 | dpmpp2m 8 | yes | - |" in text
+    checked = {**ENTRY, "check": {"n": 24, "seed": 1, "reference": {"coverage": 0.8704}, "calibrated": {"coverage": 0.8612}, "ok": True}}
+    again = steps_doc.write({"n": 5, "seed": 0, "models": [checked]}, tmp_path / "again").read_text()
+    assert "| Crab-dance-long | 0.97 | 49 | 8 | dpmpp2m 8 | yes | yes (0.861 / 0.870) |" in again
     assert "| 8 | 8 | 0.700 | 0.0200 | 0.900 | no | 8 | 0.790 | 0.0200 | 0.900 | yes |" in text
     assert (tmp_path / "steps" / "Crab-dance-long.png").stat().st_size > 1000

@@ -111,16 +111,19 @@ def write(results: dict, out: Path) -> Path:
              "Measured on this machine (each model's section gives the load when its runs started), sampling with "
              "onnxruntime on one thread.", "",
              "The calibrated count is what `trainer.learn.calibrate_steps` chooses (its own seed 101, 8 samples; "
-             "read from the manifest where it is calibrated, else computed without writing it); the last column says "
-             "whether this page's seed-0 samples at that count are within the tolerance.", "",
-             "| model | variety | DDIM: fewest ok calls | DPM++(2M): fewest ok calls | calibrated (seed 101) | ok at seed 0 |",
-             "|---|---|---|---|---|---|"]
+             "read from the manifest where it is calibrated, else computed without writing it); \"ok at seed 0\" says "
+             "whether this page's 5 seed-0 samples at that count are within the tolerance, \"ok on 24 samples\" "
+             "the same on 24 samples of seed 1 against their own 50-step DDIM (trainer.evaluation.steps_eval.check: "
+             "with 5 samples of a short clip, one sample showing another part of the clip moves the mean coverage "
+             "by more than the tolerance, so that verdict can flip with the number of samples).", "",
+             "| model | variety | DDIM: fewest ok calls | DPM++(2M): fewest ok calls | calibrated (seed 101) | ok at seed 0 | ok on 24 samples (coverage, calibrated / DDIM 50) |",
+             "|---|---|---|---|---|---|---|"]
     for e in results["models"]:
         cal = e.get("calibration") or {}
         at = next((r for r in e["runs"] if (r["sampler"], r["steps"]) == (cal.get("sampler"), cal.get("steps"))), None)
         lines.append(f"| {name_of(e['model'])} | {e['variety']:g} | {fewest_passing(e['runs'], 'ddim') or 'none'} | "
                      f"{fewest_passing(e['runs'], 'dpmpp2m') or 'none'} | {cal.get('sampler', '-')} {cal.get('steps', '')} | "
-                     f"{'-' if at is None else 'yes' if at['ok'] else 'no'} |")
+                     f"{'-' if at is None else 'yes' if at['ok'] else 'no'} | {check_cell(e.get('check'))} |")
     lines += ["", *CHOICE]
     for e in results["models"]:
         name = name_of(e["model"])
@@ -130,3 +133,11 @@ def write(results: dict, out: Path) -> Path:
                   f"![{name}](steps/{name}.png)"]
     atomic_write_text(md, "\n".join(lines) + "\n")
     return md
+
+
+def check_cell(c: dict | None) -> str:
+    """"yes (0.861 / 0.870)" for a steps_eval.check record; "-" without one."""
+    if not c:
+        return "-"
+    return f"{'yes' if c['ok'] else 'no'} ({c['calibrated']['coverage']:.3f} / {c['reference']['coverage']:.3f})"
+

@@ -7,7 +7,8 @@ runs/evaluate/, and the bundled spider; all read only), samples n motions at the
 with the model's default variety and smoothing (trainer.learn.sample.default_variety, manifest
 sampling.smoothing) with each sampler at each count of CALLS, scores them against the folder's
 clip.bvh (trainer.motion.metrics.score) and checks them against 50-step DDIM with the tolerance of
-trainer.learn.calibrate_steps; then the step count that calibration gives each model (calibration()). Writes docs/steps/results.json after every model (--reuse keeps
+trainer.learn.calibrate_steps; then the step count that calibration gives each model (calibration()),
+checked again against 50-step DDIM on 24 samples of seed 1 (check()). Writes docs/steps/results.json after every model (--reuse keeps
 the models already in it) and then docs/steps.md and one plot per model (trainer.evaluation.steps_doc).
 The sampling wall time of each run (onnxruntime, one thread) is kept beside its scores.
 """
@@ -93,6 +94,30 @@ def calibration(model_dir: Path) -> dict:
             "table": record["steps_calls_scores_ok"]}
 
 
+CHECK_SAMPLES, CHECK_SEED = 24, 1  # the calibrated count checked again on more samples, a seed neither side used
+
+
+def check(model_dir: Path, cal: dict, n: int = CHECK_SAMPLES, seed: int = CHECK_SEED) -> dict:
+    """The calibrated count against 50-step DDIM on n samples of `seed` (five samples move a short
+    clip's mean coverage by more than the tolerance when one sample changes which part of the clip
+    it shows, so the seed-0 verdict of measure() flips with the sample count): {"n", "seed",
+    "reference", "calibrated" (scores), "ok"}."""
+    from ..learn.calibrate_steps import REFERENCE, scores_of, within_tolerance
+    from ..learn.manifest import load_model_dir
+    from ..learn.sample import OnnxNet, clip_features, default_variety
+    from ..motion.bvh import read_bvh
+
+    manifest, onnx_path = load_model_dir(model_dir)
+    net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)
+    clip_z = clip_features(model_dir, manifest)
+    clip = read_bvh(str(Path(model_dir) / "clip.bvh"))
+    variety = default_variety(manifest, clip_z is not None)
+    ref = scores_of(manifest, net, clip, *REFERENCE, n, seed, variety, clip_z)
+    at = scores_of(manifest, net, clip, cal["sampler"], int(cal["steps"]), n, seed, variety, clip_z)
+    return {"n": n, "seed": seed, "reference": {k: round(v, 5) for k, v in ref.items()},
+            "calibrated": {k: round(v, 5) for k, v in at.items()}, "ok": within_tolerance(ref, at)}
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--models", nargs="*", default=None,
                    help="model folders (default: the newest model of each evaluation clip under runs/evaluate, and the spider)")
@@ -120,6 +145,10 @@ def run(args: argparse.Namespace) -> int:
         if "calibration" not in entry:
             entry["calibration"] = calibration(Path(entry["model"]))
             print(f"{entry['model']}: calibrated {entry['calibration']['sampler']} {entry['calibration']['steps']}", flush=True)
+            atomic_write_json(results_path, {**meta, "models": done})
+        if "check" not in entry:
+            entry["check"] = check(Path(entry["model"]), entry["calibration"])
+            print(f"{entry['model']}: check on {CHECK_SAMPLES} samples: {entry['check']}", flush=True)
             atomic_write_json(results_path, {**meta, "models": done})
     atomic_write_json(results_path, {**meta, "models": done})
     steps_doc.write(json.loads(results_path.read_text()), out)
