@@ -5,7 +5,7 @@ import { describe, expect, it } from 'vitest';
 import {
   circle_points, clean_points, clip_travel, combine_parts, decode, denormalize, inpaint_x0, joint_channels, keep_mask, line_points, loopNet,
   clipOffset, clipWindow, fillNoise, makeDiffusion, meeting_joints, merge, ortNet, parseManifest, path_length, path_root, q_sample,
-  restore_fixed_rotations, sample, sampleSeed, tile_known, varietyStep, with_rotations,
+  restore_fixed_rotations, sample, sampleSeed, tile_known, varietyStep, features_with_rotations,
   type Known, type LocalPose, type Net, type SamplerMode,
 } from '../../web/src/core';
 import { blend_joins, ease, join_width, restore_and_blend, row_offsets } from '../../web/src/core/joins';
@@ -427,15 +427,15 @@ goldenSuite('inpaint.json', (doc) => {
   });
 });
 
-describe('a motion as a source (with_rotations)', () => {
+describe('a motion as a source (features_with_rotations)', () => {
   it('writes the changed joints\' rotations into their slices, leaving every other channel as it was', () => {
     const L = 5, z = source(L, 4);
     const raw = decode(m, denormalize(m, z, 1, L), L), J = raw.joints;
     const rots = raw.rots.slice(), head = 3, c = Math.cos(0.3), s = Math.sin(0.3);
     for (let f = 0; f < L; f++) rots.set([c, -s, 0, s, c, 0, 0, 0, 1], (f * J + head) * 9); // Head turned about Z
     const pose = { ...raw, rots };
-    expect(with_rotations(m, z, raw, raw)).toBe(z);
-    const out = with_rotations(m, z, raw, pose);
+    expect(features_with_rotations(m, z, raw, raw)).toBe(z);
+    const out = features_with_rotations(m, z, raw, pose);
     const slice = m.features.slices.find((q) => q.kind === 'rotation' && q.joint === head)!;
     for (let ch = 0; ch < C; ch++) {
       const inside = ch >= slice.offset && ch < slice.offset + slice.size;

@@ -216,9 +216,9 @@ export function restore_fixed_rotations(m: Pick<Manifest, 'features'>, raw: Loca
  * motion z decodes to), e.g. the legs foot locking bent; every other channel stays as it is. So a
  * later edit keeps the motion as shown and downloaded.
  */
-export function with_rotations(m: Pick<Manifest, 'features' | 'normalization' | 'skeleton'>, z: Float32Array, raw: LocalPose, pose: LocalPose): Float32Array {
+export function features_with_rotations(m: Pick<Manifest, 'features' | 'normalization' | 'skeleton'>, z: Float32Array, raw: LocalPose, pose: LocalPose): Float32Array {
   const L = pose.frames, J = pose.joints, C = m.features.num_channels, rep = m.features.representation;
-  if (z.length !== C * L || raw.frames !== L || raw.joints !== J) throw new Error(`with_rotations: ${z.length} values for ${L} frames of ${C} channels, poses of ${raw.frames} and ${L} frames`);
+  if (z.length !== C * L || raw.frames !== L || raw.joints !== J) throw new Error(`features_with_rotations: ${z.length} values for ${L} frames of ${C} channels, poses of ${raw.frames} and ${L} frames`);
   if (pose.rots === raw.rots) return z;
   const out = z.slice(), mats = new Float64Array(L * 9), { mean, std } = m.normalization;
   for (const s of m.features.slices) {

@@ -4,7 +4,7 @@
  * timeline, its joints highlighted, its path beside every variation that walks it); and the
  * motions an edit can keep pieces of. The request itself is read by ./edit.ts.
  */
-import { with_rotations } from '../../core/index';
+import { features_with_rotations } from '../../core/index';
 import { onStageClick, pickJoint, subtreePoints } from '../../view/jointPick';
 import { PathOverlay, toGround } from '../../view/pathDraw';
 import type { Playback } from '../../view/playback';
@@ -51,7 +51,7 @@ export class Editing {
     if (!m) return [];
     const clip = m.clipFeatures ? [{ label: 'training clip', features: m.clipFeatures, frames: m.manifest.training.clip_frames }] : [];
     // A variation as shown (locked or not): its features with the rotations foot locking changed.
-    return [...clip, ...this.host.variations().map((v) => ({ label: v.actor.label, features: with_rotations(m.manifest, v.features, v.raw, v.pose), frames: v.pose.frames }))];
+    return [...clip, ...this.host.variations().map((v) => ({ label: v.actor.label, features: features_with_rotations(m.manifest, v.features, v.raw, v.pose), frames: v.pose.frames }))];
   }
 
   /** Drawing a path: clicks on the ground add points; the Draw button says Finish meanwhile. */
