@@ -5,6 +5,9 @@
  * drawn, in the crowd's ground coordinates (core/ground.ts (a, b)).
  */
 import assert from 'node:assert/strict';
+import { readFileSync } from 'node:fs';
+import { join } from 'node:path';
+import { strFromU8, unzipSync } from 'fflate';
 import { generateCrowd, openCrowd } from './crowd.test.mjs';
 
 /** Every agent's root ground position (a, b) at frames 0 and f, playback paused. */
@@ -60,6 +63,13 @@ export const tests = [
         const d0 = Math.hypot(p0[i][0], p0[i][1]), d1 = Math.hypot(p1[i][0], p1[i][1]);
         assert.ok(d1 < d0, `agent ${i} moved away from the target: ${d0.toFixed(1)} -> ${d1.toFixed(1)}`);
       }
+      // The zip's placements.json says where every agent was sent.
+      const [zip] = await Promise.all([page.waitForEvent('download'), page.click('#download-zip')]);
+      const zipPath = join(ctx.tmp, `direction-${zip.suggestedFilename()}`);
+      await zip.saveAs(zipPath);
+      const placements = JSON.parse(strFromU8(unzipSync(readFileSync(zipPath))['placements.json']));
+      assert.equal(placements.agents.length, 8);
+      for (const g of placements.agents) assert.deepEqual(g.direction, { kind: 'target', target: [0, 0, 0] });
       assert.equal(await page.locator('#errors').isHidden(), true);
       assert.deepEqual(page.problems, []);
     },

@@ -78,5 +78,16 @@ describe('crowd export', () => {
     expect(json.agents[2].position).toEqual([0, 0, 20]);
     expect(json.agents[1].cycle.turn_degrees).toBeCloseTo(0.5 * 180 / Math.PI, 5);
     expect(json.agents.map((g: { file: string }) => g.file)).toEqual(entries.slice(0, 3).map((e) => e.name));
+    expect(json.agents.map((g: { direction: unknown }) => g.direction)).toEqual([{ kind: 'mill' }, { kind: 'mill' }, { kind: 'mill' }]);
+  });
+
+  it('placements.json says where each agent was sent: a common heading in degrees, a target on the ground (a, b on the ground axes, as position)', () => {
+    const { m, pose } = setup(1);
+    const sent = (i: number, direction: AgentSpec['direction']): ExportAgent =>
+      ({ spec: { ...spec(i), direction }, pose, cycle: null, placement: { a: 0, b: 0, heading: 0 } });
+    const json = placementsJson(m, [sent(0, { kind: 'heading', heading: Math.PI / 2 }), sent(1, { kind: 'target', a: 3, b: -4 }),
+      sent(2, { kind: 'mill' })], 3) as { agents: { direction: unknown }[] };
+    expect(json.agents.map((g) => g.direction)).toEqual([
+      { kind: 'heading', heading_degrees: 90 }, { kind: 'target', target: [-4, 0, 3] }, { kind: 'mill' }]);
   });
 });

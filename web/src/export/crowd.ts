@@ -15,6 +15,11 @@ import type { Cycle, ExportOptions, LocalPose, Manifest, Placement } from '../co
 import { exportedPose, taggedName } from './download';
 import { zipFiles, type ZipEntry } from './zip';
 
+/** Where the crowd was sent (the crowd page's Direction): "mill" leaves each motion as the model
+ *  makes it; "heading" (radians, about the up axis from ground axis a towards b) and "target"
+ *  (a ground point, file units) make every agent walk a straight line that way. */
+export type Direction = { kind: 'mill' } | { kind: 'heading'; heading: number } | { kind: 'target'; a: number; b: number };
+
 /** How one agent of a crowd was generated: what its file name and placements.json record. */
 export interface AgentSpec {
   /** Slot in the crowd, 0..N-1. */
@@ -27,6 +32,8 @@ export interface AgentSpec {
   loop: boolean;
   /** 0 = fully new (pure noise) .. 1 = almost the original clip (SDEdit start). */
   closeness: number;
+  /** Where the agent was sent; absent: milling. */
+  direction?: Direction;
 }
 
 export interface ExportAgent {
@@ -79,6 +86,17 @@ export function agentBvh(m: Manifest, agent: ExportAgent, opts: ExportOptions = 
   return writeBvh(m.skeleton, pose, frameTime);
 }
 
+/** An agent's direction as placements.json writes it: {kind: "mill"}, {kind: "heading",
+ *  heading_degrees} or {kind: "target", target: [x, y, z]} (the up coordinate 0). */
+function directionJson(d: Direction | undefined, ia: number, ib: number): object {
+  if (!d || d.kind === 'mill') return { kind: 'mill' };
+  if (d.kind === 'heading') return { kind: 'heading', heading_degrees: Number((d.heading * 180 / Math.PI).toFixed(6)) };
+  const target = [0, 0, 0];
+  target[ia] = d.a;
+  target[ib] = d.b;
+  return { kind: 'target', target };
+}
+
 /** placements.json: what each file of the zip is and where its agent stands; frame_time and frames are the files'. */
 export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: number, ext: 'bvh' | 'glb' = 'bvh', opts: ExportOptions = DEFAULT_EXPORT): object {
   const up = m.features.up_axis, [ia, ib] = groundIndices(up);
@@ -93,7 +111,9 @@ export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: nu
     ground_axes: [ia, ib],
     note: 'position: the root of frame 0 on the ground (file units, the up coordinate 0); heading: turn about the up axis, ' +
       'counter-clockwise from ground axis a to b (degrees); both are already baked into each BVH root. cycle: for a ' +
-      'seamless loop, the turn (degrees) and ground move of the root from one repetition to the next, in the agent\'s own frame.',
+      'seamless loop, the turn (degrees) and ground move of the root from one repetition to the next, in the agent\'s own frame. ' +
+      'direction: where the agent was sent when generated (mill: as the model makes it; heading: walking that way, degrees; ' +
+      'target: walking toward that ground point).',
     agents: agents.map((g) => {
       const pos = [0, 0, 0];
       pos[ia] = g.placement.a;
@@ -111,6 +131,7 @@ export function placementsJson(m: Manifest, agents: ExportAgent[], crowdSize: nu
         closeness: g.spec.closeness,
         position: pos,
         heading_degrees: Number((g.placement.heading * 180 / Math.PI).toFixed(6)),
+        direction: directionJson(g.spec.direction, ia, ib),
         // In place the files' repetitions do not move on the ground (and with no turning, do not turn).
         cycle: g.cycle ? {
           turn_degrees: opts.inPlace && opts.heading === 'remove' ? 0 : Number((g.cycle.yaw * 180 / Math.PI).toFixed(6)),

@@ -8,10 +8,11 @@
  */
 import { clip_travel, line_points, path_root } from '../../core/index';
 import type { Known, Manifest } from '../../core/index';
+import type { Direction } from '../../export/crowd';
 import { ModelFileError } from '../../runtime/models';
 import { $, readNumber } from '../../view/ui';
 
-export type Direction = { kind: 'mill' } | { kind: 'heading'; heading: number } | { kind: 'target'; a: number; b: number };
+export type { Direction };
 
 /** The Direction fields: #direction (mill, heading, target), #direction-heading (degrees), #target-a, #target-b. */
 export function readDirection(): Direction {

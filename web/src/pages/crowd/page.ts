@@ -302,7 +302,7 @@ export class CrowdPage {
     this.runTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, arriveMs: 0 };
     this.setStatus('generating');
     $('progress').hidden = false;
-    this.queue.add(planCrowd(s, this.queueModel!));
+    this.queue.add(planCrowd(s, this.queueModel!).map((a) => (direction.kind === 'mill' ? a : { ...a, direction })));
   }
 
   private cancelCrowd(): void {
