@@ -197,10 +197,10 @@ export const tests = [
     },
   },
   {
-    name: 'edit: the root walks a straight line, a circle and a path drawn on the ground',
+    name: 'edit: the root walks a straight line, a circle and a path drawn on the ground; poses pinned on the way',
     async run(ctx) {
       const page = await ctx.openApp();
-      const { manifest } = await bundled(ctx, page);
+      const { manifest, clip } = await bundled(ctx, page);
       const ft = manifest.frame_time, up = manifest.features.up_axis;
       await quickSettings(page, { seconds: 3 });
       const L = frameOf(3, ft);
@@ -225,6 +225,13 @@ export const tests = [
       const line = await pathOf('line', { 'path-speed': '' });
       assert.ok(Math.abs(line.path[1][1] - line.speed * ft * (L - 1)) < 1e-9 * line.path[1][1] && line.speed > 0);
       await pathOf('circle', { 'path-radius': 20, 'path-speed': '' });
+      // A line with two poses of the clip pinned on the way: the root on the path, the poses kept.
+      const posed = await pathOf('line', { 'path-speed': '', 'path-keys': '0.5@0.5, 2@2', 'edit-source': 0 });
+      assert.deepEqual(posed.ranges.length, 2);
+      const posedFile = join(ctx.tmp, 'path-line.bvh');
+      const keys = [[0.5, 0.5], [2, 2]].map(([a, o]) => [frameOf(a, ft), frameOf(a, ft), frameOf(o, ft)]);
+      assertKept(check(ctx, posedFile, clip, { pieces: keys }, 'path-poses'), 'path with poses', L);
+      await page.fill('#path-keys', '');
       // Drawn: press Draw, click points on the ground, Finish.
       await page.click('#play');
       await page.click('#path-draw');

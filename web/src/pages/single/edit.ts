@@ -3,11 +3,12 @@
  * "Conditioning by inpainting"): In-between (two pieces of a source with a generated gap), Extend
  * (seconds before and after a whole source), Keyframes (poses of the source pinned at output times),
  * Body parts (the picked joints kept from a source, the rest generated or taken from another
- * motion) and Path (the root walks a line, a circle or a drawn polyline). Every bad field is one
+ * motion) and Path (the root walks a line, a circle or a drawn polyline, optionally through poses of a
+ * source pinned on the way). Every bad field is one
  * sentence naming it (a ModelFileError, shown in the page's error panel).
  */
 import {
-  circle_points, clip_travel, combine_parts, frame_of, joint_channels, keep_mask, line_points, path_root,
+  circle_points, clip_travel, combine_parts, frame_of, joint_channels, keep_mask, line_points, merge, path_root,
 } from '../../core/index';
 import type { Known, Manifest, Piece } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
@@ -190,9 +191,16 @@ function pathRequest(m: Manifest, ctx: EditContext): EditRequest {
   } catch (e) {
     return fail(`Path: ${(e as Error).message}`);
   }
+  const walk: Known = { x_known: req.x_known, mask: req.mask };
+  const summary = `the root walks a ${shape === 'drawn' ? 'drawn path' : shape} at ${speed.toPrecision(3)} units/s`;
+  const keys = $<HTMLInputElement>('path-keys').value.trim();
+  if (!keys) return { kind: 'path', frames: L, known: walk, start: req.start, ranges: [], joints: [], path: points, speed, summary };
+  // Poses on the way: whole frames of the source pinned, the path's root channels winning where both fix one.
+  const src = sourceAt(ctx, 'edit-source', 'Poses on the way'), pieces = parseKeys(keys);
+  const posed = keepRequest(m, 'path', src, pieces, L, '');
   return {
-    kind: 'path', frames: L, known: { x_known: req.x_known, mask: req.mask }, start: req.start, ranges: [], joints: [], path: points, speed,
-    summary: `the root walks a ${shape === 'drawn' ? 'drawn path' : shape} at ${speed.toPrecision(3)} units/s`,
+    kind: 'path', frames: L, known: merge(posed.known, walk), start: req.start, ranges: posed.ranges, joints: [], path: points, speed,
+    summary: `${summary}, with ${pieces.length} pose${pieces.length > 1 ? 's' : ''} of ${src.label} pinned on the way`,
   };
 }
 
@@ -200,7 +208,8 @@ function pathRequest(m: Manifest, ctx: EditContext): EditRequest {
 export function showEditFields(): void {
   const kind = $<HTMLSelectElement>('edit-kind').value;
   for (const fs of document.querySelectorAll<HTMLElement>('#edit-form fieldset.edit-kind')) fs.hidden = fs.dataset.kind !== kind;
-  $('edit-source').closest('label')!.hidden = kind === 'path';
+  // A path takes poses of the source only when "Poses on the way" are given.
+  $('edit-source').closest('label')!.hidden = kind === 'path' && !$<HTMLInputElement>('path-keys').value.trim();
   $('parts-other').closest('label')!.hidden = $<HTMLSelectElement>('parts-mode').value !== 'combine';
   $('path-radius').closest('label')!.hidden = $<HTMLSelectElement>('path-shape').value !== 'circle';
 }

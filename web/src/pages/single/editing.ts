@@ -113,6 +113,7 @@ export class Editing {
         this.showFixed();
       });
     }
+    $('path-keys').addEventListener('input', () => showEditFields());
     showEditFields();
     $('parts-clear').addEventListener('click', () => { this.picked = []; this.showFixed(); });
     $('path-draw').addEventListener('click', () => {
