@@ -143,7 +143,7 @@ def test_sampler_and_steps_default_to_the_models_calibrated_ones(model_dir, tmp_
     assert default_sampler({"sampling": {"steps": 50}}) == ("ddim", 50)
     manifest, _ = load_model_dir(model_dir)
     sampler, steps = manifest["sampling"]["sampler"], manifest["sampling"]["steps"]
-    assert sampler in ("dpmpp2m", "ddim") and manifest["training"]["steps_calibration"]["seed"] == 101
+    assert sampler in ("dpmpp2m", "ddim") and manifest["training"]["steps_calibration"]["seeds"] == [101, 102]
     assert main(["sample", str(model_dir), "--n", "1", "--seconds", "1", "--out", str(tmp_path / "a")]) == 0
     assert f"{sampler}, {steps} steps)" in capsys.readouterr().out
     assert main(["sample", str(model_dir), "--n", "1", "--seconds", "1", "--sampler", "ddim", "--out", str(tmp_path / "b")]) == 0

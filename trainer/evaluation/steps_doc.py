@@ -110,13 +110,13 @@ def write(results: dict, out: Path) -> Path:
              "DPM-Solver++(2M) makes exactly its steps' calls (shared/DIFFUSION.md).", "",
              "Measured on this machine (each model's section gives the load when its runs started), sampling with "
              "onnxruntime on one thread.", "",
-             "The calibrated count is what `trainer.learn.calibrate_steps` chooses (its own seed 101, 8 samples; "
+             "The calibrated count is what `trainer.learn.calibrate_steps` chooses (its own seeds 101 and 102, 8 samples each, a count passing on both; "
              "read from the manifest where it is calibrated, else computed without writing it); \"ok at seed 0\" says "
              "whether this page's 5 seed-0 samples at that count are within the tolerance, \"ok on 24 samples\" "
              "the same on 24 samples of seed 1 against their own 50-step DDIM (trainer.evaluation.steps_eval.check: "
              "with 5 samples of a short clip, one sample showing another part of the clip moves the mean coverage "
              "by more than the tolerance, so that verdict can flip with the number of samples).", "",
-             "| model | variety | DDIM: fewest ok calls | DPM++(2M): fewest ok calls | calibrated (seed 101) | ok at seed 0 | ok on 24 samples (coverage, calibrated / DDIM 50) |",
+             "| model | variety | DDIM: fewest ok calls | DPM++(2M): fewest ok calls | calibrated (seeds 101, 102) | ok at seed 0 | ok on 24 samples (coverage, calibrated / DDIM 50) |",
              "|---|---|---|---|---|---|---|"]
     for e in results["models"]:
         cal = e.get("calibration") or {}

@@ -76,7 +76,7 @@ def measure(model_dir: Path, n: int, seed: int) -> dict:
 
 
 def calibration(model_dir: Path) -> dict:
-    """The step count trainer.learn.calibrate_steps gives the model (its own seed 101, 8 samples):
+    """The step count trainer.learn.calibrate_steps gives the model (its own seeds 101 and 102, 8 samples each):
     read from the manifest when it was calibrated with the current settings, else computed here
     and not written (the evaluation's models stay as they are). {"sampler", "steps", "source"}."""
     from ..learn import calibrate_steps
