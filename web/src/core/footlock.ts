@@ -9,8 +9,8 @@ import { findFeet, plantedFrames, restPositions } from './contacts';
 import type { Feet, Leg } from './contacts';
 import type { LocalPose } from './features';
 import { groundAxes } from './features';
-import { endSitePositions, fk } from './fk';
-import { IK_TOLERANCE, acrossUnit, chainAxis, chainRotations, fabrik, innerSum, keepBend } from './ik';
+import { endSitesFrame, fk } from './fk';
+import { IK_TOLERANCE, acrossUnit, chainAxis, chainRotations, fabrik, innerSum, keepBend, norm3 } from './ik';
 import type { Skeleton } from './manifest';
 import { matmul3, roundHalfEven } from './rotations';
 
@@ -51,12 +51,13 @@ export function contactRuns(planted: ArrayLike<number>, frames: number, P: numbe
 
 /** A target for each of the n positions q (n, 3), last to first when `reverse`: `start` held while within `leash`, else dragged along to that distance (footlock.py leash_pass). */
 function leashPass(q: Float64Array, n: number, start: ArrayLike<number>, leash: number, reverse: boolean): Float64Array {
-  const out = new Float64Array(n * 3), T = [start[0], start[1], start[2]];
+  const out = new Float64Array(n * 3);
+  let T0 = start[0], T1 = start[1], T2 = start[2];
   for (let k = 0; k < n; k++) {
     const t = reverse ? n - 1 - k : k, o = t * 3;
-    const d = [T[0] - q[o], T[1] - q[o + 1], T[2] - q[o + 2]], far = Math.hypot(d[0], d[1], d[2]);
-    if (far > leash) for (let a = 0; a < 3; a++) T[a] = q[o + a] + d[a] * (leash / far);
-    out[o] = T[0]; out[o + 1] = T[1]; out[o + 2] = T[2];
+    const d0 = T0 - q[o], d1 = T1 - q[o + 1], d2 = T2 - q[o + 2], far = norm3(d0, d1, d2);
+    if (far > leash) { T0 = q[o] + d0 * (leash / far); T1 = q[o + 1] + d1 * (leash / far); T2 = q[o + 2] + d2 * (leash / far); }
+    out[o] = T0; out[o + 1] = T1; out[o + 2] = T2;
   }
   return out;
 }
@@ -67,7 +68,7 @@ export function contactPath(q: Float64Array, n: number, start: ArrayLike<number>
   const back = leashPass(q, n, fwd.subarray((n - 1) * 3, n * 3), leash, true);
   const near = (path: Float64Array) => {
     let sum = 0;
-    for (let t = 0; t < n; t++) sum += Math.hypot(path[t * 3] - q[t * 3], path[t * 3 + 1] - q[t * 3 + 1], path[t * 3 + 2] - q[t * 3 + 2]);
+    for (let t = 0; t < n; t++) sum += norm3(path[t * 3] - q[t * 3], path[t * 3 + 1] - q[t * 3 + 1], path[t * 3 + 2] - q[t * 3 + 2]);
     return sum / n;
   };
   return near(back) < near(fwd) ? back : fwd;
@@ -96,9 +97,11 @@ export function holdOffsets(p: ArrayLike<number>, planted: ArrayLike<number>, fr
       const k = t < s ? s - t : t >= e ? t - e + 1 : 0, wt = 1 - k / (blend + 1);
       if (!(wt > W[t * P + i])) continue;
       const r = Math.min(Math.max(t - s, 0), n - 1), o = (t * P + i) * 3;
-      const d = [0, 1, 2].map((a) => path[r * 3 + a] - p[o + a]), far = Math.hypot(d[0], d[1], d[2]);
+      const d0 = path[r * 3] - p[o], d1 = path[r * 3 + 1] - p[o + 1], d2 = path[r * 3 + 2] - p[o + 2], far = norm3(d0, d1, d2);
       W[t * P + i] = wt;
-      for (let a = 0; a < 3; a++) D[o + a] = far > leash ? d[a] * (leash / far) : d[a]; // blending: within the leash too
+      D[o] = far > leash ? d0 * (leash / far) : d0; // blending: within the leash too
+      D[o + 1] = far > leash ? d1 * (leash / far) : d1;
+      D[o + 2] = far > leash ? d2 * (leash / far) : d2;
     }
   }
   const offset = new Float64Array(frames * 3), weight = new Float64Array(frames);
@@ -122,26 +125,38 @@ export function restBend(skel: Skeleton, leg: Leg): number[] {
   return rb;
 }
 
-/** The way the leg Q (n, 3) bends before the solve, across its line (footlock.py bend_reference); rb: restBend(); G: the top's parent's global rotation. */
-export function bendReference(rb: number[], Q: ArrayLike<number>, G: ArrayLike<number>, up: 1 | 2): number[] {
-  const { u, reach } = chainAxis(Q);
-  const norm = (v: number[]) => Math.hypot(v[0], v[1], v[2]);
-  const bend = acrossUnit(innerSum(Q), u);
-  if (norm(bend) > STRAIGHT * reach) return bend;
-  const turn = (v: number[]) => [0, 1, 2].map((i) => G[i * 3] * v[0] + G[i * 3 + 1] * v[1] + G[i * 3 + 2] * v[2]);
-  const rest = acrossUnit(turn(rb), u);
-  if (norm(rest) > STRAIGHT * reach) return rest;
-  return acrossUnit(turn(groundAxes(up).forward), u);
+const AXIS = new Float64Array(3), TURNED = new Float64Array(3), ACROSS = new Float64Array(3);
+
+/** G (the 3x3 row-major block at G[g..g+9)) times v (3), into out. */
+function turn(G: ArrayLike<number>, g: number, v: ArrayLike<number>, out: Float64Array): Float64Array {
+  for (let i = 0; i < 3; i++) out[i] = G[g + i * 3] * v[0] + G[g + i * 3 + 1] * v[1] + G[g + i * 3 + 2] * v[2];
+  return out;
 }
 
-/** Q's inner joints moved by STRAIGHT x its reach along `bend` when it is straight (footlock.py pre_bend, for a frame that needs a solve). */
-export function preBend(Q: Float64Array, bend: number[]): void {
-  const { u, reach } = chainAxis(Q);
-  const across = acrossUnit(innerSum(Q), u);
-  const nb = Math.hypot(bend[0], bend[1], bend[2]);
-  if (!(Math.hypot(across[0], across[1], across[2]) <= STRAIGHT * reach && nb > 1e-12)) return;
-  const n = Q.length / 3, step = bend.map((v) => (STRAIGHT * reach / nb) * v);
-  for (let k = 1; k < n - 1; k++) for (let i = 0; i < 3; i++) Q[k * 3 + i] += step[i];
+/**
+ * The way the leg Q (n, 3) bends before the solve (3, file units), across its line, into out
+ * (footlock.py bend_reference); rb: restBend(); G: the top's parent's global rotation (3x3, at
+ * G[gOffset..gOffset+9)).
+ */
+export function bendReference(rb: ArrayLike<number>, Q: ArrayLike<number>, G: ArrayLike<number>, up: 1 | 2,
+  out: Float64Array = new Float64Array(3), gOffset = 0): Float64Array {
+  const u = AXIS, reach = chainAxis(Q, u);
+  acrossUnit(innerSum(Q, out), u, out);
+  if (norm3(out[0], out[1], out[2]) > STRAIGHT * reach) return out;
+  acrossUnit(turn(G, gOffset, rb, TURNED), u, out);
+  if (norm3(out[0], out[1], out[2]) > STRAIGHT * reach) return out;
+  acrossUnit(turn(G, gOffset, groundAxes(up).forward, TURNED), u, out);
+  return out;
+}
+
+/** Q's inner joints moved by STRAIGHT x its reach along `bend` (3) when it is straight (footlock.py pre_bend, for a frame that needs a solve). */
+export function preBend(Q: Float64Array, bend: ArrayLike<number>): void {
+  const u = AXIS, reach = chainAxis(Q, u);
+  const across = acrossUnit(innerSum(Q, ACROSS), u, ACROSS);
+  const nb = norm3(bend[0], bend[1], bend[2]);
+  if (!(norm3(across[0], across[1], across[2]) <= STRAIGHT * reach && nb > 1e-12)) return;
+  const n = Q.length / 3, s = STRAIGHT * reach / nb, s0 = s * bend[0], s1 = s * bend[1], s2 = s * bend[2];
+  for (let k = 1; k < n - 1; k++) { Q[k * 3] += s0; Q[k * 3 + 1] += s1; Q[k * 3 + 2] += s2; }
 }
 
 const IDENTITY = new Float64Array([1, 0, 0, 0, 1, 0, 0, 0, 1]);
@@ -151,63 +166,100 @@ function allFinite(a: Float64Array): boolean {
   return true;
 }
 
-/** Joints then End Sites (F, J + E, 3) of a pose, with the global rotations (F, J, 3, 3). */
-export function posePoints(skel: Skeleton, pose: LocalPose): { points: Float64Array; pos: Float64Array; glob: Float64Array } {
-  const { pos, glob } = fk(skel.parents, pose);
+type PoseBuffers = { points: Float64Array; pos: Float64Array; glob: Float64Array };
+
+/**
+ * Joints then End Sites (F, J + E, 3) of a pose, with the global positions (F, J, 3) and rotations
+ * (F, J, 3, 3). into: buffers at least that large to write them into (their leading elements),
+ * else new ones of exactly that size.
+ */
+export function posePoints(skel: Skeleton, pose: LocalPose, into?: PoseBuffers): PoseBuffers {
   const F = pose.frames, J = pose.joints, E = skel.end_sites.length, K = J + E;
-  const ends = endSitePositions(skel.end_sites, pos, glob, F, J);
-  const points = new Float64Array(F * K * 3);
+  const { pos, glob } = fk(skel.parents, pose, into?.pos, into?.glob);
+  const points = into?.points ?? new Float64Array(F * K * 3);
   for (let t = 0; t < F; t++) {
     points.set(pos.subarray(t * J * 3, (t + 1) * J * 3), t * K * 3);
-    points.set(ends.subarray(t * E * 3, (t + 1) * E * 3), (t * K + J) * 3);
+    endSitesFrame(skel.end_sites, pos, glob, points, t * J * 3, t * J * 9, (t * K + J) * 3);
   }
   return { points, pos, glob };
 }
 
+/** lockPose's FK buffers, kept from one motion to the next (the crowd locks hundreds), grown as needed. */
+let work: PoseBuffers = { points: new Float64Array(0), pos: new Float64Array(0), glob: new Float64Array(0) };
+
+function workBuffers(skel: Skeleton, pose: LocalPose): PoseBuffers {
+  const F = pose.frames, J = pose.joints, K = J + skel.end_sites.length;
+  if (work.points.length < F * K * 3 || work.pos.length < F * J * 3 || work.glob.length < F * J * 9) {
+    const grow = (a: Float64Array, n: number) => (a.length < n ? new Float64Array(n) : a);
+    work = { points: grow(work.points, F * K * 3), pos: grow(work.pos, F * J * 3), glob: grow(work.glob, F * J * 9) };
+  }
+  return work;
+}
+
+/**
+ * Bends one leg on every frame where its foot holds (weight > 0) so that its foot joint reaches
+ * its position plus `offset` (F, 3), file units; writes the chain's new local rotations into rots
+ * (F, J, 3, 3) where the solve is finite (footlock.py lock_pose, the loop over frames). pos (F, J, 3)
+ * and glob (F, J, 3, 3): the pose's FK. Returns the largest distance left from the foot joint to its
+ * target, file units. Allocates per leg, not per frame.
+ */
+function lockLeg(skel: Skeleton, leg: Leg, up: 1 | 2, pose: LocalPose, pos: Float64Array, glob: Float64Array,
+  offset: Float64Array, weight: Float64Array, rots: Float64Array): number {
+  const F = pose.frames, J = pose.joints, R = pose.rots, T = pose.trans, ch = leg.chain, n = ch.length;
+  // reused every frame: the chain's positions Q (n, 3), segment lengths L (n - 1), local rotations
+  // (n, 3, 3), its joints' children's translations (n - 1, 3), the solve's rotations (n, 3, 3)
+  const Q = new Float64Array(n * 3), L = new Float64Array(n - 1), local = new Float64Array(n * 9);
+  const childT = new Float64Array((n - 1) * 3), out = new Float64Array(n * 9), target = new Float64Array(3);
+  const topParent = skel.parents[ch[0]], rb = restBend(skel, leg), bend = new Float64Array(3);
+  const G = topParent >= 0 ? glob : IDENTITY, f = ch[n - 1], e = (n - 1) * 3;
+  const consecutive = ch.every((j, k) => j === ch[0] + k); // the local rotations read in place (BVH order)
+  let reach = 0, fresh = true;
+  for (let t = 0; t < F; t++) {
+    if (!(weight[t] > 0)) continue;
+    const gOff = topParent >= 0 ? (t * J + topParent) * 9 : 0;
+    for (let k = 0; k < n; k++) {
+      const j = ch[k], pj = (t * J + j) * 3, rj = (t * J + j) * 9;
+      Q[k * 3] = pos[pj]; Q[k * 3 + 1] = pos[pj + 1]; Q[k * 3 + 2] = pos[pj + 2];
+      if (!consecutive) for (let a = 0; a < 9; a++) local[k * 9 + a] = R[rj + a];
+      if (k > 0) { // the segment above joint k: its length computed again only where its translation changed
+        const c = (k - 1) * 3, x = T[pj], y = T[pj + 1], z = T[pj + 2];
+        if (fresh || x !== childT[c] || y !== childT[c + 1] || z !== childT[c + 2]) L[k - 1] = norm3(x, y, z);
+        childT[c] = x; childT[c + 1] = y; childT[c + 2] = z;
+      }
+    }
+    fresh = false;
+    for (let a = 0; a < 3; a++) target[a] = Q[e + a] + offset[t * 3 + a];
+    bendReference(rb, Q, G, up, bend, gOff);
+    let total = 0;
+    for (let k = 0; k < n - 1; k++) total += L[k];
+    if (norm3(target[0] - Q[e], target[1] - Q[e + 1], target[2] - Q[e + 2]) > IK_TOLERANCE * total) preBend(Q, bend);
+    fabrik(Q, L, target);
+    keepBend(Q, bend);
+    if (consecutive) chainRotations(G, R, childT, glob, Q, out, gOff, (t * J + f) * 9, (t * J + ch[0]) * 9);
+    else chainRotations(G, local, childT, glob, Q, out, gOff, (t * J + f) * 9);
+    if (!allFinite(out) || !allFinite(Q)) continue;
+    for (let k = 0; k < n; k++) for (let a = 0, r = (t * J + ch[k]) * 9; a < 9; a++) rots[r + a] = out[k * 9 + a];
+    reach = Math.max(reach, norm3(Q[e] - target[0], Q[e + 1] - target[1], Q[e + 2] - target[2]));
+  }
+  return reach;
+}
+
 /** Local rotations (F, J, 3, 3) with the feet locked (footlock.py lock_pose); leash in units of c. */
 export function lockPose(skel: Skeleton, pose: LocalPose, feet: Feet, fps: number, leash = LEASH): { rots: Float64Array; report: LockReport } {
-  const F = pose.frames, J = pose.joints, K = J + skel.end_sites.length;
-  const { points, pos, glob } = posePoints(skel, pose);
-  const rots = Float64Array.from(pose.rots);
+  const F = pose.frames, K = pose.joints + skel.end_sites.length;
+  const { points, pos, glob } = posePoints(skel, pose, workBuffers(skel, pose));
+  const rots = new Float64Array(pose.rots);
   const blend = blendFrames(fps), masks = plantedFrames(points, F, K, feet, fps);
   let held = 0, reach = 0;
   feet.legs.forEach((leg, li) => {
-    const P = leg.points.length, ch = leg.chain, n = ch.length;
-    const p = new Float64Array(F * P * 3);
-    for (let t = 0; t < F; t++) leg.points.forEach((k, i) => { for (let a = 0; a < 3; a++) p[(t * P + i) * 3 + a] = points[(t * K + k) * 3 + a]; });
+    const P = leg.points.length, p = new Float64Array(F * P * 3);
+    for (let t = 0; t < F; t++) {
+      for (let i = 0; i < P; i++) for (let a = 0; a < 3; a++) p[(t * P + i) * 3 + a] = points[(t * K + leg.points[i]) * 3 + a];
+    }
     const { offset, weight } = holdOffsets(p, masks[li], F, P, blend, leash * feet.threshold);
     for (let t = 0; t < F; t++) offset[t * 3 + feet.up_axis] = Math.max(offset[t * 3 + feet.up_axis], 0); // never down
-    const Q = new Float64Array(n * 3), L = new Float64Array(n - 1), local = new Float64Array(n * 9);
-    const childT = new Float64Array((n - 1) * 3), out = new Float64Array(n * 9), target = [0, 0, 0];
-    const topParent = skel.parents[ch[0]], rb = restBend(skel, leg), Gp = new Float64Array(9);
-    for (let t = 0; t < F; t++) {
-      if (!(weight[t] > 0)) continue;
-      held++;
-      const G = topParent >= 0 ? glob : IDENTITY, gOff = topParent >= 0 ? (t * J + topParent) * 9 : 0;
-      for (let k = 0; k < n; k++) {
-        const j = ch[k];
-        for (let a = 0; a < 3; a++) Q[k * 3 + a] = pos[(t * J + j) * 3 + a];
-        for (let a = 0; a < 9; a++) local[k * 9 + a] = pose.rots[(t * J + j) * 9 + a];
-        if (k > 0) {
-          for (let a = 0; a < 3; a++) childT[(k - 1) * 3 + a] = pose.trans[(t * J + j) * 3 + a];
-          L[k - 1] = Math.hypot(childT[(k - 1) * 3], childT[(k - 1) * 3 + 1], childT[(k - 1) * 3 + 2]);
-        }
-      }
-      for (let a = 0; a < 3; a++) target[a] = Q[(n - 1) * 3 + a] + offset[t * 3 + a];
-      for (let a = 0; a < 9; a++) Gp[a] = G[gOff + a];
-      const bend = bendReference(rb, Q, Gp, feet.up_axis);
-      let total = 0;
-      for (let k = 0; k < n - 1; k++) total += L[k];
-      const e = (n - 1) * 3;
-      if (Math.hypot(target[0] - Q[e], target[1] - Q[e + 1], target[2] - Q[e + 2]) > IK_TOLERANCE * total) preBend(Q, bend);
-      fabrik(Q, L, target);
-      keepBend(Q, bend);
-      const f = ch[n - 1];
-      chainRotations(G, local, childT, glob, Q, out, gOff, (t * J + f) * 9);
-      if (!allFinite(out) || !allFinite(Q)) continue;
-      for (let k = 0; k < n; k++) for (let a = 0; a < 9; a++) rots[(t * J + ch[k]) * 9 + a] = out[k * 9 + a];
-      reach = Math.max(reach, Math.hypot(Q[e] - target[0], Q[e + 1] - target[1], Q[e + 2] - target[2]));
-    }
+    for (let t = 0; t < F; t++) if (weight[t] > 0) held++;
+    reach = Math.max(reach, lockLeg(skel, leg, feet.up_axis, pose, pos, glob, offset, weight, rots));
   });
   const legs = feet.legs.length, share = held / Math.max(F * legs, 1);
   if (held === 0) return { rots, report: { applied: false, message: 'foot locking does not apply: no foot is ever planted', legs, planted: 0, reach_error: 0 } };
