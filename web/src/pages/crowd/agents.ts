@@ -8,6 +8,7 @@ import type { ExportAgent } from '../../export/crowd';
 import type { PoseData, RuntimeInfo } from '../../runtime/protocol';
 import type { PlaybackSnapshot } from '../../view/playback';
 import type { PosedAgent } from '../../view/poser';
+import type { RunTimes } from './runStats';
 
 export interface Agent extends ExportAgent {
   cycle: Cycle | null;
@@ -38,8 +39,8 @@ export interface CrowdState {
   glRenderer: string | null;
   /** The last finished crowd generation. */
   lastRun: { count: number; steps: number; seconds: number[]; wallMs: number; batches: number; netCalls: number;
-    /** Summed over the run's batches: the workers' sampling loops, their session.run calls and decoding; the page's arrival handling; ms. */
-    times: { sampleMs: number; netMs: number; decodeMs: number; arriveMs: number }; loop: boolean; closeness: number } | null;
+    /** Where the run's time went (./runStats.ts). */
+    times: RunTimes; loop: boolean; closeness: number } | null;
   /** Mean frame interval and per-frame posing / draw-call cost over the frames since resetTiming(). */
   timing(): { frames: number; frameMs: number; poseMs: number; drawMs: number };
   resetTiming(): void;

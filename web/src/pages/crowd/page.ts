@@ -33,6 +33,7 @@ import { aim, readDirection, showDirectionFields, straightWalk, travelAngle, typ
 import { CrowdDownloads } from './downloads';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
 import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
+import { RunStats } from './runStats';
 import { batchSize, crowdSampler, poolSize, readSettings, workersText } from './settings';
 import { Visibility, crowdDuration } from './timeline';
 
@@ -56,13 +57,8 @@ export class CrowdPage {
   private playback: Playback | null = null;
   private visibility = new Visibility();
   private stats = { frames: 0, frameMs: 0, poseMs: 0, drawMs: 0, since: performance.now() };
-  private runStart = 0;
   private runSettings: CrowdSettings | null = null;
-  private runBatches = 0;
-  private runNetCalls = 0;
-  /** This run's worker time summed over batches (sampling loop, in session.run, decoding) and the
-   *  page's own time handling arrivals (foot locking, placing), ms: where a crowd's time goes. */
-  private runTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, arriveMs: 0 };
+  private run = new RunStats();
   private cancelled = false;
   private framedRadius = 0;
   /** Where the herd goes (./direction.ts), as the last Generate read it. */
@@ -174,11 +170,7 @@ export class CrowdPage {
       // step count (trainer/learn/calibrate_steps.py) are the default, never fewer.
       $<HTMLInputElement>('steps').value = String(crowdSampler(m).steps);
       this.queue = new GenerationQueue(this.queueModel, (job, onStep) => this.engine.generate(job, onStep).then((r) => {
-        this.runBatches++;
-        this.runNetCalls += r.timings.netCalls;
-        this.runTimes.sampleMs += r.timings.sampleMs;
-        this.runTimes.netMs += r.timings.netMs;
-        this.runTimes.decodeMs += r.timings.decodeMs;
+        this.run.batch(r.timings);
         return r.poses;
       }), {
         agent: (spec, pose) => this.arrive(spec, pose),
@@ -296,10 +288,7 @@ export class CrowdPage {
     this.state.count = s.count;
     this.state.shown = 0;
     this.runSettings = s;
-    this.runStart = performance.now();
-    this.runBatches = 0;
-    this.runNetCalls = 0;
-    this.runTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, arriveMs: 0 };
+    this.run.reset();
     this.setStatus('generating');
     $('progress').hidden = false;
     this.queue.add(planCrowd(s, this.queueModel!).map((a) => (direction.kind === 'mill' ? a : { ...a, direction })));
@@ -314,7 +303,7 @@ export class CrowdPage {
   }
 
   private progress(done: number, total: number): void {
-    const frac = total ? done / total : 0, elapsed = (performance.now() - this.runStart) / 1000;
+    const frac = total ? done / total : 0, elapsed = this.run.wallMs / 1000;
     this.state.progress = frac;
     $<HTMLProgressElement>('progress-bar').value = frac;
     const left = frac > 0.01 ? elapsed * (1 - frac) / frac : NaN;
@@ -325,7 +314,7 @@ export class CrowdPage {
   private arrive(spec: AgentSpec, raw: PoseData): void {
     const t0 = performance.now();
     this.place(spec, raw);
-    this.runTimes.arriveMs += performance.now() - t0;
+    this.run.arrived(performance.now() - t0);
   }
 
   /** An agent's motion arrived: lock its feet, place it, show it. */
@@ -354,12 +343,12 @@ export class CrowdPage {
     const s = this.runSettings;
     if (err && !(err instanceof Cancelled)) this.fail('Generation failed', err);
     if (s && !err && !this.cancelled && this.state.shown === this.agents.length) {
-      const wallMs = performance.now() - this.runStart;
+      const wallMs = this.run.wallMs;
       this.state.lastRun = {
-        count: s.count, steps: s.steps, wallMs, batches: this.runBatches, netCalls: this.runNetCalls, times: { ...this.runTimes }, loop: s.loop, closeness: s.closeness,
+        count: s.count, steps: s.steps, wallMs, batches: this.run.batches, netCalls: this.run.netCalls, times: { ...this.run.times }, loop: s.loop, closeness: s.closeness,
         seconds: this.agents.map((g) => g!.spec.frames * this.manifest!.frame_time),
       };
-      $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.runBatches} batches, ${s.steps} ${this.queueModel!.sampler} steps` +
+      $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.run.batches} batches, ${s.steps} ${this.queueModel!.sampler} steps` +
         `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}). ` +
         lockSummary(this.agents.flatMap((g) => (g ? [g.lock] : [])));
       // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).
@@ -403,8 +392,7 @@ export class CrowdPage {
       ({ closeness, loop, steps } = s);
     } catch { /* keep the agent's own settings when the form is not valid */ }
     if (!this.queue.busy) {
-      this.runStart = performance.now();
-      this.runBatches = 0;
+      this.run.reset();
       this.setStatus('generating');
       $('progress').hidden = false;
     }
