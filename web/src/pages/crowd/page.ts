@@ -234,9 +234,10 @@ export class CrowdPage {
 
   /**
    * The shared transport, drawing the current crowd renderer (it is replaced with each model, so
-   * the viewport stands in for its canvas). While the worker samples, it draws at most 2 frames a
-   * second: on a machine without a GPU the drawing and the sampling share the CPU, and new agents
-   * still show up within half a second; otherwise every animation frame.
+   * the viewport stands in for its canvas). While the workers sample, it draws so that drawing takes
+   * about a tenth of the time (view/playback.ts busyFrameMs: every 0.5 to 4 s, by what the last
+   * draw cost): on a machine without a GPU the drawing and the sampling share the CPU, and new
+   * agents still show up; otherwise every animation frame.
    */
   private startPlayback(): Playback {
     const self = this;
