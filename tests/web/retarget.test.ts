@@ -17,7 +17,7 @@ import { describe, expect, it } from 'vitest';
 import { fk, localPoseFromBvh, parseBvh, type LocalPose, type Skeleton } from '../../web/src/core';
 import { characterFormat, loadCharacter } from '../../web/src/view/character';
 import {
-  CharacterError, bindCharacter, bindClone, matchBones, normalizeBoneName, poseCharacter, standOnSkeleton, type CharacterBinding,
+  CharacterError, bindCharacter, bindClone, matchBones, normalizeBoneName, poseCharacter, standOnSkeleton, turnName, type CharacterBinding,
 } from '../../web/src/view/retarget';
 import { spiderFbx } from '../fixtures/character-fbx';
 import { buildCharacter, defaultOptions, staticScene, toGlb, type FixtureOptions } from '../fixtures/character-fixture';
@@ -88,11 +88,25 @@ describe('bone names', () => {
   });
 });
 
+describe('the turns tried between the character\'s axes and the file\'s', () => {
+  it('names turns by angle and axis', () => {
+    const q = (x: number, y: number, z: number, deg: number) => new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(x, y, z).normalize(), (deg * Math.PI) / 180);
+    expect(turnName(new THREE.Quaternion())).toBe('identity');
+    expect(turnName(q(1, 0, 0, 90))).toBe('+90 about X');
+    expect(turnName(q(1, 0, 0, -90))).toBe('-90 about X');
+    expect(turnName(q(0, 1, 0, 180))).toBe('180 about Y');
+    expect(turnName(q(0, 0, 1, 270))).toBe('-90 about Z');
+    expect(turnName(q(1, 1, 1, 120))).toBe('+120 about (1, 1, 1)');
+  });
+});
+
 describe('retargeting', () => {
   const cases: [string, Partial<FixtureOptions>][] = [
     ['own bone axes, other units, turned and scaled armature', {}],
     ['bones turned +90 about X against the file axes', { axes: '+90 about X', units: 0.01 }],
     ['bones turned -90 about X, unit scale, plain armature', { axes: '-90 about X', units: 1, armatureTurn: [0, 0, 0], armatureScale: 1 }],
+    ['a character modelled facing another way: +90 about the up axis', { axes: '+90 about Y' }],
+    ['a character modelled facing backwards: 180 about the up axis, plain armature', { axes: '180 about Y', armatureTurn: [0, 0, 0] }],
   ];
   for (const [label, over] of cases) {
     it(`puts every matched bone on its joint (${label})`, () => {

@@ -13,9 +13,10 @@
  * Spaces. The skeleton's file space F (BVH axes and units, the space core's fk works in) and the
  * character's armature space S (the frame of the parent of its top bones). S is taken to be F
  * turned by C, scaled by s and moved by d: x_S = s C x_F + d, where
- *   - C is the identity, or +-90 degrees about X (a Z-up clip's character exported to Y-up
- *     glTF), whichever puts the matched bones' bind positions closest to the joints' rest
- *     positions (ties: the identity);
+ *   - C is one of the 24 turns that map the axes onto the axes (the identity; +-90 degrees
+ *     about X, a Z-up clip's character exported to Y-up glTF; 90, 180 or 270 about the up axis,
+ *     a character modelled facing another way; and the rest), whichever puts the matched bones'
+ *     bind positions closest to the joints' rest positions (ties: the earlier in that order);
  *   - s is the ratio of their spreads (root-mean-square distance of the matched bind bones from
  *     the first matched one, over the same for the rest joints); with fewer than two matched
  *     bones, the first matched bone's bind height over its joint's rest height along the up axis,
@@ -109,8 +110,8 @@ export interface CharacterBinding {
   /** Per placed bone: the inverse of its parent's world matrix in S (constant: every bone above a
    *  placed one matches no joint and keeps its bind pose), null for the others and under the armature. */
   parentInverse: (THREE.Matrix4 | null)[];
-  /** x_S = scale * C x_F + offset (see the file comment); axes names C. */
-  axes: 'identity' | '+90 about X' | '-90 about X';
+  /** x_S = scale * C x_F + offset (see the file comment); axes names C ("identity", "+90 about X", "180 about Y", "+120 about (1, 1, 1)"). */
+  axes: string;
   turn: THREE.Quaternion;
   scale: number;
   offset: THREE.Vector3;
@@ -137,11 +138,46 @@ function scratch(joints: number, bones: number): Scratch {
   return { pos: two(3), rot: two(9), quat: two(4), world: Array.from({ length: bones }, () => new THREE.Quaternion()) };
 }
 
-const CANDIDATES: { axes: CharacterBinding['axes']; q: THREE.Quaternion }[] = [
-  { axes: 'identity', q: new THREE.Quaternion() },
-  { axes: '+90 about X', q: new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), Math.PI / 2) },
-  { axes: '-90 about X', q: new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(1, 0, 0), -Math.PI / 2) },
-];
+/** A turn's name: "identity", or its angle (degrees, + for counter-clockwise about a positive
+ *  axis) about a coordinate axis ("-90 about X", "180 about Y") or a diagonal ("+120 about (1, -1, 1)"). */
+export function turnName(q: THREE.Quaternion): string {
+  const w = Math.max(-1, Math.min(1, q.w)), half = Math.acos(Math.abs(w)), deg = Math.round((2 * half * 180) / Math.PI);
+  if (deg === 0) return 'identity';
+  const sign = w < 0 ? -1 : 1, axis = [q.x, q.y, q.z].map((c) => (sign * c) / Math.sin(half));
+  const big = axis.map((c) => Math.round(c / Math.max(...axis.map(Math.abs))));
+  const single = big.filter((c) => c !== 0).length === 1;
+  if (single) {
+    const k = big.findIndex((c) => c !== 0), neg = big[k] < 0;
+    return deg === 180 ? `180 about ${'XYZ'[k]}` : `${neg ? '-' : '+'}${deg} about ${'XYZ'[k]}`;
+  }
+  return `${deg === 180 ? '' : '+'}${deg} about (${big.join(', ')})`;
+}
+
+/** The 24 turns that map the coordinate axes onto themselves, in the order ties are broken: the
+ *  identity, +-90 about X (Z-up rigs exported to Y-up), then turns about Y (a character modelled
+ *  facing another way, Y-up) and about Z (the same, Z-up), then the rest. */
+const CANDIDATES: { axes: string; q: THREE.Quaternion }[] = (() => {
+  const about = (x: number, y: number, z: number, deg: number) =>
+    new THREE.Quaternion().setFromAxisAngle(new THREE.Vector3(x, y, z).normalize(), (deg * Math.PI) / 180);
+  const first = [about(1, 0, 0, 0), about(1, 0, 0, 90), about(1, 0, 0, -90), about(0, 1, 0, 90), about(0, 1, 0, 180),
+    about(0, 1, 0, -90), about(0, 0, 1, 90), about(0, 0, 1, 180), about(0, 0, 1, -90), about(1, 0, 0, 180)];
+  const all: THREE.Quaternion[] = [...first];
+  const m = new THREE.Matrix4();
+  // Every signed permutation matrix of determinant +1.
+  for (const [a, b, c] of [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]]) {
+    for (let signs = 0; signs < 8; signs++) {
+      const e = new Array(16).fill(0);
+      const sg = [signs & 1 ? -1 : 1, signs & 2 ? -1 : 1, signs & 4 ? -1 : 1];
+      [a, b, c].forEach((col, row) => { e[row + 4 * col] = sg[row]; });
+      e[15] = 1;
+      m.fromArray(e);
+      if (Math.abs(m.determinant() - 1) > 1e-9) continue;
+      const q = new THREE.Quaternion().setFromRotationMatrix(m);
+      if (!all.some((r) => Math.abs(Math.abs(r.dot(q)) - 1) < 1e-9)) all.push(q);
+    }
+  }
+  return all.map((q) => ({ axes: turnName(q), q }));
+})();
 
 /** Up to n names, then "… (N in all)". */
 function some(names: string[], n = 8): string {
