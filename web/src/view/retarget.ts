@@ -179,8 +179,8 @@ const CANDIDATES: { axes: string; q: THREE.Quaternion }[] = (() => {
   return all.map((q) => ({ axes: turnName(q), q }));
 })();
 
-/** Up to n names, then "… (N in all)". */
-function some(names: string[], n = 8): string {
+/** Up to n names, then "… (N in all)" (messages about bones and joints). */
+export function someNames(names: string[], n = 8): string {
   return names.length <= n ? names.join(', ') : `${names.slice(0, n).join(', ')}, … (${names.length} in all)`;
 }
 
@@ -224,8 +224,8 @@ export function bindCharacter(root: THREE.Object3D, sk: Skeleton, upAxis: 1 | 2,
   const first = m.boneOfJoint.findIndex((i) => i >= 0);
   if (first < 0) {
     throw new CharacterError(`none of the ${all.length} bones of ${source} matches a joint of the model's skeleton`, [
-      `bones: ${some(all.map((b) => b.name))}`,
-      `joints: ${some(sk.names)}`,
+      `bones: ${someNames(all.map((b) => b.name))}`,
+      `joints: ${someNames(sk.names)}`,
       'a bone matches a joint of the same name, also after dropping prefixes such as mixamorig:, Armature| or Bip01, case, and _ . - or spaces']);
   }
   // The armature: the parent of the top bone above the first matched one; posed: the bone trees under it.

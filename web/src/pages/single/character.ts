@@ -10,7 +10,7 @@ import type { LocalPose, Skeleton } from '../../core/index';
 import type { ModelFiles } from '../../runtime/models';
 import { isCharacterFile, loadCharacter } from '../../view/character';
 import { CharacterStage } from '../../view/characterStage';
-import { CharacterError, bindCharacter, type CharacterBinding } from '../../view/retarget';
+import { CharacterError, bindCharacter, someNames, type CharacterBinding } from '../../view/retarget';
 import { $, showError } from '../../view/ui';
 import type { Viewer } from '../../view/viewer';
 
@@ -53,11 +53,6 @@ interface Loaded {
 }
 
 const NONE = 'No character: drop a skinned GLB, glTF or FBX whose bones are named as the joints (mixamorig: and similar prefixes are fine).';
-
-/** Up to n names, then "… (N in all)". */
-function some(names: string[], n = 6): string {
-  return names.length <= n ? names.join(', ') : `${names.slice(0, n).join(', ')}, … (${names.length} in all)`;
-}
 
 export class Character {
   private stage: CharacterStage;
@@ -162,7 +157,7 @@ export class Character {
     }
     const J = b.bones.length, n = J - b.missing.length;
     let text = `${this.note}${this.name}${this.from === 'model' ? " (the model's character)" : ''}: ${n} of ${J} joints have a bone`;
-    if (b.missing.length) text += `; no bone for ${some(b.missing)}, which move no part of the body`;
+    if (b.missing.length) text += `; no bone for ${someNames(b.missing, 6)}, which move no part of the body`;
     if (b.extra.length) text += `; ${b.extra.length} bone${b.extra.length > 1 ? 's' : ''} the skeleton lacks keep${b.extra.length > 1 ? '' : 's'} the bind pose`;
     text += '.';
     if (b.misfit > 0.05) {
