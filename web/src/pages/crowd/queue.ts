@@ -137,9 +137,8 @@ export class GenerationQueue {
   private totalWork = 0;
   /** Work done so far inside each batch now running, by lane. */
   private partial: number[];
-  /** Lanes now running, and how many. */
+  /** Lanes now running. */
   private running = new Set<number>();
-  private lanes = 0;
   private error: unknown = null;
   private generation = 0;
 
@@ -152,7 +151,7 @@ export class GenerationQueue {
   }
 
   get busy(): boolean {
-    return this.lanes > 0;
+    return this.running.size > 0;
   }
 
   /** Queue agents at the back (a new crowd) or, with front, ahead of everything (a regeneration). */
@@ -184,7 +183,6 @@ export class GenerationQueue {
   /** One lane: runs queued batches one after another until the queue is empty or a batch failed. */
   private async pump(lane: number): Promise<void> {
     this.running.add(lane);
-    this.lanes++;
     while (this.queued.length && this.error === null) {
       const item = this.queued.shift()!;
       const gen = this.generation;
@@ -207,8 +205,7 @@ export class GenerationQueue {
       }
     }
     this.running.delete(lane);
-    this.lanes--;
-    if (this.lanes > 0) return;
+    if (this.running.size > 0) return;
     const error = this.error;
     this.error = null;
     this.doneWork = 0;
