@@ -40,25 +40,32 @@ def default_models() -> list[Path]:
     return [m for m in (newest_model(c) for c in EVAL_CLIPS) if m is not None] + [SPIDER]
 
 
+def open_model(model_dir: Path):
+    """(manifest, net, clip motion, normalized clip features or None, default variety) of a model
+    folder, its network on onnxruntime with one thread."""
+    from ..learn.manifest import load_model_dir
+    from ..learn.sample import OnnxNet, clip_features, default_variety
+    from ..motion.bvh import read_bvh
+
+    manifest, onnx_path = load_model_dir(model_dir)
+    net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)  # read once: a folder swapped meanwhile does not matter
+    clip_z = clip_features(model_dir, manifest)
+    clip = read_bvh(str(Path(model_dir) / "clip.bvh"))
+    return manifest, net, clip, clip_z, default_variety(manifest, clip_z is not None)
+
+
 def measure(model_dir: Path, n: int, seed: int) -> dict:
     """Every sampler at every count of CALLS on one model: {"model", "variety", "smoothing",
     "clip_frames", "runs": [{"sampler", "steps", "calls", "seconds", scores..., "ok"}]}, "ok" being
     within the tolerance of the (ddim, 50) run."""
     from ..learn.calibrate_steps import scores_of, within_tolerance
-    from ..learn.manifest import load_model_dir
-    from ..learn.sample import OnnxNet, clip_features, default_variety
     from ..learn.sdedit import variety_step
     from ..learn.solvers import network_calls
-    from ..motion.bvh import read_bvh
 
     from .steps_doc import machine_line
 
     machine = machine_line()
-    manifest, onnx_path = load_model_dir(model_dir)
-    net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)  # read once: a folder swapped meanwhile does not matter
-    clip_z = clip_features(model_dir, manifest)
-    clip = read_bvh(str(Path(model_dir) / "clip.bvh"))
-    variety = default_variety(manifest, clip_z is not None)
+    manifest, net, clip, clip_z, variety = open_model(model_dir)
     t0 = variety_step(variety, manifest["diffusion"]["timesteps"])
     runs = []
     for sampler in SAMPLERS:
@@ -103,15 +110,8 @@ def check(model_dir: Path, cal: dict, n: int = CHECK_SAMPLES, seed: int = CHECK_
     it shows, so the seed-0 verdict of measure() flips with the sample count): {"n", "seed",
     "reference", "calibrated" (scores), "ok"}."""
     from ..learn.calibrate_steps import REFERENCE, scores_of, within_tolerance
-    from ..learn.manifest import load_model_dir
-    from ..learn.sample import OnnxNet, clip_features, default_variety
-    from ..motion.bvh import read_bvh
 
-    manifest, onnx_path = load_model_dir(model_dir)
-    net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)
-    clip_z = clip_features(model_dir, manifest)
-    clip = read_bvh(str(Path(model_dir) / "clip.bvh"))
-    variety = default_variety(manifest, clip_z is not None)
+    manifest, net, clip, clip_z, variety = open_model(model_dir)
     ref = scores_of(manifest, net, clip, *REFERENCE, n, seed, variety, clip_z)
     at = scores_of(manifest, net, clip, cal["sampler"], int(cal["steps"]), n, seed, variety, clip_z)
     return {"n": n, "seed": seed, "reference": {k: round(v, 5) for k, v in ref.items()},
