@@ -49,6 +49,7 @@ def test_the_largest_candidate_when_nothing_is_smooth_enough(setup):
 def test_describe_says_when_the_largest_sigma_is_not_smooth_enough():
     rec = {"target_jitter_ratio": 1.0, "sigma_jitter_ratio": [[0.0, 3.1], [4.0, 0.97]]}
     assert describe(rec) == "output smoothing: sigma 4 frames (jitter ratio 0.97 of the clip's, target 1)"
+    assert describe(dict(rec, variety=0.95)).startswith("output smoothing at variety 0.95: sigma 4 frames")
     rec["sigma_jitter_ratio"][-1] = [8.0, 1.28]
     assert "sigma 8 frames, the largest tried, leaves the samples jerkier than the target (jitter ratio 1.28" in describe(rec)
 
@@ -87,9 +88,10 @@ def test_calibrate_command_redoes_an_old_calibration_in_place(model_dir, tmp_pat
     assert main(["calibrate", str(d), "--target", "0.5"]) == 0
     again, _ = load_model_dir(d)
     assert again["training"]["smoothing_calibration"]["target_jitter_ratio"] == 0.5 and not is_current(again)
-    assert again["sampling"]["smoothing"] >= new["sampling"]["smoothing"]  # a lower target needs at least as much
+    before, after = (dict(m["sampling"]["smoothing_by_variety"]) for m in (new, again))
+    assert before.keys() == after.keys() and all(after[v] >= before[v] for v in before)  # a lower target needs at least as much
     out = capsys.readouterr().out
-    assert "sampling.smoothing = " in out and "output smoothing: sigma" in out
+    assert "sampling.smoothing = " in out and "output smoothing" in out and ": sigma " in out
 
 
 def test_calibrate_names_the_missing_clip_and_writes_nothing(model_dir, tmp_path, capsys):  # noqa: F811

@@ -48,7 +48,7 @@ def test_a_model_that_copies_the_clip_stays_fully_new(setup):
     manifest, motion, z = setup
     net = lambda x, t: np.broadcast_to(z[:, : x.shape[2]], x.shape).astype(np.float32)  # noqa: E731
     variety, table = cv.calibrate_variety(manifest, net, motion, z, n=2)
-    assert [v for v, _ in table] == list(cv.VARIETIES)
+    assert [row[0] for row in table] == list(cv.VARIETIES)
     assert table[0][1] == pytest.approx(1.0) and variety == 1.0
 
 
@@ -58,10 +58,29 @@ def test_a_model_that_only_keeps_its_start_gets_a_low_variety(setup):
     manifest, motion, z = setup
     identity = lambda x, t: x.astype(np.float32)  # noqa: E731
     variety, table = cv.calibrate_variety(manifest, identity, motion, z, n=2)
-    cov = dict((v, c) for v, c in table)
+    cov = dict((row[0], row[1]) for row in table)
     assert cov[0.5] > cov[1.0] and variety < 1.0
     assert cov[variety] >= cv.KEEP * max(cov.values())
-    assert all(c < cv.KEEP * max(cov.values()) for v, c in table if v > variety)
+    assert all(c < cv.KEEP * max(cov.values()) for v, c, *_ in table if v > variety)
+
+
+def test_each_variety_gets_the_smallest_sigma_that_makes_its_samples_as_smooth_as_the_clip(setup):
+    """A net that calls its input clean returns the noised start: pure noise at variety 1 (the most
+    jitter, the most smoothing), nearly the clip at 0.5 (the least)."""
+    from trainer.learn.calibrate import SIGMAS, smallest_sigma
+    from trainer.learn.sample import sample_features
+    from trainer.motion.metrics import metric_positions
+
+    manifest, motion, z = setup
+    identity = lambda x, t: x.astype(np.float32)  # noqa: E731
+    _, table = cv.calibrate_variety(manifest, identity, motion, z, n=2)
+    sigma = {row[0]: row[2] for row in table}
+    assert sigma[1.0] > sigma[0.5] and all(s in SIGMAS for s in sigma.values())
+    for v, _, s, jitter in table:
+        assert jitter[-1][0] == s and (jitter[-1][1] <= 1.0 or s == SIGMAS[-1])
+    frames = int(manifest["training"]["clip_frames"])
+    feats = sample_features(manifest, identity, 2, frames, cv.STEPS, cv.SEED, variety=0.9, clip=z)
+    assert smallest_sigma(manifest, feats, metric_positions(motion))[0] == sigma[0.9]
 
 
 def test_network_calls_count_the_steps_each_variety_visits():
@@ -85,6 +104,26 @@ def test_training_writes_the_variety_and_sampling_uses_it(setup, model_dir, tmp_
     assert not np.array_equal(by_default[0].data, from_noise[0].data)
     del m["sampling"]["variety"]
     assert default_variety(m) == 1.0
+
+
+def test_training_writes_the_smoothing_per_variety_and_sampling_reads_it_at_its_variety(setup, model_dir, tmp_path):  # noqa: F811
+    from trainer.learn.smoothing import smoothing_for
+
+    manifest, _, _ = setup
+    rec, sampling = manifest["training"]["variety_calibration"], manifest["sampling"]
+    table = sampling["smoothing_by_variety"]
+    assert table == sorted([v, s] for v, _, s in rec["variety_coverage"])
+    assert sampling["smoothing"] == dict(table)[sampling["variety"]] == smoothing_for(sampling, sampling["variety"])
+    assert manifest["training"]["smoothing_calibration"]["variety"] == sampling["variety"]
+    d, m = copy_with_variety(model_dir, tmp_path, 0.5)
+    m["sampling"]["smoothing_by_variety"] = [[0.5, 0.0], [1.0, 4.0]]
+    (d / "manifest.json").write_text(json.dumps(m))
+    for v, sigma in ((0.5, 0.0), (0.75, 2.0), (1.0, 4.0)):
+        by_table = generate(d, 1, 40, 8, 3, progress=False, variety=v)
+        given = generate(d, 1, 40, 8, 3, progress=False, variety=v, smoothing=sigma)
+        assert np.array_equal(by_table[0].data, given[0].data)
+    assert not np.array_equal(generate(d, 1, 40, 8, 3, progress=False, variety=1.0, smoothing=0.0)[0].data,
+                              generate(d, 1, 40, 8, 3, progress=False, variety=1.0)[0].data)
 
 
 def test_sample_command_defaults_to_the_manifest_variety_and_says_so(model_dir, tmp_path, capsys):  # noqa: F811

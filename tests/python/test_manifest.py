@@ -30,6 +30,9 @@ def test_committed_manifests_are_valid(manifest):
     (lambda m: m["model"]["inputs"][0]["shape"].__setitem__(1, 250), "model/x: shape is"),
     (lambda m: m["diffusion"].__setitem__("schedule", "sigmoid"), "diffusion/schedule"),
     (lambda m: m["skeleton"]["end_sites"].append({"parent": 99, "offset": [0, 0, 0]}), "end_sites/1/parent: is 99"),
+    (lambda m: m["sampling"].__setitem__("smoothing_by_variety", [[0.9, 1.0], [0.5, 0.0]]),
+     "sampling/smoothing_by_variety/1: variety 0.5 after 0.9"),
+    (lambda m: m["sampling"].__setitem__("smoothing_by_variety", [[1.5, 1.0]]), "sampling/smoothing_by_variety/0/0"),
 ])
 def test_each_problem_names_the_field(manifest, edit, expected):
     m = copy.deepcopy(manifest)

@@ -31,3 +31,13 @@ def test_edges_and_circular_and_zero_sigma():
     circ = smooth_time(z, 1.0, circular=True)
     assert np.isclose(circ.mean(), z.mean())  # circular smoothing keeps the mean
     assert circ[..., 0] > edge[..., 0]  # frame 0 sees frames 7-9 through the wrap
+
+
+def test_smoothing_for_reads_the_table_per_variety_and_falls_back_to_the_single_sigma():
+    from trainer.learn.smoothing import smoothing_for
+
+    sampling = {"smoothing": 1.5, "smoothing_by_variety": [[0.5, 0.0], [0.9, 1.0], [0.97, 1.5], [1.0, 3.0]]}
+    assert smoothing_for(sampling, 0.97) == 1.5  # a candidate's own sigma at its variety
+    assert smoothing_for(sampling, 1.0) == 3.0 and smoothing_for(sampling, 0.2) == 0.0  # held at the ends
+    assert np.isclose(smoothing_for(sampling, 0.7), 0.5) and np.isclose(smoothing_for(sampling, 0.985), 2.25)
+    assert smoothing_for({"smoothing": 2.0}, 0.3) == 2.0 and smoothing_for({}, 0.3) == 0.0

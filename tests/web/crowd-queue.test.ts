@@ -77,6 +77,15 @@ describe('crowd plan and batches', () => {
     expect(jobWork(specs, solver)).toBe(10 * 6); // 6 calls from t0, where DDIM runs only the steps below it
     expect(jobWork(specs, model)).toBeLessThan(10 * 6);
   });
+
+  it('a job carries the smoothing calibrated for its variety (1 - closeness); without a sampling object none', () => {
+    const sampling = { smoothing: 1, smoothing_by_variety: [[0.5, 0.5], [0.9, 1], [1, 3]] };
+    const at = (closeness: number, m: QueueModel) => makeJob(planCrowd({ ...settings, closeness }, m).slice(0, 1), m).smoothing;
+    expect(at(0, { ...model, sampling })).toBe(3); // from noise: variety 1
+    expect(at(0.1, { ...model, sampling })).toBeCloseTo(1, 12);
+    expect(at(0.3, { ...model, sampling })).toBeCloseTo(0.75, 12);
+    expect(at(0.3, model)).toBeUndefined(); // the worker falls back to the manifest's sampling.smoothing
+  });
 });
 
 function fakePose(frames: number): PoseData {

@@ -106,6 +106,16 @@ describe('manifest: parseManifest', () => {
     expect(p).toContain('model/x0: shape is ["B","T"], expected ["B", 16, "T"] for 16 feature channels');
   });
 
+  it('the smoothing per variety: rising varieties, each within 0..1', () => {
+    const m = baseManifest();
+    m.sampling = { smoothing: 1, smoothing_by_variety: [[0.9, 1], [0.5, 0]] };
+    expect(problemsOf(m)).toContain('sampling/smoothing_by_variety/1: variety 0.5 after 0.9; expected rising varieties');
+    m.sampling.smoothing_by_variety = [[1.5, 1]];
+    expect(problemsOf(m).some((s) => s.startsWith('sampling/smoothing_by_variety/0/0'))).toBe(true);
+    m.sampling.smoothing_by_variety = [[0.5, 0], [1, 2]];
+    expect(parseManifest(m).sampling?.smoothing_by_variety).toEqual([[0.5, 0], [1, 2]]);
+  });
+
   it('not an object at all', () => {
     expect(problemsOf('hello')).toEqual(['(top level): is "hello", expected a value of type object']);
   });

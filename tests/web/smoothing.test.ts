@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { gaussianWeights, smoothTime } from '../../web/src/core/index';
+import { gaussianWeights, smoothTime, smoothing_for } from '../../web/src/core/index';
 import { flat, goldenSuite, maxAbsDiff } from './util';
 
 goldenSuite('smoothing.json', (doc) => {
@@ -12,6 +12,10 @@ goldenSuite('smoothing.json', (doc) => {
       expect(maxAbsDiff(smoothTime(z, L, c.sigma, true), flat(c.circular))).toBeLessThan(1e-9);
     });
   }
+  it('smoothing_for reads the same sigma per variety as Python, with and without a table', () => {
+    expect(doc.smoothing_for.length).toBeGreaterThan(10);
+    for (const c of doc.smoothing_for) expect(Math.abs(smoothing_for(c.sampling, c.variety) - c.sigma)).toBeLessThan(1e-12);
+  });
 });
 
 describe('smoothTime', () => {

@@ -16,7 +16,7 @@ COMMANDS = {
     "demo-motion": ("trainer.motion.demo_motion", "write the project's own procedural spider animation"),
     "train": ("trainer.cli.cmd_train", "train a denoiser on one BVH clip and export model.onnx + manifest.json"),
     "sample": ("trainer.learn.sample", "generate BVH variations from an exported model with onnxruntime"),
-    "calibrate": ("trainer.learn.calibrate", "choose a model folder's output smoothing again (manifest.sampling.smoothing)"),
+    "calibrate": ("trainer.learn.calibrate", "choose a model folder's output smoothing (per variety), default variety and step count again"),
     "eval": ("trainer.cli.cmd_eval", "sample a model and score the samples against the training clip"),
     "evaluate": ("trainer.evaluation.evaluate", "train and score the default config, baselines and the ablation on several clips"),
     "steps-eval": ("trainer.evaluation.steps_eval", "quality against network calls, DDIM and DPM-Solver++(2M): docs/steps.md"),

@@ -131,15 +131,20 @@ def feature_vectors() -> dict:
 
 
 def smoothing_vectors() -> dict:
-    """trainer/learn/smoothing.py on a short random signal, edge and circular, a few sigmas."""
-    from ..learn.smoothing import gaussian_weights, smooth_time
+    """trainer/learn/smoothing.py on a short random signal, edge and circular, a few sigmas; the
+    sigma smoothing_for reads from a sampling object with and without a table per variety."""
+    from ..learn.smoothing import gaussian_weights, smooth_time, smoothing_for
 
     z = np.random.default_rng(1).normal(size=(2, 3, 9))
     cases = []
     for sigma in (0.5, 1.0, 2.5):
         cases.append({"sigma": sigma, "weights": _r(gaussian_weights(sigma)),
                       "edge": _r(smooth_time(z, sigma)), "circular": _r(smooth_time(z, sigma, circular=True))})
-    return {"z": _r(z), "shape": list(z.shape), "cases": cases}
+    table = [[0.5, 0.0], [0.9, 1.0], [0.97, 1.5], [1.0, 3.0]]
+    by_variety = [{"sampling": sampling, "variety": v, "sigma": smoothing_for(sampling, v)}
+                  for sampling in ({"smoothing": 1.5, "smoothing_by_variety": table}, {"smoothing": 2.0}, {})
+                  for v in (0.0, 0.5, 0.7, 0.93, 0.97, 0.985, 1.0)]
+    return {"z": _r(z), "shape": list(z.shape), "cases": cases, "smoothing_for": by_variety}
 
 
 def write_all(out_dir: Path = VECTORS_DIR, sampler: bool = True) -> list[Path]:

@@ -39,7 +39,7 @@ from ..learn.inpaint_path import circle_points, clip_travel, line_points
 from ..learn.manifest import load_model_dir
 from ..learn.sample import (OnnxNet, clip_features, default_sampler, default_variety, restore_locked,
                             sample_features, to_motion)
-from ..learn.smoothing import smooth_time
+from ..learn.smoothing import smooth_time, smoothing_for
 from ..motion.metrics import mean_jitter, metric_positions, score, skate_ratio
 from . import editing_measures as em
 from .footlock_eval import default_models
@@ -111,7 +111,7 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
     sampler, steps = default_sampler(manifest)
     model_variety = default_variety(manifest, clip_z is not None, sampler)
     variety = model_variety if edit_variety is None else edit_variety
-    smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
+    smoothing = smoothing_for(manifest.get("sampling", {}), variety)
     src = to_motion(manifest, clip_z)
     src_pos, src_glob, src_th = em.track(src, hax, up)
     p95 = float(np.percentile(em.frame_change(src_pos), 95))

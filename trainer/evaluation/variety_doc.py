@@ -71,7 +71,10 @@ def variety_section(res: list[dict], st: dict) -> list[str]:
                         + [f"{picks[c]:g}" for c in cal])
         L += _table(["KEEP"] + [f"clips meeting the goal at {x} (of {len(cal)})" for x in lengths] + list(cal),
                     body) + [""]
-        L += ["Each model's calibration table (coverage of its 8 calibration samples at each variety):", ""]
-        L += _table(["clip"] + [f"{v:g}" for v, _ in next(iter(cal.values()))],
-                    [[c] + [f"{cov:.3f}" for _, cov in t] for c, t in cal.items()]) + [""]
+        per_variety = all(len(row) > 2 for t in cal.values() for row in t)  # a sigma per variety (calibrate_variety)
+        L += ["Each model's calibration table (coverage of its 8 calibration samples at each variety"
+              + (", and the smoothing sigma in frames those samples got" if per_variety else "") + "):", ""]
+        cell = (lambda row: f"{row[1]:.3f} / {row[2]:g}") if per_variety else (lambda row: f"{row[1]:.3f}")
+        L += _table(["clip"] + [f"{row[0]:g}" for row in next(iter(cal.values()))],
+                    [[c] + [cell(row) for row in t] for c, t in cal.items()]) + [""]
     return L

@@ -1,17 +1,23 @@
 """Output smoothing matched to the clip: the sigma that manifest.sampling.smoothing gets.
 
 The final x0 of the sampler carries frame-to-frame noise the clip does not have, and how much
-depends on the clip and on the receptive field: a short view (a clip that repeats itself, see
-trainer.motion.repetition) gives the jerkiest samples. After training, calibrate_smoothing samples
-SAMPLES motions the way the app does by default (50 DDIM steps, the clip's length) with a seed
-of its own (SEED: the app's default seed and the evaluation's are 0, so calibrating on seed 0
-would fit the smoothing to the very samples that are then scored), smooths them with each
-candidate sigma (trainer.learn.smoothing) and keeps the smallest sigma whose jitter ratio
+depends on the clip, the receptive field and the variety: a short view (a clip that repeats
+itself, see trainer.motion.repetition) gives the jerkiest samples, and a start from the clip
+noised less (a variety below 1) gives smoother ones. After training, the smoothing is chosen
+from samples made the way the app makes them (50 DDIM steps, the clip's length) with a seed of
+its own (SEED: the app's default seed and the evaluation's are 0, so calibrating on seed 0
+would fit the smoothing to the very samples that are then scored): smallest_sigma smooths them
+with each candidate sigma (trainer.learn.smoothing) and keeps the smallest whose jitter ratio
 (trainer.motion.metrics.jitter_ratio: mean joint acceleration, samples over clip) is at most
-TARGET_JITTER, i.e. samples as smooth as the clip itself. The network is run once; only the
-cheap smoothing and FK are repeated per candidate.
+TARGET_JITTER, i.e. samples as smooth as the clip itself. The network is run once per variety;
+only the cheap smoothing and FK are repeated per candidate.
 
-Then trainer.learn.calibrate_variety chooses the default variety with that smoothing.
+For a model folder with the clip's features, trainer.learn.calibrate_variety does this at every
+variety it tries (manifest sampling.smoothing_by_variety, so the Variety slider and --variety
+get the smoothing their samples need; one sigma for all made the samples of a low variety too
+smooth: docs/quality.md) and chooses the default variety; sampling.smoothing is that variety's
+sigma. Without the clip's features sampling always starts from noise, and calibrate_smoothing
+does it at variety 1 alone.
 
     python -m trainer calibrate DIR [--target 1.0]   # redo both for a model folder, in place
 """
@@ -28,43 +34,63 @@ SAMPLES = 8   # 3 (with seed 0) let other seeds come out jerkier: the walk's see
 SEED = 101
 
 
-def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPLES, steps: int = 50, seed: int = SEED,
-                        target: float = TARGET_JITTER, sigmas=SIGMAS) -> tuple[float, list[list[float]]]:
-    """(sigma, [[sigma, jitter ratio], ...]) for the model of `manifest` run by `net`
-    (trainer.learn.sample.OnnxNet or any net(x, t) -> x0) against the training clip (at training fps).
-    The largest candidate when none reaches the target."""
+def smallest_sigma(manifest: dict, z, pos_in, target: float = TARGET_JITTER,
+                   sigmas=SIGMAS) -> tuple[float, list[list[float]]]:
+    """(sigma, [[sigma, jitter ratio], ...] up to it) for sampled features z (n, C, frames) against
+    the clip's metric positions pos_in (trainer.motion.metrics.metric_positions): the smallest
+    candidate whose smoothed samples' jitter ratio is at most target, the largest when none is."""
     from ..motion.metrics import jitter_ratio, metric_positions
-    from .sample import sample_features, to_motion
+    from .sample import to_motion
     from .smoothing import smooth_time
 
-    frames = int(manifest["training"]["clip_frames"])
-    z = sample_features(manifest, net, n, frames, steps, seed)
-    pos_in = metric_positions(clip_motion)
     table = []
     for s in sigmas:
         zs = smooth_time(z, s)
-        ratio = jitter_ratio(pos_in, [metric_positions(to_motion(manifest, zs[b])) for b in range(n)])
+        ratio = jitter_ratio(pos_in, [metric_positions(to_motion(manifest, zs[b])) for b in range(len(z))])
         table.append([float(s), round(float(ratio), 4)])
         if ratio <= target:
             return float(s), table
     return float(sigmas[-1]), table
 
 
+def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPLES, steps: int = 50, seed: int = SEED,
+                        target: float = TARGET_JITTER, sigmas=SIGMAS) -> tuple[float, list[list[float]]]:
+    """smallest_sigma of n samples from pure noise (variety 1) of the model of `manifest` run by
+    `net` (trainer.learn.sample.OnnxNet or any net(x, t) -> x0) against the training clip (at
+    training fps)."""
+    from ..motion.metrics import metric_positions
+    from .sample import sample_features
+
+    frames = int(manifest["training"]["clip_frames"])
+    z = sample_features(manifest, net, n, frames, steps, seed)
+    return smallest_sigma(manifest, z, metric_positions(clip_motion), target, sigmas)
+
+
+def smoothing_record(table: list[list[float]], target: float, variety: float = 1.0) -> dict:
+    """training.smoothing_calibration: the settings and the [sigma, jitter ratio] table of the
+    variety whose sigma sampling.smoothing holds."""
+    return {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "candidates": list(SIGMAS),
+            "variety": variety, "sigma_jitter_ratio": table}
+
+
 def calibrate_manifest(manifest: dict, net, clip_motion: Motion, target: float = TARGET_JITTER,
                        clip_z=None) -> dict:
-    """calibrate_smoothing with this module's settings, written into `manifest` in place:
-    sampling.smoothing gets the sigma, training.smoothing_calibration the record (the settings and
-    the table), which is returned. Then, given the clip's normalized features clip_z (C, clip_frames),
-    the default variety with those samples' smoothing (trainer.learn.calibrate_variety)."""
-    sigma, table = calibrate_smoothing(manifest, net, clip_motion, target=target)
-    record = {"target_jitter_ratio": target, "samples": SAMPLES, "seed": SEED, "candidates": list(SIGMAS),
-              "sigma_jitter_ratio": table}
-    manifest["sampling"]["smoothing"] = sigma
-    manifest["training"]["smoothing_calibration"] = record
+    """The smoothing, written into `manifest` in place: given the clip's normalized features clip_z
+    (C, clip_frames), per variety with the default variety (trainer.learn.calibrate_variety);
+    without them, calibrate_smoothing at variety 1. sampling.smoothing gets the default variety's
+    sigma, training.smoothing_calibration its record (returned). Then the step count
+    (trainer.learn.calibrate_steps)."""
     if clip_z is not None:
         from . import calibrate_variety
 
-        calibrate_variety.calibrate_manifest(manifest, net, clip_motion, clip_z)
+        calibrate_variety.calibrate_manifest(manifest, net, clip_motion, clip_z, target)
+        record = manifest["training"]["smoothing_calibration"]
+    else:
+        sigma, table = calibrate_smoothing(manifest, net, clip_motion, target=target)
+        record = smoothing_record(table, target)
+        manifest["sampling"]["smoothing"] = sigma
+        manifest["sampling"].pop("smoothing_by_variety", None)
+        manifest["training"]["smoothing_calibration"] = record
     from . import calibrate_steps  # then the fewest network calls that keep 50-step DDIM's quality
 
     calibrate_steps.calibrate_manifest(manifest, net, clip_motion, clip_z)
@@ -75,10 +101,11 @@ def describe(record: dict) -> str:
     """One line for the user: the sigma chosen and its jitter ratio, or that none reached the target."""
     sigma, ratio = record["sigma_jitter_ratio"][-1]
     target = record["target_jitter_ratio"]
+    at = f" at variety {record['variety']:g}" if record.get("variety", 1.0) != 1.0 else ""
     if ratio <= target:
-        return f"output smoothing: sigma {sigma:g} frames (jitter ratio {ratio:.2f} of the clip's, target {target:g})"
-    return (f"output smoothing: sigma {sigma:g} frames, the largest tried, leaves the samples jerkier than the target "
-            f"(jitter ratio {ratio:.2f} of the clip's, target {target:g})")
+        return f"output smoothing{at}: sigma {sigma:g} frames (jitter ratio {ratio:.2f} of the clip's, target {target:g})"
+    return (f"output smoothing{at}: sigma {sigma:g} frames, the largest tried, leaves the samples jerkier than the "
+            f"target (jitter ratio {ratio:.2f} of the clip's, target {target:g})")
 
 
 def describe_calibration(manifest: dict) -> list[str]:
@@ -95,8 +122,8 @@ def describe_calibration(manifest: dict) -> list[str]:
 
 
 def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:
-    """Whether the manifest's smoothing (and, for a folder with clip features, its variety) was
-    calibrated with the current settings."""
+    """Whether the manifest's smoothing (and, for a folder with clip features, its variety and the
+    smoothing per variety) was calibrated with the current settings."""
     from . import calibrate_variety
 
     rec = manifest.get("training", {}).get("smoothing_calibration") or {}

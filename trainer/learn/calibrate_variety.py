@@ -6,11 +6,14 @@ from the clip noised less) moves along that line at sampling time without retrai
 default should sit differs from model to model (docs/quality.md, "On any clip": from pure noise,
 one clip's samples each show all of it, another's a tenth of it).
 
-After the smoothing calibration (trainer.learn.calibrate), calibrate_variety samples SAMPLES
-motions at the clip's length the way the app does (50 DDIM steps, the manifest's smoothing, the
-calibration's own seed so that the evaluation's seed-0 samples are not the ones it was fitted
-on) at every candidate in VARIETIES, and measures their coverage of the clip (per sample, then
-averaged: trainer.motion.metrics.coverage). It keeps the highest variety (the most novel) whose
+For trainer.learn.calibrate, calibrate_variety samples SAMPLES motions at the clip's length the
+way the app does (50 DDIM steps, the calibration's own seed so that the evaluation's seed-0
+samples are not the ones it was fitted on) at every candidate in VARIETIES, smooths each
+variety's samples with the smallest sigma that makes them as smooth as the clip
+(trainer.learn.calibrate.smallest_sigma: a start from the clip noised less needs less), and
+measures their coverage of the clip (per sample, then averaged: trainer.motion.metrics.coverage).
+Every variety's sigma goes into manifest sampling.smoothing_by_variety, which sampling reads at
+the variety it runs with (trainer.learn.smoothing.smoothing_for). It keeps the highest variety (the most novel) whose
 coverage is at least KEEP times the best coverage any candidate reached: the most novel setting
 that still shows nearly as much of the clip as this model can show. Coverage rises and novelty
 falls as the variety goes down, so the rule stops where the rise has flattened out.
@@ -46,43 +49,61 @@ def network_calls(T: int, steps: int = STEPS, varieties=VARIETIES, samples: int 
 
 
 def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray, n: int = SAMPLES,
-                      steps: int = STEPS, seed: int = SEED, keep: float = KEEP,
-                      varieties=VARIETIES) -> tuple[float, list[list[float]]]:
-    """(variety, [[variety, coverage], ...] for every candidate) for the model of `manifest` run by
-    `net` (any net(x, t) -> x0), against the training clip `clip_motion` (training fps) whose
-    normalized features are `clip_z` (C, clip_frames). Samples are smoothed with the manifest's
-    sampling.smoothing, as the app does."""
-    from ..motion.metrics import coverage
-    from .sample import sample_motions
+                      steps: int = STEPS, seed: int = SEED, keep: float = KEEP, varieties=VARIETIES,
+                      target: float | None = None) -> tuple[float, list[list]]:
+    """(variety, [[variety, coverage, sigma, [[sigma, jitter ratio], ...]], ...] for every candidate)
+    for the model of `manifest` run by `net` (any net(x, t) -> x0), against the training clip
+    `clip_motion` (training fps) whose normalized features are `clip_z` (C, clip_frames). Each
+    variety's samples are smoothed with their own smallest_sigma (jitter ratio <= target, default
+    trainer.learn.calibrate.TARGET_JITTER) before their coverage is measured."""
+    from ..motion.metrics import coverage, metric_positions
+    from .calibrate import TARGET_JITTER, smallest_sigma
+    from .sample import sample_features, to_motion
+    from .smoothing import smooth_time
 
+    target = TARGET_JITTER if target is None else target
     frames = int(manifest["training"]["clip_frames"])
+    pos_in = metric_positions(clip_motion)
     table = []
     for v in varieties:
-        cov = coverage(clip_motion, sample_motions(manifest, net, n, frames, steps, seed, variety=v, clip=clip_z))
-        table.append([float(v), round(float(np.mean(cov)), 4)])
+        z = sample_features(manifest, net, n, frames, steps, seed, variety=v, clip=clip_z)
+        sigma, jitter = smallest_sigma(manifest, z, pos_in, target)
+        zs = smooth_time(z, sigma)
+        cov = coverage(clip_motion, [to_motion(manifest, zs[b]) for b in range(n)])
+        table.append([float(v), round(float(np.mean(cov)), 4), sigma, jitter])
     return choose(table, keep), table
 
 
-def choose(table: list[list[float]], keep: float = KEEP) -> float:
-    """The highest variety of [[variety, coverage], ...] whose coverage is >= keep * the best coverage."""
-    best = max(c for _, c in table)
-    return max(v for v, c in table if c >= keep * best)
+def choose(table: list[list], keep: float = KEEP) -> float:
+    """The highest variety of [[variety, coverage, ...], ...] whose coverage is >= keep * the best coverage."""
+    best = max(row[1] for row in table)
+    return max(row[0] for row in table if row[1] >= keep * best)
 
 
-def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray) -> dict:
+def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray,
+                       target: float | None = None) -> dict:
     """calibrate_variety with this module's settings, written into `manifest` in place:
-    sampling.variety gets the variety, training.variety_calibration the record (returned)."""
-    variety, table = calibrate_variety(manifest, net, clip_motion, clip_z)
+    sampling.variety gets the variety, sampling.smoothing_by_variety every candidate's sigma (by
+    rising variety), sampling.smoothing the chosen variety's, training.variety_calibration the
+    record (returned) and training.smoothing_calibration the chosen variety's jitter table."""
+    from .calibrate import TARGET_JITTER, smoothing_record
+
+    target = TARGET_JITTER if target is None else target
+    variety, table = calibrate_variety(manifest, net, clip_motion, clip_z, target=target)
     record = {"keep": KEEP, "samples": SAMPLES, "seed": SEED, "steps": STEPS, "candidates": list(VARIETIES),
-              "variety_coverage": table}
+              "smoothing": "per variety", "variety_coverage": [row[:3] for row in table]}
+    chosen = next(row for row in table if row[0] == variety)
     manifest["sampling"]["variety"] = variety
+    manifest["sampling"]["smoothing"] = chosen[2]
+    manifest["sampling"]["smoothing_by_variety"] = sorted([row[0], row[2]] for row in table)
     manifest["training"]["variety_calibration"] = record
+    manifest["training"]["smoothing_calibration"] = smoothing_record(chosen[3], target, variety)
     return record
 
 
 def describe(record: dict, variety: float) -> str:
     """One line for the user: the default variety, its coverage and the best one."""
-    cov = dict((v, c) for v, c in record["variety_coverage"])
+    cov = dict((row[0], row[1]) for row in record["variety_coverage"])
     best_v = max(cov, key=lambda v: (cov[v], v))
     line = f"default variety {variety:g}: its samples each show {cov[variety]:.0%} of the clip's 1-s windows"
     if best_v != variety:
@@ -93,5 +114,5 @@ def describe(record: dict, variety: float) -> str:
 def is_current(manifest: dict) -> bool:
     """Whether the manifest's variety was calibrated with this module's settings."""
     rec = manifest.get("training", {}).get("variety_calibration") or {}
-    return ((rec.get("keep"), rec.get("samples"), rec.get("seed"), rec.get("steps"), rec.get("candidates"))
-            == (KEEP, SAMPLES, SEED, STEPS, list(VARIETIES)))
+    return ((rec.get("keep"), rec.get("samples"), rec.get("seed"), rec.get("steps"), rec.get("candidates"),
+             rec.get("smoothing")) == (KEEP, SAMPLES, SEED, STEPS, list(VARIETIES), "per variety"))

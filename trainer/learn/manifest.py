@@ -128,6 +128,12 @@ def manifest_problems(m: dict) -> list[str]:
     if steps is not None and steps > m["diffusion"]["timesteps"]:
         problems.append(f"sampling/steps: is {steps}, diffusion/timesteps is {m['diffusion']['timesteps']}; "
                         f"DDIM takes at most T steps")
+    table = m.get("sampling", {}).get("smoothing_by_variety") or []
+    for i in range(1, len(table)):
+        if not table[i][0] > table[i - 1][0]:
+            problems.append(f"sampling/smoothing_by_variety/{i}: variety {table[i][0]:g} after {table[i - 1][0]:g}; "
+                            f"expected rising varieties")
+            break
     needed = ["root_height", "root_velocity", "root_rotation"] + (["yaw_rate"] if ft["root_encoding"] == "heading" else [])
     for kind in needed:
         if not any(s["kind"] == kind for s in ft["slices"]):

@@ -32,7 +32,7 @@ from .manifest import load_model_dir
 from ..motion.motion import Motion, Skeleton, from_local_transforms
 from .rng import batch_noise
 from .sdedit import start_windows, variety_step
-from .smoothing import smooth_time
+from .smoothing import smooth_time, smoothing_for
 from .solvers import SAMPLERS, dpmpp2m_sample
 
 MODES = (*SAMPLERS, "ancestral")  # --sampler (alias --mode): the few-step solver, respaced DDIM, or all T steps
@@ -124,7 +124,7 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
              inpaint: Inpaint | None = None) -> list[Motion]:
     """n new motions from the model folder; frames defaults to the training clip's length.
     smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
-    sampling.smoothing (0 when it has none). variety: 1 = from pure noise, below 1 = from the
+    for the variety (smoothing_for: sampling.smoothing_by_variety, else sampling.smoothing, else 0). variety: 1 = from pure noise, below 1 = from the
     noised clip (trainer/learn/sdedit.py); None = the manifest's sampling.variety (calibrated by
     trainer.learn.calibrate_variety; 1 when it has none, in ancestral mode or without clip.f32).
     mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py) or "ancestral".
@@ -143,14 +143,14 @@ def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, se
                    mode: str = "ddim", progress: bool = False, *, variety: float = 1.0,
                    clip: np.ndarray | None = None, smoothing: float | None = None,
                    start: dict | None = None, inpaint: Inpaint | None = None) -> list[Motion]:
-    """sample_features, smoothed over time (sigma `smoothing` in frames; None = the manifest's
-    sampling.smoothing, 0 when it has none) and decoded: n Motions at the training frame rate, as
+    """sample_features, smoothed over time (sigma `smoothing` in frames; None = the manifest's for
+    this variety, trainer.learn.smoothing.smoothing_for) and decoded: n Motions at the training frame rate, as
     the app makes them. inpaint: the fixed values are put back after smoothing, the joins blended
     (trainer/learn/inpaint_joins.py), and the motions start at its start state when `start` is None."""
     z = sample_features(manifest, net, n, frames, steps, seed, eta, mode, progress, variety=variety, clip=clip,
                         inpaint=inpaint)
     if smoothing is None:
-        smoothing = float(manifest.get("sampling", {}).get("smoothing", 0.0))
+        smoothing = smoothing_for(manifest.get("sampling", {}), variety)
     z = restore_and_blend(smooth_time(z, smoothing), inpaint, join_width(manifest))  # fixed values back, joins blended
     if start is None and inpaint is not None:
         start = inpaint.start
@@ -220,7 +220,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="dpmpp2m: DPM-Solver++(2M), --steps network calls; ddim: respaced over --steps (50: the "
                         "reference); ancestral: all T posterior steps; default: the model's sampling.sampler, else ddim")
     p.add_argument("--smoothing", type=float, default=None,
-                   help="Gaussian sigma over time in frames applied before decoding (default: the manifest's)")
+                   help="Gaussian sigma over time in frames applied before decoding (default: the manifest's for the variety)")
     p.add_argument("--at-clip-start", action="store_true", help="start where the training clip starts (default: origin, yaw 0)")
     p.add_argument("--no-foot-lock", action="store_true",
                    help="write the motions as generated, without holding planted feet (shared/FOOTLOCK.md)")

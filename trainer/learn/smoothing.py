@@ -9,6 +9,11 @@ smooth_time(z, sigma, circular) is defined exactly so that web/src/core/smoothin
 same numbers: weights w[i] = exp(-i^2 / (2 sigma^2)) for |i| <= r = ceil(3 sigma), divided by
 their sum; frames past the ends repeat the end frame ("edge"), or wrap around for a seamless
 loop (circular). sigma = 0 returns z unchanged.
+
+smoothing_for(sampling, variety) is the sigma a sampling run at that variety uses: a model
+calibrated per variety (trainer.learn.calibrate_variety) has manifest sampling.smoothing_by_variety,
+[[variety, sigma], ...] by rising variety, read piecewise linearly in the variety and held at its
+ends; without it, sampling.smoothing at every variety. web/src/core/smoothing.ts has the same rule.
 """
 from __future__ import annotations
 
@@ -17,6 +22,19 @@ import math
 import numpy as np
 
 DEFAULT_SMOOTHING = 1.0  # sigma in frames that train writes into manifest.sampling.smoothing
+
+
+def smoothing_for(sampling: dict, variety: float = 1.0) -> float:
+    """Sigma in frames for sampling at `variety` (0..1) with a manifest's `sampling` object."""
+    table = sampling.get("smoothing_by_variety")
+    if not table:
+        return float(sampling.get("smoothing", 0.0))
+    if variety <= table[0][0]:
+        return float(table[0][1])
+    for (v0, s0), (v1, s1) in zip(table, table[1:]):
+        if variety <= v1:
+            return float(s0 + (s1 - s0) * (variety - v0) / (v1 - v0))
+    return float(table[-1][1])
 
 
 def gaussian_weights(sigma: float) -> np.ndarray:

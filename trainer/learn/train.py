@@ -24,7 +24,6 @@ from ..errors import UserError
 from ..motion.features import FORWARD0
 
 CHECKPOINT = "checkpoint.pt"
-CALIBRATION_STEPS = 50  # the DDIM steps trainer.learn.calibrate samples with (then calibrate_variety's calls)
 
 
 # --------------------------------------------------------------------------- losses
@@ -273,7 +272,8 @@ class Trainer:
     def calibration_seconds(self) -> float:
         """About how long calibrating this model's smoothing, variety and step count takes: the
         network once on the calibration's batch at the clip's length, timed, times the network
-        calls of all three (the step count's at most, from pure noise)."""
+        calls of the variety calibration (which chooses the smoothing per variety too) and of the
+        step count's (at most, from pure noise)."""
         import torch
 
         from .calibrate import SAMPLES
@@ -287,7 +287,7 @@ class Trainer:
             self.ema.eval()(x, t)
         from .calibrate_steps import network_calls as step_calls
 
-        calls = CALIBRATION_STEPS + network_calls(self.diffusion.T) + step_calls(self.diffusion.T)
+        calls = network_calls(self.diffusion.T) + step_calls(self.diffusion.T)
         return calls * (time.monotonic() - t0)
 
     def fit(self, checkpoint: Path | None = None, progress: bool = True) -> None:

@@ -125,7 +125,7 @@ export interface Manifest {
   /** variety: the calibrated default (trainer/learn/calibrate_variety.py), absent = 1. sampler and
    *  steps: the calibrated default sampler and its step count (trainer/learn/calibrate_steps.py),
    *  absent = 'ddim' and 50. */
-  sampling?: { steps?: number; sampler?: 'dpmpp2m' | 'ddim'; eta?: number; smoothing?: number; variety?: number };
+  sampling?: { steps?: number; sampler?: 'dpmpp2m' | 'ddim'; eta?: number; smoothing?: number; smoothing_by_variety?: number[][]; variety?: number };
   /** The training clip as the model saw it: its BVH and its normalized (C, clip_frames) float32 features. */
   clip?: { bvh: string; features: string };
 }
@@ -253,6 +253,13 @@ function crossFieldProblems(m: Manifest): string[] {
   const steps = m.sampling?.steps;
   if (steps !== undefined && steps > m.diffusion.timesteps) {
     problems.push(`sampling/steps: is ${steps}, diffusion/timesteps is ${m.diffusion.timesteps}; DDIM takes at most T steps`);
+  }
+  const table = m.sampling?.smoothing_by_variety ?? [];
+  for (let i = 1; i < table.length; i++) {
+    if (!(table[i][0] > table[i - 1][0])) {
+      problems.push(`sampling/smoothing_by_variety/${i}: variety ${table[i][0]} after ${table[i - 1][0]}; expected rising varieties`);
+      break;
+    }
   }
   const needed: SliceKind[] = ['root_height', 'root_velocity', 'root_rotation'];
   if (ft.root_encoding === 'heading') needed.push('yaw_rate');

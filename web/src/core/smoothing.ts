@@ -4,7 +4,23 @@
  *
  * Weights w[i] = exp(-i^2 / (2 sigma^2)) for |i| <= r = ceil(3 sigma), divided by their sum;
  * frames past the ends repeat the end frame, or wrap around when `circular` (seamless loops).
+ *
+ * smoothing_for(sampling, variety): the sigma a run at that variety uses, as trainer/learn/smoothing.py:
+ * manifest sampling.smoothing_by_variety ([[variety, sigma], ...] by rising variety) read piecewise
+ * linearly in the variety and held at its ends; without it sampling.smoothing, else 0.
  */
+
+/** Sigma in frames for sampling at `variety` (0..1) with a manifest's `sampling` object. */
+export function smoothing_for(sampling: { smoothing?: number; smoothing_by_variety?: number[][] } | undefined, variety = 1): number {
+  const table = sampling?.smoothing_by_variety;
+  if (!table || table.length === 0) return sampling?.smoothing ?? 0;
+  if (variety <= table[0][0]) return table[0][1];
+  for (let i = 1; i < table.length; i++) {
+    const [v0, s0] = table[i - 1], [v1, s1] = table[i];
+    if (variety <= v1) return s0 + ((s1 - s0) * (variety - v0)) / (v1 - v0);
+  }
+  return table[table.length - 1][1];
+}
 
 /** (2r + 1) normalized weights, r = ceil(3 sigma) frames. */
 export function gaussianWeights(sigma: number): Float64Array {

@@ -33,6 +33,9 @@ export interface GenerateParams {
   loop?: boolean;
   /** SDEdit start step t0 (0..T-1); absent: start from pure noise. */
   startStep?: number;
+  /** Output smoothing sigma in frames (core/smoothing.ts smoothing_for the variety sampled at);
+   *  absent: the manifest's sampling.smoothing. */
+  smoothing?: number;
   /** SDEdit start: normalized clip windows (B, C, L), required with startStep; transferred. */
   startX0?: Float32Array;
   /** Inpainting (core/inpaint.ts): known values and mask (B, C, L), normalized; transferred. After

@@ -95,7 +95,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const t1 = performance.now();
   // Smoothing runs over the whole motion, then the fixed values are put back and the joins blended
   // on their generated side (shared/DIFFUSION.md "After sampling", "Joins").
-  const smooth = smoothTime(z, L, m.sampling?.smoothing ?? 0, loop);
+  const smooth = smoothTime(z, L, p.smoothing ?? m.sampling?.smoothing ?? 0, loop);
   if (p.known) restore_and_blend(smooth, p.known, L, join_width(m));
   const x = denormalize(m, smooth, B, L);
   const poses: PoseData[] = [];

@@ -164,7 +164,7 @@ export class CrowdPage {
         clip ? decode(m, denormalize(m, clip, 1, clipFrames), clipFrames, m.start) : undefined);
       this.queueModel = {
         diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
-        loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: crowdSampler(m).mode,
+        loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: crowdSampler(m).mode, sampling: m.sampling,
       };
       // Every agent as good as a variation in the single view: the model's calibrated sampler and
       // step count (trainer/learn/calibrate_steps.py) are the default, never fewer.

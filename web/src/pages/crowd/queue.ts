@@ -10,7 +10,7 @@
  * Work is counted in frame-steps (agents x frames seen by the net x steps), which is what a
  * network call costs, so the bar moves evenly over batches of different lengths.
  */
-import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, tile_known } from '../../core/index';
+import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, smoothing_for, tile_known } from '../../core/index';
 import type { Diffusion, Known, SamplerMode } from '../../core/index';
 import type { AgentSpec } from '../../export/crowd';
 import type { GenerateParams, PoseData } from '../../runtime/protocol';
@@ -44,6 +44,9 @@ export interface QueueModel {
   /** Normalized clip features (C, clipFrames), or null when the model folder has none. */
   clip: Float32Array | null;
   clipFrames: number;
+  /** The manifest's sampling object, for the output smoothing of each agent's variety (1 - closeness;
+   *  core/smoothing.ts smoothing_for); absent: the worker uses the manifest's sampling.smoothing. */
+  sampling?: { smoothing?: number; smoothing_by_variety?: number[][] };
   /** Every agent walks a path (./direction.ts): the request of an L-frame motion, or absent. */
   walk?: ((L: number) => Known & { start: { position: number[]; yaw: number } }) | null;
 }
@@ -90,6 +93,7 @@ export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
     seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0,
   };
   const t0 = closenessStep(first.closeness, model.diffusion.T);
+  if (model.sampling) job.smoothing = smoothing_for(model.sampling, model.clip ? 1 - first.closeness : 1);
   if (t0 !== undefined) {
     if (!model.clip) throw new Error('closeness to the original needs the training clip (manifest.clip.features, clip.f32), which this model folder lacks');
     const x0 = new Float32Array(B * C * L);

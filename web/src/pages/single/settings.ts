@@ -4,7 +4,7 @@
  * rules, so variation b of a seed is the same motion as `trainer sample --variety`); the form set
  * to a model's defaults, the Variety slider's text; the runtime's settings from the page URL.
  */
-import { MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, varietyStep } from '../../core/index';
+import { MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, smoothing_for, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
 import type { GenerateParams } from '../../runtime/protocol';
@@ -62,7 +62,8 @@ export function readSettings(m: Manifest, clip: Float32Array | null, over: { fra
   const loop = $<HTMLInputElement>('seamless').checked;
   const variety = Number($<HTMLInputElement>('variety').value) / 100;
   const start = clip && variety < 1 ? varietyStart(m, clip, variety, seed, batch, frames) : {};
-  return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop, ...start };
+  const smoothing = smoothing_for(m.sampling, clip ? variety : 1); // the sigma calibrated for this variety
+  return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop, smoothing, ...start };
 }
 
 /** The form set to the model's defaults: its calibrated sampler and steps, the Path edit's
