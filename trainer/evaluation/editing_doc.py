@@ -147,9 +147,10 @@ def summary(results: list[dict]) -> list[str]:
 
 
 def render(setup: dict, results: list[dict]) -> str:
+    given = f" --models {' '.join(setup['models'])}" if setup.get("models") else ""
     L = ["# Directed generation: what inpainting keeps, how it joins, how natural the rest is",
          "",
-         "Written by `nice -n 10 python -m trainer.evaluation.editing_eval` (trainer/evaluation/editing_eval.py; "
+         f"Written by `nice -n 10 python -m trainer.evaluation.editing_eval{given}` (trainer/evaluation/editing_eval.py; "
          "the rule is shared/DIFFUSION.md \"Conditioning by inpainting\"). "
          f"Measured on {setup['machine']}, onnxruntime CPU with {setup['threads']} thread(s), load about "
          f"{setup['load']:.1f} at the end, {setup['n']} samples per edit, seed {setup['seed']}, "

@@ -297,7 +297,8 @@ def main(argv: list[str] | None = None) -> int:
         results.append(evaluate_model(d.resolve(), args.n, args.seed, args.threads, plots, args.variety))
     setup = {"n": args.n, "seed": args.seed, "threads": args.threads, "seconds": round(time.time() - t0),
              "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_implementation()} "
-                        f"{platform.python_version()}", "load": os.getloadavg()[0]}
+                        f"{platform.python_version()}", "load": os.getloadavg()[0],
+             "models": [os.path.relpath(d.resolve(), ROOT) for d in models] if args.models else None}
     out = Path(args.out)
     raw.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(raw, json.dumps({"setup": setup, "results": results}, indent=1))
