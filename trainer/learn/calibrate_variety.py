@@ -13,8 +13,8 @@ variety's samples with the smallest sigma that makes them as smooth as the clip
 (trainer.learn.calibrate.smallest_sigma: a start from the clip noised less needs less), and
 measures their coverage of the clip (per sample, then averaged: trainer.motion.metrics.coverage).
 Every variety's sigma goes into manifest sampling.smoothing_by_variety, which sampling reads at
-the variety it runs with (trainer.learn.smoothing.smoothing_for). It keeps the highest variety (the most novel) whose
-coverage is at least KEEP times the best coverage any candidate reached: the most novel setting
+the variety it runs with (trainer.learn.smoothing.smoothing_for). It keeps the highest variety
+(the most novel) whose coverage is at least KEEP times the best coverage any candidate reached: the most novel setting
 that still shows nearly as much of the clip as this model can show. Coverage rises and novelty
 falls as the variety goes down, so the rule stops where the rise has flattened out.
 
@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..motion.motion import Motion
+from .calibrate import TARGET_JITTER, smallest_sigma, smoothing_record
 from .diffusion import respaced_timesteps
 from .sdedit import variety_step
 
@@ -50,18 +51,16 @@ def network_calls(T: int, steps: int = STEPS, varieties=VARIETIES, samples: int 
 
 def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray, n: int = SAMPLES,
                       steps: int = STEPS, seed: int = SEED, keep: float = KEEP, varieties=VARIETIES,
-                      target: float | None = None) -> tuple[float, list[list]]:
+                      target: float = TARGET_JITTER) -> tuple[float, list[list]]:
     """(variety, [[variety, coverage, sigma, [[sigma, jitter ratio], ...]], ...] for every candidate)
     for the model of `manifest` run by `net` (any net(x, t) -> x0), against the training clip
     `clip_motion` (training fps) whose normalized features are `clip_z` (C, clip_frames). Each
-    variety's samples are smoothed with their own smallest_sigma (jitter ratio <= target, default
-    trainer.learn.calibrate.TARGET_JITTER) before their coverage is measured."""
+    variety's samples are smoothed with their own smallest_sigma (jitter ratio <= target) before
+    their coverage is measured."""
     from ..motion.metrics import coverage, metric_positions
-    from .calibrate import TARGET_JITTER, smallest_sigma
     from .sample import sample_features, to_motion
     from .smoothing import smooth_time
 
-    target = TARGET_JITTER if target is None else target
     frames = int(manifest["training"]["clip_frames"])
     pos_in = metric_positions(clip_motion)
     table = []
@@ -81,14 +80,11 @@ def choose(table: list[list], keep: float = KEEP) -> float:
 
 
 def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray,
-                       target: float | None = None) -> dict:
+                       target: float = TARGET_JITTER) -> dict:
     """calibrate_variety with this module's settings, written into `manifest` in place:
     sampling.variety gets the variety, sampling.smoothing_by_variety every candidate's sigma (by
     rising variety), sampling.smoothing the chosen variety's, training.variety_calibration the
     record (returned) and training.smoothing_calibration the chosen variety's jitter table."""
-    from .calibrate import TARGET_JITTER, smoothing_record
-
-    target = TARGET_JITTER if target is None else target
     variety, table = calibrate_variety(manifest, net, clip_motion, clip_z, target=target)
     record = {"keep": KEEP, "samples": SAMPLES, "seed": SEED, "steps": STEPS, "candidates": list(VARIETIES),
               "smoothing": "per variety", "variety_coverage": [row[:3] for row in table]}
