@@ -35,10 +35,11 @@ SEED = 101
 
 
 def smallest_sigma(manifest: dict, z, pos_in, target: float = TARGET_JITTER,
-                   sigmas=SIGMAS) -> tuple[float, list[list[float]]]:
-    """(sigma, [[sigma, jitter ratio], ...] up to it) for sampled features z (n, C, frames) against
-    the clip's metric positions pos_in (trainer.motion.metrics.metric_positions): the smallest
-    candidate whose smoothed samples' jitter ratio is at most target, the largest when none is."""
+                   sigmas=SIGMAS) -> tuple[float, list[list[float]], list[Motion]]:
+    """(sigma, [[sigma, jitter ratio], ...] up to it, the samples decoded with it) for sampled
+    features z (n, C, frames) against the clip's metric positions pos_in
+    (trainer.motion.metrics.metric_positions): the smallest candidate whose smoothed samples'
+    jitter ratio is at most target, the largest when none is."""
     from ..motion.metrics import jitter_ratio, metric_positions
     from .sample import to_motion
     from .smoothing import smooth_time
@@ -46,11 +47,12 @@ def smallest_sigma(manifest: dict, z, pos_in, target: float = TARGET_JITTER,
     table = []
     for s in sigmas:
         zs = smooth_time(z, s)
-        ratio = jitter_ratio(pos_in, [metric_positions(to_motion(manifest, zs[b])) for b in range(len(z))])
+        motions = [to_motion(manifest, zs[b]) for b in range(len(z))]
+        ratio = jitter_ratio(pos_in, [metric_positions(m) for m in motions])
         table.append([float(s), round(float(ratio), 4)])
         if ratio <= target:
-            return float(s), table
-    return float(sigmas[-1]), table
+            break
+    return float(s), table, motions
 
 
 def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPLES, steps: int = 50, seed: int = SEED,
@@ -63,7 +65,8 @@ def calibrate_smoothing(manifest: dict, net, clip_motion: Motion, n: int = SAMPL
 
     frames = int(manifest["training"]["clip_frames"])
     z = sample_features(manifest, net, n, frames, steps, seed)
-    return smallest_sigma(manifest, z, metric_positions(clip_motion), target, sigmas)
+    sigma, table, _ = smallest_sigma(manifest, z, metric_positions(clip_motion), target, sigmas)
+    return sigma, table
 
 
 def smoothing_record(table: list[list[float]], target: float, variety: float = 1.0) -> dict:

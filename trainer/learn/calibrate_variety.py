@@ -14,8 +14,8 @@ variety's samples with the smallest sigma that makes them as smooth as the clip
 measures their coverage of the clip (per sample, then averaged: trainer.motion.metrics.coverage).
 Every variety's sigma goes into manifest sampling.smoothing_by_variety, which sampling reads at
 the variety it runs with (trainer.learn.smoothing.smoothing_for). It keeps the highest variety
-(the most novel) whose coverage is at least KEEP times the best coverage any candidate reached: the most novel setting
-that still shows nearly as much of the clip as this model can show. Coverage rises and novelty
+(the most novel) whose coverage is at least KEEP times the best coverage any candidate reached:
+the most novel setting that still shows nearly as much of the clip as this model can show. Coverage rises and novelty
 falls as the variety goes down, so the rule stops where the rise has flattened out.
 
 Nothing here looks at another method's outputs: the rule uses the model and its own clip only.
@@ -58,17 +58,15 @@ def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarr
     variety's samples are smoothed with their own smallest_sigma (jitter ratio <= target) before
     their coverage is measured."""
     from ..motion.metrics import coverage, metric_positions
-    from .sample import sample_features, to_motion
-    from .smoothing import smooth_time
+    from .sample import sample_features
 
     frames = int(manifest["training"]["clip_frames"])
     pos_in = metric_positions(clip_motion)
     table = []
     for v in varieties:
         z = sample_features(manifest, net, n, frames, steps, seed, variety=v, clip=clip_z)
-        sigma, jitter = smallest_sigma(manifest, z, pos_in, target)
-        zs = smooth_time(z, sigma)
-        cov = coverage(clip_motion, [to_motion(manifest, zs[b]) for b in range(n)])
+        sigma, jitter, motions = smallest_sigma(manifest, z, pos_in, target)
+        cov = coverage(clip_motion, motions)
         table.append([float(v), round(float(np.mean(cov)), 4), sigma, jitter])
     return choose(table, keep), table
 

@@ -124,9 +124,10 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
              inpaint: Inpaint | None = None) -> list[Motion]:
     """n new motions from the model folder; frames defaults to the training clip's length.
     smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
-    for the variety (smoothing_for: sampling.smoothing_by_variety, else sampling.smoothing, else 0). variety: 1 = from pure noise, below 1 = from the
-    noised clip (trainer/learn/sdedit.py); None = the manifest's sampling.variety (calibrated by
-    trainer.learn.calibrate_variety; 1 when it has none, in ancestral mode or without clip.f32).
+    for the variety (smoothing_for: sampling.smoothing_by_variety, else sampling.smoothing, else 0).
+    variety: 1 = from pure noise, below 1 = from the noised clip (trainer/learn/sdedit.py); None =
+    the manifest's sampling.variety (calibrated by trainer.learn.calibrate_variety; 1 when it has
+    none, in ancestral mode or without clip.f32).
     mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py) or "ancestral".
     inpaint: fixed values and mask (n, C, frames) (trainer/learn/inpaint.py, built from a request by
     trainer/learn/edit_request.py); its start state is used when `start` is None."""
@@ -144,8 +145,8 @@ def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, se
                    clip: np.ndarray | None = None, smoothing: float | None = None,
                    start: dict | None = None, inpaint: Inpaint | None = None) -> list[Motion]:
     """sample_features, smoothed over time (sigma `smoothing` in frames; None = the manifest's for
-    this variety, trainer.learn.smoothing.smoothing_for) and decoded: n Motions at the training frame rate, as
-    the app makes them. inpaint: the fixed values are put back after smoothing, the joins blended
+    this variety, trainer.learn.smoothing.smoothing_for) and decoded: n Motions at the training
+    frame rate, as the app makes them. inpaint: the fixed values are put back after smoothing, the joins blended
     (trainer/learn/inpaint_joins.py), and the motions start at its start state when `start` is None."""
     z = sample_features(manifest, net, n, frames, steps, seed, eta, mode, progress, variety=variety, clip=clip,
                         inpaint=inpaint)
