@@ -94,7 +94,7 @@ async function editRun(c, seed) {
   const ft = manifest.frame_time, f = (s) => String(Number((s - ft).toFixed(6)));
   await page.fill('#n-variations', String(c.n));
   await page.selectOption('#mode', c.mode);
-  await page.fill('#steps', String(c.steps));
+  if (c.mode !== 'distilled') await page.fill('#steps', String(c.steps)); // the student runs only its own steps
   await page.fill('#seed', String(seed));
   await page.selectOption('#edit-kind', c.edit);
   if (c.edit === 'inbetween') {
@@ -117,7 +117,7 @@ async function browserRun(c, seed) {
   await page.fill('#n-variations', String(c.n));
   await page.fill('#length', String(SECONDS));
   await page.selectOption('#mode', c.mode);
-  if (c.mode !== 'ancestral') await page.fill('#steps', String(c.steps));
+  if (c.mode !== 'ancestral' && c.mode !== 'distilled') await page.fill('#steps', String(c.steps));
   await page.fill('#seed', String(seed));
   await page.evaluate(() => { window.__before = window.__herd.lastTimings; });
   await page.click('#generate');
@@ -163,13 +163,14 @@ sys.path.insert(0, ".")
 from trainer.learn.manifest import load_model_dir
 import numpy as np
 from trainer.learn.inpaint import Inpaint, keep_mask
-from trainer.learn.sample import OnnxNet, sample_features
+from trainer.learn.sample import network_for, sample_features
 m, onnx = load_model_dir(sys.argv[1])
 C, ft = m["features"]["num_channels"], m["frame_time"]
 clip = np.fromfile(sys.argv[1] + "/" + m["clip"]["features"], dtype=np.float32).reshape(C, -1)
 threads, frames, cases = int(sys.argv[2]), int(sys.argv[3]), json.loads(sys.argv[4])
-net = OnnxNet(onnx, threads=threads)
-sample_features(m, net, 1, frames, steps=5, seed=99)  # warm-up
+nets = {}  # the network each sampler runs: the student for "distilled", else the model's own
+net = lambda mode: nets.setdefault(mode, network_for(sys.argv[1], m, mode, threads))  # noqa: E731
+sample_features(m, net("ddim"), 1, frames, steps=5, seed=99)  # warm-up
 res = []
 for c in cases:
     ts = []
@@ -179,7 +180,7 @@ for c in cases:
         if c.get("pieces"):  # rows 5 and 6: the edit's mask on the clip, made inside the timing as the page does
             x_known, mask = keep_mask(clip, c["pieces"], ft, frames)
             inpaint = Inpaint.for_batch(x_known, mask, c["n"])
-        sample_features(m, net, c["n"], frames, steps=c["steps"], seed=r + 1, mode=c["mode"], inpaint=inpaint)
+        sample_features(m, net(c["mode"]), c["n"], frames, steps=c["steps"], seed=r + 1, mode=c["mode"], inpaint=inpaint)
         ts.append(time.perf_counter() - t0)
     res.append(sorted(ts)[len(ts) // 2])
 print(json.dumps({"seconds": res, "ort": onnxruntime.__version__}))

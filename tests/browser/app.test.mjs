@@ -12,7 +12,7 @@ export async function generate(page, { n = 3, seconds = 10, steps = 50, mode = '
   await page.fill('#n-variations', String(n));
   await page.fill('#length', String(seconds));
   await page.selectOption('#mode', mode);
-  if (mode !== 'ancestral') await page.fill('#steps', String(steps));
+  if (mode !== 'ancestral' && mode !== 'distilled') await page.fill('#steps', String(steps)); // a student runs its own steps
   await page.fill('#seed', String(seed));
   await page.evaluate(() => { window.__before = window.__herd.lastTimings; });
   await page.click('#generate');
@@ -175,6 +175,10 @@ export const tests = [
       const page = await ctx.openApp();
       const folder = await defaultModelUrl(page, ctx.url);
       const good = await (await page.request.get(`${folder}manifest.json`)).json();
+      if (good.model.student) { // these cases drop one .onnx: the model without its distilled student
+        delete good.model.student;
+        good.sampling = { ...good.sampling, sampler: 'ddim', steps: 50 };
+      }
       const onnx = await (await page.request.get(`${folder}${good.model.file}`)).body();
       const onnxFile = join(ctx.tmp, 'model.onnx');
       writeFileSync(onnxFile, onnx);

@@ -26,7 +26,8 @@ async function bundledFiles(page, base) {
   const folder = `${base}models/${index.default}/`;
   const manifest = await (await page.request.get(`${folder}manifest.json`)).json();
   const get = async (name) => (await page.request.get(`${folder}${name}`)).body();
-  return { manifest, files: { 'model.onnx': await get(manifest.model.file), 'manifest.json': Buffer.from(JSON.stringify(manifest)),
+  const student = manifest.model.student ? { [manifest.model.student.file]: await get(manifest.model.student.file) } : {};
+  return { manifest, files: { 'model.onnx': await get(manifest.model.file), ...student, 'manifest.json': Buffer.from(JSON.stringify(manifest)),
     'clip.bvh': await get(manifest.clip.bvh), 'clip.f32': await get(manifest.clip.features) } };
 }
 
@@ -171,7 +172,8 @@ export const tests = [
       await page.waitForFunction(() => window.__herd.status === 'ready' && window.__herd.files, null, { timeout: 30_000 });
       assert.equal(await page.isVisible('#errors'), false, await page.innerText('#errors'));
       assert.deepEqual(await state(page, () => window.__herd.files), {
-        used: ['model.onnx', 'manifest.json', 'clip.bvh', 'clip.f32'], ignored: ['checkpoint.pt', 'notes.txt'] });
+        used: ['model.onnx', ...(manifest.model.student ? [manifest.model.student.file] : []), 'manifest.json', 'clip.bvh', 'clip.f32'],
+        ignored: ['checkpoint.pt', 'notes.txt'] });
       assert.match(await page.innerText('#model-info'), /ignored checkpoint\.pt, notes\.txt/);
 
       const errorAfter = async (names) => {
@@ -187,7 +189,7 @@ export const tests = [
       assert.match(text, /walk\.bvh is a clip, not a model: train it first/);
       assert.match(text, /npm run train -- CLIP\.bvh --out web\/public\/models\/NAME/);
       // A model with another skeleton's BVH: the message names the dropped file.
-      text = await errorAfter(['model.onnx', 'manifest.json', 'walk.bvh']);
+      text = await errorAfter(['model.onnx', ...(manifest.model.student ? [manifest.model.student.file] : []), 'manifest.json', 'walk.bvh']);
       assert.match(text, /walk\.bvh is not the manifest's skeleton/);
       assert.doesNotMatch(text, /clip\.bvh/);
       assert.equal(await state(page, () => window.__herd.model), manifest.name, 'the model stays loaded');
@@ -202,7 +204,7 @@ export const tests = [
       assert.equal(await page.inputValue('#mode'), manifest.sampling.sampler ?? 'ddim', 'the calibrated sampler is the default');
       assert.equal(Number(await page.inputValue('#steps')), manifest.sampling.steps, 'the calibrated steps are the default');
       await page.selectOption('#mode', 'ddim');
-      assert.equal(await page.inputValue('#steps'), manifest.sampling.sampler === 'dpmpp2m' ? '50' : String(manifest.sampling.steps),
+      assert.equal(await page.inputValue('#steps'), (manifest.sampling.sampler ?? 'ddim') !== 'ddim' ? '50' : String(manifest.sampling.steps),
         'DDIM, when it is not the model\'s sampler, starts at the reference\'s 50 steps');
       assert.equal(await page.isDisabled('#variety'), false, 'the bundled model has clip.f32: Variety is available');
       await page.locator('#lock-feet').uncheck(); // the motions as sampled: this test measures the sampler

@@ -74,3 +74,26 @@ def corpus_dir() -> Path:
     if not CORPUS.is_dir():
         pytest.skip(f"BVH corpus {CORPUS} is absent (expected ../shared/bvh beside the repository)")
     return CORPUS
+
+
+WALKER_CFG = dict(width=16, depth=2, kernel=3, time_dim=16, batch=8, max_steps=30)  # walker_model's TrainConfig
+
+
+@pytest.fixture(scope="module")
+def walker_model(tmp_path_factory) -> Path:
+    """A model folder of a tiny network (width 16, depth 2, 30 steps) trained on the project's own
+    small walking motion (trainer.contract.vectors.small_motion), written as `train` writes one."""
+    from trainer.contract.vectors import small_motion
+    from trainer.learn.clip import load_clip
+    from trainer.learn.config import TrainConfig
+    from trainer.learn.model_folder import write_model_dir
+    from trainer.learn.train import Trainer
+    from trainer.motion.bvh import save_bvh
+
+    cfg = TrainConfig(**WALKER_CFG)
+    tmp = tmp_path_factory.mktemp("model")
+    save_bvh(small_motion(60), tmp / "walker.bvh")
+    tr = Trainer(cfg, load_clip(str(tmp / "walker.bvh"), cfg, 3))
+    tr.fit(progress=False)
+    write_model_dir(tmp / "walker", tr)
+    return tmp / "walker"

@@ -9,29 +9,22 @@ import numpy as np
 import pytest
 
 from trainer.__main__ import main
-from trainer.motion.bvh import read_bvh, save_bvh
-from trainer.learn.config import TrainConfig
+from trainer.motion.bvh import read_bvh
 from trainer.errors import UserError
 from trainer.learn.manifest import load_model_dir
 from trainer.learn.rng import batch_noise
 from trainer.learn.sample import generate, sample_features
-from trainer.learn.clip import load_clip
-from trainer.learn.model_folder import write_model_dir
-from trainer.learn.train import Trainer
-from trainer.contract.vectors import small_motion
+
+from conftest import WALKER_CFG
+from trainer.learn.config import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[2]
-CFG = TrainConfig(width=16, depth=2, kernel=3, time_dim=16, batch=8, max_steps=30)
+CFG = TrainConfig(**WALKER_CFG)  # the config of conftest's walker_model (test_calibrate* import it from here)
 
 
 @pytest.fixture(scope="module")
-def model_dir(tmp_path_factory) -> Path:
-    tmp = tmp_path_factory.mktemp("model")
-    save_bvh(small_motion(60), tmp / "walker.bvh")
-    tr = Trainer(CFG, load_clip(str(tmp / "walker.bvh"), CFG, 3))
-    tr.fit(progress=False)
-    write_model_dir(tmp / "walker", tr)
-    return tmp / "walker"
+def model_dir(walker_model) -> Path:
+    return walker_model
 
 
 def test_sample_command_writes_bvh_with_the_training_hierarchy(model_dir, tmp_path):

@@ -2,7 +2,7 @@ import { describe, expect, it } from 'vitest';
 import { makeDiffusion, sampleSeed } from '../../web/src/core';
 import { clipOffset, clipWindow, closenessStep } from '../../web/src/core';
 import type { GenerateParams, PoseData } from '../../web/src/runtime/protocol';
-import { GenerationQueue, batchSpecs, jobWork, makeJob, planCrowd, type AgentSpec, type QueueModel } from '../../web/src/pages/crowd/queue';
+import { GenerationQueue, batchSpecs, jobWork, makeJob, modeFor, planCrowd, type AgentSpec, type QueueModel } from '../../web/src/pages/crowd/queue';
 
 const diffusion = makeDiffusion({ schedule: 'cosine', timesteps: 1000, prediction: 'x0' });
 const C = 3, clipFrames = 10;
@@ -76,6 +76,15 @@ describe('crowd plan and batches', () => {
     expect(makeJob(specs, model).mode).toBe('ddim');
     expect(jobWork(specs, solver)).toBe(10 * 6); // 6 calls from t0, where DDIM runs only the steps below it
     expect(jobWork(specs, model)).toBeLessThan(10 * 6);
+  });
+
+  it('a distilled student runs its own steps; any other count runs the solver on the model\'s network', () => {
+    const student: QueueModel = { ...model, sampler: 'distilled', studentSteps: 6 };
+    const at = (steps: number) => planCrowd({ ...settings, minSeconds: 1, maxSeconds: 1, steps, closeness: 0 }, student).slice(0, 1);
+    expect(makeJob(at(6), student)).toMatchObject({ mode: 'distilled', steps: 6 });
+    expect(makeJob(at(12), student)).toMatchObject({ mode: 'dpmpp2m', steps: 12 });
+    expect(modeFor(student, 4)).toBe('dpmpp2m');
+    expect(jobWork(at(6), student)).toBe(10 * 6);
   });
 
   it('a job carries the smoothing calibrated for its variety (1 - closeness); without a sampling object none', () => {

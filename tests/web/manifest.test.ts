@@ -116,6 +116,21 @@ describe('manifest: parseManifest', () => {
     expect(parseManifest(m).sampling?.smoothing_by_variety).toEqual([[0.5, 0], [1, 2]]);
   });
 
+  it('the distilled student: named, a second file, run with its own steps', () => {
+    const m = baseManifest();
+    m.model.student = { file: 'student.onnx', steps: 8, substeps: 6 };
+    m.sampling = { sampler: 'distilled', steps: 8 };
+    expect(parseManifest(m).model.student).toEqual({ file: 'student.onnx', steps: 8, substeps: 6 });
+    m.sampling.steps = 6;
+    expect(problemsOf(m)).toContain('sampling/steps: is 6, model/student/steps is 8; the distilled sampler runs the steps its student was trained for');
+    m.model.student.file = m.model.file;
+    expect(problemsOf(m)).toContain(`model/student/file: is "${m.model.file}", the same file as model/file; the student is a second network`);
+    delete m.model.student;
+    expect(problemsOf(m)).toContain('sampling/sampler: is "distilled", but model/student names no student network');
+    m.model.student = { file: 'student.onnx' };
+    expect(problemsOf(m).some((s) => s.startsWith('model/student') && s.includes('steps'))).toBe(true);
+  });
+
   it('not an object at all', () => {
     expect(problemsOf('hello')).toEqual(['(top level): is "hello", expected a value of type object']);
   });

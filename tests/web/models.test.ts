@@ -75,6 +75,23 @@ describe('dropped model files with a character', () => {
     }
   });
 
+  it('take the student network the manifest names, and ask for it when it is missing', async () => {
+    const manifest = JSON.stringify({ model: { file: 'model.onnx', student: { file: 'student.onnx', steps: 8 } } });
+    const files = [file('model.onnx', 'teacher'), file('manifest.json', manifest), file('student.onnx', 'student')];
+    const m = await readDroppedFiles(files);
+    expect(m.modelName).toBe('model.onnx');
+    expect(new TextDecoder().decode(m.model)).toBe('teacher');
+    expect(m.student?.name).toBe('student.onnx');
+    expect(new TextDecoder().decode(m.student!.bytes)).toBe('student');
+    expect(m.used).toContain('student.onnx');
+    const e = await readDroppedFiles(files.slice(0, 2)).catch((x) => x);
+    expect(e).toBeInstanceOf(ModelFileError);
+    expect(e.problems).toEqual(['the manifest names a student network student.onnx (model.student.file): drop it with the other files']);
+    expect((await readDroppedFiles(model())).student).toBeNull();
+    const two = await readDroppedFiles([...model(), file('student.onnx')]).catch((x) => x); // not named by this manifest
+    expect(two.problems).toEqual(['expected one .onnx model file, got 2 (model.onnx, student.onnx)']);
+  });
+
   it('have no character without one, and refuse two', async () => {
     expect((await readDroppedFiles(model())).character).toBeNull();
     const e = await readDroppedFiles([...model(), file('a.glb'), file('b.fbx')]).catch((x) => x);

@@ -66,6 +66,15 @@ describe('the model\'s default sampler (trainer/learn/sample.py default_sampler)
     expect(defaultSampler({ sampling: { steps: 20 } })).toEqual({ mode: 'ddim', steps: 20 });
     expect(defaultSampler({})).toEqual({ mode: 'ddim', steps: 50 });
   });
+
+  it('the distilled student runs the steps it was trained for, and visits DDIM\'s timesteps', () => {
+    const student = { model: { student: { file: 'student.onnx', steps: 8 } } };
+    expect(defaultSampler({ ...student, sampling: { sampler: 'distilled', steps: 8 } })).toEqual({ mode: 'distilled', steps: 8 });
+    expect(defaultSampler({ ...student, sampling: { sampler: 'dpmpp2m', steps: 15 } }, 'distilled')).toEqual({ mode: 'distilled', steps: 8 });
+    for (const startStep of [undefined, 950, 300]) {
+      expect(sampleTimesteps(diff, { steps: 8, mode: 'distilled', startStep })).toEqual(sampleTimesteps(diff, { steps: 8, mode: 'ddim', startStep }));
+    }
+  });
 });
 
 goldenSuite('solver.json', (doc) => {
@@ -110,5 +119,19 @@ goldenSuite('solver.json', (doc) => {
     expectClose(q_sample(d, x0, t0, noise), flat(sd.x_start), 1e-5, 'x_start');
     const z = await sample(net, d, C, { batch: B, frames: L, steps: r.steps, mode: 'dpmpp2m', seed: r.seed, startStep: t0, startX0: x0 });
     expectClose(z, flat(sd.final), 1e-4, 'final');
+  });
+
+  it('the distilled sampler from that start is DDIM with eta 0 (eta asked is ignored), as Python\'s', async () => {
+    const { net, d } = await tiny();
+    const r = doc.run, ds = doc.distilled, C = r.channels, L = r.frames, B = r.batch;
+    const clip = Float32Array.from(flat(JSON.parse(readFileSync(resolve(VECTORS, 'sdedit.json'), 'utf8')).run.clip));
+    const F = clip.length / C, x0 = new Float32Array(B * C * L);
+    for (let b = 0; b < B; b++) clipWindow(clip, C, F, L, clipOffset(sampleSeed(r.seed, b), F), x0, b * C * L);
+    expect(sampleTimesteps(d, { steps: ds.steps, mode: 'distilled', startStep: ds.t0 })).toEqual(ds.timesteps);
+    let calls = 0;
+    const counted: Net = async (x, t, b, c, l) => { calls++; return net(x, t, b, c, l); };
+    const z = await sample(counted, d, C, { batch: B, frames: L, steps: ds.steps, mode: 'distilled', eta: 1, seed: r.seed, startStep: ds.t0, startX0: x0 });
+    expect(calls).toBe(ds.timesteps.length);
+    expectClose(z, flat(ds.final), 1e-4, 'final');
   });
 });

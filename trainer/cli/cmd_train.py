@@ -63,6 +63,7 @@ def next_steps(out: Path, manifest: dict) -> str:
         lines += [f"    and drop the files of {out} onto the page (model.onnx and manifest.json at least)",
                   f"    (or train with --out web/public/models/{name} and the app lists the model)"]
     lines.append(f"  write variations as BVH files: npm run trainer -- sample {out} --n 5 --out samples/{name}")
+    lines.append(f"  sample with fewer network calls (a crowd, a slow machine): npm run trainer -- distill {out}")
     return "\n".join(lines)
 
 

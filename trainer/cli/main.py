@@ -17,6 +17,7 @@ COMMANDS = {
     "train": ("trainer.cli.cmd_train", "train a denoiser on one BVH clip and export model.onnx + manifest.json"),
     "sample": ("trainer.learn.sample", "generate BVH variations from an exported model with onnxruntime"),
     "calibrate": ("trainer.learn.calibrate", "choose a model folder's output smoothing (per variety), default variety and step count again"),
+    "distill": ("trainer.learn.distill_model", "train a few-step student of a model folder's network and adopt it if it keeps the quality"),
     "eval": ("trainer.cli.cmd_eval", "sample a model and score the samples against the training clip"),
     "evaluate": ("trainer.evaluation.evaluate", "train and score the default config, baselines and the ablation on several clips"),
     "steps-eval": ("trainer.evaluation.steps_eval", "quality against network calls, DDIM and DPM-Solver++(2M): docs/steps.md"),

@@ -37,7 +37,7 @@ from ..learn.inpaint_joins import blend_joins, join_width
 from ..learn.inpaint_parts import subtree
 from ..learn.inpaint_path import circle_points, clip_travel, line_points
 from ..learn.manifest import load_model_dir
-from ..learn.sample import (OnnxNet, clip_features, default_sampler, default_variety, restore_locked,
+from ..learn.sample import (clip_features, default_sampler, default_variety, network_for, restore_locked,
                             sample_features, to_motion)
 from ..learn.smoothing import smooth_time, smoothing_for
 from ..motion.metrics import mean_jitter, metric_positions, score, skate_ratio
@@ -101,14 +101,14 @@ class Counter:
 
 def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict,
                    edit_variety: float | None = None) -> dict:
-    manifest, onnx = load_model_dir(model_dir)
+    manifest, _ = load_model_dir(model_dir)
     name = clip_name(model_dir, manifest)
-    net = OnnxNet(onnx, threads)
+    sampler, steps = default_sampler(manifest)
+    net = network_for(model_dir, manifest, sampler, threads)  # the student's network when it is the default
     clip_z = clip_features(model_dir, manifest)
     ref = clip_reference(model_dir, manifest)
     feats, skel = manifest["features"], manifest["skeleton"]
     ft, F, up, hax = manifest["frame_time"], manifest["training"]["clip_frames"], feats["up_axis"], feats["heading_axis"]
-    sampler, steps = default_sampler(manifest)
     model_variety = default_variety(manifest, clip_z is not None, sampler)
     variety = model_variety if edit_variety is None else edit_variety
     smoothing = smoothing_for(manifest.get("sampling", {}), variety)

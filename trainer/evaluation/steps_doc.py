@@ -69,9 +69,11 @@ def plot(entry: dict, path: Path) -> None:
              "jitter_ratio": TOLERANCE["jitter_ratio"]}
     for ax, key in zip(axes, ("coverage", "global_diversity", "jitter_ratio")):
         ax.axhspan(ref[key] - bands[key], ref[key] + bands[key], color="0.88", label="50-step DDIM's tolerance")
-        for sampler, style in (("ddim", "o-"), ("dpmpp2m", "s-")):
+        for sampler, style in (("ddim", "o-"), ("dpmpp2m", "s-"), ("distilled", "r*")):
             rs = sorted((r for r in runs if r["sampler"] == sampler), key=lambda r: r["calls"])
-            ax.plot([r["calls"] for r in rs], [r[key] for r in rs], style, label=sampler, ms=4)
+            if rs:
+                ax.plot([r["calls"] for r in rs], [r[key] for r in rs], style, label=sampler,
+                        ms=10 if sampler == "distilled" else 4)
         ax.set_xscale("log")
         ax.minorticks_off()
         ax.set_xticks([4, 6, 8, 10, 15, 20, 30, 50], labels=["4", "6", "8", "10", "15", "20", "30", "50"])
@@ -94,6 +96,11 @@ def table(entry: dict) -> list[str]:
             cells += ["-"] * 5 if r is None else [str(r["calls"]), f"{r['coverage']:.3f}", f"{r['global_diversity']:.4f}",
                                                   f"{r['jitter_ratio']:.3f}", "yes" if r["ok"] else "no"]
         rows.append("| " + " | ".join(cells) + " |")
+    for r in entry["runs"]:
+        if r["sampler"] == "distilled":
+            rows += ["", f"The distilled student (trainer.learn.distill, its folder's {r['steps']}-step network): "
+                     f"{r['calls']} calls, coverage {r['coverage']:.3f}, global diversity {r['global_diversity']:.4f}, "
+                     f"jitter ratio {r['jitter_ratio']:.3f}: {'within' if r['ok'] else 'outside'} the tolerance of 50-step DDIM."]
     return rows
 
 
@@ -116,13 +123,21 @@ def write(results: dict, out: Path) -> Path:
              "the same on 24 samples of seed 1 against their own 50-step DDIM (trainer.evaluation.steps_eval.check: "
              "with 5 samples of a short clip, one sample showing another part of the clip moves the mean coverage "
              "by more than the tolerance, so that verdict can flip with the number of samples).", "",
-             "| model | variety | DDIM: fewest ok calls | DPM++(2M): fewest ok calls | calibrated (seeds 101, 102) | ok at seed 0 | ok on 24 samples (coverage, calibrated / DDIM 50) |",
-             "|---|---|---|---|---|---|---|"]
+             "A model with a distilled student (`python -m trainer distill`, trainer/learn/distill.py) has a \"student\" "
+             "run too: DDIM over the steps its student network was trained for; it becomes the calibrated default when it "
+             "passed the same tolerance on the distillation's seeds 101, 102 and 103 (8 samples each) with fewer calls "
+             "than the solver's count, which the next column gives.", "",
+             "| model | variety | DDIM: fewest ok calls | DPM++(2M): fewest ok calls | solver's calibrated count | student (calls) | calibrated default | ok at seed 0 | ok on 24 samples (coverage, calibrated / DDIM 50) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for e in results["models"]:
         cal = e.get("calibration") or {}
         at = next((r for r in e["runs"] if (r["sampler"], r["steps"]) == (cal.get("sampler"), cal.get("steps"))), None)
+        student = next((r for r in e["runs"] if r["sampler"] == "distilled"), None)
+        solver = cal.get("solver") or ([cal.get("sampler", "-"), cal.get("steps", "")] if cal.get("sampler") != "distilled" else ["?", ""])
         lines.append(f"| {name_of(e['model'])} | {e['variety']:g} | {fewest_passing(e['runs'], 'ddim') or 'none'} | "
-                     f"{fewest_passing(e['runs'], 'dpmpp2m') or 'none'} | {cal.get('sampler', '-')} {cal.get('steps', '')} | "
+                     f"{fewest_passing(e['runs'], 'dpmpp2m') or 'none'} | {solver[0]} {solver[1]} | "
+                     f"{'-' if student is None else str(student['steps']) + ' (' + str(student['calls']) + ')'} | "
+                     f"{cal.get('sampler', '-')} {cal.get('steps', '')} | "
                      f"{'-' if at is None else 'yes' if at['ok'] else 'no'} | {check_cell(e.get('check'))} |")
     lines += ["", *CHOICE]
     for e in results["models"]:

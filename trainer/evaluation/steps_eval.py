@@ -1,4 +1,5 @@
-"""Quality against network calls: DDIM and DPM-Solver++(2M) at 4 to 50 calls on the evaluation models.
+"""Quality against network calls: DDIM and DPM-Solver++(2M) at 4 to 50 calls on the evaluation models,
+and each model's distilled student (trainer.learn.distill) where its folder has one.
 
     python -m trainer steps-eval [--models DIR ...] [--n 5] [--seed 0] [--reuse]
 
@@ -43,6 +44,12 @@ def default_models() -> list[Path]:
 def open_model(model_dir: Path):
     """(manifest, net, clip motion, normalized clip features or None, default variety) of a model
     folder, its network on onnxruntime with one thread."""
+    manifest, net, clip, clip_z, variety, _ = open_with_student(model_dir)
+    return manifest, net, clip, clip_z, variety
+
+
+def open_with_student(model_dir: Path):
+    """open_model's five and the folder's distilled student network (trainer.learn.distill) or None."""
     from ..learn.manifest import load_model_dir
     from ..learn.sample import OnnxNet, clip_features, default_variety
     from ..motion.bvh import read_bvh
@@ -51,7 +58,9 @@ def open_model(model_dir: Path):
     net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)  # read once: a folder swapped meanwhile does not matter
     clip_z = clip_features(model_dir, manifest)
     clip = read_bvh(str(Path(model_dir) / "clip.bvh"))
-    return manifest, net, clip, clip_z, default_variety(manifest, clip_z is not None)
+    student = manifest["model"].get("student")
+    student_net = OnnxNet((Path(model_dir) / student["file"]).read_bytes(), threads=1) if student else None
+    return manifest, net, clip, clip_z, default_variety(manifest, clip_z is not None), student_net
 
 
 def measure(model_dir: Path, n: int, seed: int) -> dict:
@@ -65,16 +74,18 @@ def measure(model_dir: Path, n: int, seed: int) -> dict:
     from .steps_doc import machine_line
 
     machine = machine_line()
-    manifest, net, clip, clip_z, variety = open_model(model_dir)
+    manifest, net, clip, clip_z, variety, student_net = open_with_student(model_dir)
     t0 = variety_step(variety, manifest["diffusion"]["timesteps"])
     runs = []
-    for sampler in SAMPLERS:
-        for k in CALLS:
-            start = time.monotonic()
-            s = scores_of(manifest, net, clip, sampler, k, n, seed, variety, clip_z)
-            runs.append({"sampler": sampler, "steps": k, "calls": network_calls(sampler, manifest["diffusion"]["timesteps"], k, t0),
-                         "seconds": round(time.monotonic() - start, 3), **{key: round(v, 5) for key, v in s.items()}})
-            print(f"{model_dir}: {sampler} {k}: {runs[-1]}", flush=True)
+    plan = [(sampler, k) for sampler in SAMPLERS for k in CALLS]
+    if student_net is not None:  # the distilled student at the one count it was trained for
+        plan.append(("distilled", int(manifest["model"]["student"]["steps"])))
+    for sampler, k in plan:
+        start = time.monotonic()
+        s = scores_of(manifest, student_net if sampler == "distilled" else net, clip, sampler, k, n, seed, variety, clip_z)
+        runs.append({"sampler": sampler, "steps": k, "calls": network_calls(sampler, manifest["diffusion"]["timesteps"], k, t0),
+                     "seconds": round(time.monotonic() - start, 3), **{key: round(v, 5) for key, v in s.items()}})
+        print(f"{model_dir}: {sampler} {k}: {runs[-1]}", flush=True)
     ref = next(r for r in runs if (r["sampler"], r["steps"]) == ("ddim", 50))
     for r in runs:
         r["ok"] = within_tolerance(ref, r)
@@ -91,9 +102,13 @@ def calibration(model_dir: Path) -> dict:
     from ..learn.sample import OnnxNet, clip_features
     from ..motion.bvh import read_bvh
 
+    from ..learn.distill_model import calibrated_sampler
+
     manifest, onnx_path = load_model_dir(model_dir)
     if calibrate_steps.is_current(manifest):
-        return {"sampler": manifest["sampling"]["sampler"], "steps": manifest["sampling"]["steps"], "source": "manifest"}
+        solver = list(calibrated_sampler(manifest["training"]["steps_calibration"]))
+        return {"sampler": manifest["sampling"]["sampler"], "steps": manifest["sampling"]["steps"], "source": "manifest",
+                "solver": solver}
     net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)
     sampler, steps, record = calibrate_steps.calibrate_steps(manifest, net, read_bvh(str(Path(model_dir) / "clip.bvh")),
                                                              clip_features(model_dir, manifest))
@@ -111,9 +126,10 @@ def check(model_dir: Path, cal: dict, n: int = CHECK_SAMPLES, seed: int = CHECK_
     "reference", "calibrated" (scores), "ok"}."""
     from ..learn.calibrate_steps import REFERENCE, scores_of, within_tolerance
 
-    manifest, net, clip, clip_z, variety = open_model(model_dir)
+    manifest, net, clip, clip_z, variety, student_net = open_with_student(model_dir)
     ref = scores_of(manifest, net, clip, *REFERENCE, n, seed, variety, clip_z)
-    at = scores_of(manifest, net, clip, cal["sampler"], int(cal["steps"]), n, seed, variety, clip_z)
+    at = scores_of(manifest, student_net if cal["sampler"] == "distilled" else net, clip, cal["sampler"],
+                   int(cal["steps"]), n, seed, variety, clip_z)
     return {"n": n, "seed": seed, "reference": {k: round(v, 5) for k, v in ref.items()},
             "calibrated": {k: round(v, 5) for k, v in at.items()}, "ok": within_tolerance(ref, at)}
 

@@ -121,7 +121,12 @@ def describe_calibration(manifest: dict) -> list[str]:
     lines = [describe(tr["smoothing_calibration"])]
     if "variety_calibration" in tr:
         lines.append(describe_variety(tr["variety_calibration"], sampling["variety"]))
-    return lines + [describe_steps(tr["steps_calibration"], sampling["sampler"], sampling["steps"])]
+    sampler, steps = sampling["sampler"], sampling["steps"]
+    if sampler == "distilled":  # the step line speaks of the count the calibration chose without the student
+        from .distill_model import calibrated_sampler
+
+        sampler, steps = calibrated_sampler(tr["steps_calibration"])
+    return lines + [describe_steps(tr["steps_calibration"], sampler, steps)]
 
 
 def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:
@@ -152,8 +157,14 @@ def recalibrate(model_dir: str | Path, target: float = TARGET_JITTER) -> dict:
     if not clip.is_file():
         raise UserError(f"{clip}: the training clip is missing from the model folder, and the calibration "
                         f"compares samples with it" + ("" if name else " (the manifest has no clip.bvh field)"))
-    calibrate_manifest(manifest, OnnxNet(onnx_path), read_bvh(str(clip)), target, clip_features(model_dir, manifest))
+    net, motion, clip_z = OnnxNet(onnx_path), read_bvh(str(clip)), clip_features(model_dir, manifest)
+    calibrate_manifest(manifest, net, motion, target, clip_z)
+    from .distill_model import recheck  # a distilled student is checked against the new settings
+
+    line = recheck(model_dir, manifest, net, motion, clip_z)
     atomic_write_json(Path(model_dir) / "manifest.json", manifest)
+    if line:
+        print(line)
     return manifest
 
 

@@ -128,6 +128,16 @@ def manifest_problems(m: dict) -> list[str]:
     if steps is not None and steps > m["diffusion"]["timesteps"]:
         problems.append(f"sampling/steps: is {steps}, diffusion/timesteps is {m['diffusion']['timesteps']}; "
                         f"DDIM takes at most T steps")
+    student, sampler = m["model"].get("student"), m.get("sampling", {}).get("sampler")
+    if student and student["file"] == m["model"]["file"]:
+        problems.append(f"model/student/file: is {student['file']!r}, the same file as model/file; the student is a second network")
+    if sampler == "distilled" and not student:
+        problems.append("sampling/sampler: is \"distilled\", but model/student names no student network")
+    elif sampler == "distilled" and steps != student["steps"]:
+        problems.append(f"sampling/steps: is {steps}, model/student/steps is {student['steps']}; the distilled "
+                        f"sampler runs the steps its student was trained for")
+    if student and student["steps"] > m["diffusion"]["timesteps"]:
+        problems.append(f"model/student/steps: is {student['steps']}, diffusion/timesteps is {m['diffusion']['timesteps']}")
     table = m.get("sampling", {}).get("smoothing_by_variety") or []
     for i in range(1, len(table)):
         if not table[i][0] > table[i - 1][0]:

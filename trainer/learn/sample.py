@@ -35,7 +35,7 @@ from .sdedit import start_windows, variety_step
 from .smoothing import smooth_time, smoothing_for
 from .solvers import SAMPLERS, dpmpp2m_sample
 
-MODES = (*SAMPLERS, "ancestral")  # --sampler (alias --mode): the few-step solver, respaced DDIM, or all T steps
+MODES = (*SAMPLERS, "ancestral")  # --sampler (alias --mode): the few-step solver, respaced DDIM, the student, or all T steps
 
 
 class OnnxNet:
@@ -90,8 +90,27 @@ def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, s
     if mode == "dpmpp2m":  # trainer/learn/solvers.py; deterministic, eta does not apply
         return dpmpp2m_sample(diff, net, noise_fn, steps, x_start=x_start, t_start=t0, callback=callback,
                               inpaint=inpaint)
+    if mode == "distilled":  # DDIM over the steps the student was trained for, deterministic
+        student = manifest["model"].get("student")
+        if not student:
+            raise UserError("--sampler distilled: this model has no student network (manifest model.student); "
+                            "make one with python -m trainer distill DIR")
+        if steps != student["steps"]:
+            raise UserError(f"--sampler distilled: the student was distilled for {student['steps']} steps, "
+                            f"asked for {steps}")
+        eta = 0.0
     return diff.ddim_sample(net, noise_fn, steps=steps, eta=eta, progress=progress, callback=callback,
                             x_start=x_start, t_start=t0, inpaint=inpaint)
+
+
+def network_for(model_dir, manifest: dict, mode: str, threads: int = 1) -> "OnnxNet":
+    """The network a sampler runs: model.student's file for "distilled", else model.file."""
+    student = manifest["model"].get("student")
+    name = student["file"] if mode == "distilled" and student else manifest["model"]["file"]
+    path = Path(model_dir) / name
+    if not path.is_file():
+        raise UserError(f"{path}: missing from the model folder (manifest model{'.student' if name != manifest['model']['file'] else ''}.file)")
+    return OnnxNet(path, threads)
 
 
 def clip_features(model_dir, manifest: dict) -> np.ndarray | None:
@@ -128,15 +147,16 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
     variety: 1 = from pure noise, below 1 = from the noised clip (trainer/learn/sdedit.py); None =
     the manifest's sampling.variety (calibrated by trainer.learn.calibrate_variety; 1 when it has
     none, in ancestral mode or without clip.f32).
-    mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py) or "ancestral".
+    mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py), "distilled" (the
+    folder's student network, trainer/learn/distill.py; steps must be its model.student.steps) or "ancestral".
     inpaint: fixed values and mask (n, C, frames) (trainer/learn/inpaint.py, built from a request by
     trainer/learn/edit_request.py); its start state is used when `start` is None."""
-    manifest, onnx_path = load_model_dir(model_dir)
+    manifest, _ = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
     clip = clip_features(model_dir, manifest)
     if variety is None:
         variety = default_variety(manifest, clip is not None, mode)
-    return sample_motions(manifest, OnnxNet(onnx_path), n, frames, steps, seed, eta, mode, progress,
+    return sample_motions(manifest, network_for(model_dir, manifest, mode), n, frames, steps, seed, eta, mode, progress,
                           variety=variety, clip=clip, smoothing=smoothing, start=start, inpaint=inpaint)
 
 
@@ -195,12 +215,20 @@ def default_variety(manifest: dict, has_clip: bool = True, mode: str = "ddim") -
 def default_sampler(manifest: dict, sampler: str | None = None, steps: int | None = None) -> tuple[str, int]:
     """(sampler, steps) for what the user gave (None: not given): the model's calibrated
     sampling.sampler and sampling.steps (trainer.learn.calibrate_steps), DDIM and 50 without them;
-    a sampler other than the model's gets 50 steps unless steps are given."""
+    a sampler other than the model's gets 50 steps unless steps are given, "distilled" its student's;
+    steps given without a sampler on a model whose default is its student, and not the student's
+    count, run DPM-Solver++(2M) with that many calls (the student runs only its own count)."""
     sampling = manifest.get("sampling", {})
     own = sampling.get("sampler", "ddim")
+    student = manifest.get("model", {}).get("student")
+    if sampler is None and own == "distilled" and steps is not None and student and steps != student["steps"]:
+        sampler = "dpmpp2m"  # the student runs only its own count: another count is the solver's, on the model's network
     sampler = sampler or own
     if steps is None:
-        steps = int(sampling.get("steps", 50)) if sampler == own else 50
+        if sampler == "distilled" and student:
+            steps = int(student["steps"])  # the only count the student was trained for
+        else:
+            steps = int(sampling.get("steps", 50)) if sampler == own else 50
     return sampler, int(steps)
 
 
@@ -219,7 +247,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "default: the model's calibrated sampling.variety (1 when it has none)")
     p.add_argument("--sampler", "--mode", dest="mode", choices=list(MODES), default=None,
                    help="dpmpp2m: DPM-Solver++(2M), --steps network calls; ddim: respaced over --steps (50: the "
-                        "reference); ancestral: all T posterior steps; default: the model's sampling.sampler, else ddim")
+                        "reference); distilled: DDIM with the model's few-step student (trainer distill), its own steps; "
+                        "ancestral: all T posterior steps; default: the model's sampling.sampler, else ddim")
     p.add_argument("--smoothing", type=float, default=None,
                    help="Gaussian sigma over time in frames applied before decoding (default: the manifest's for the variety)")
     p.add_argument("--at-clip-start", action="store_true", help="start where the training clip starts (default: origin, yaw 0)")
@@ -268,7 +297,7 @@ def run(args: argparse.Namespace) -> int:
         args.variety = default_variety(manifest, args.clip_z is not None, args.mode)
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
-    motions = sample_motions(manifest, OnnxNet(Path(args.model_dir) / manifest["model"]["file"]), args.n, frames,
+    motions = sample_motions(manifest, network_for(args.model_dir, manifest, args.mode), args.n, frames,
                              args.steps, args.seed, args.eta, args.mode, True, variety=args.variety, clip=args.clip_z,
                              smoothing=args.smoothing, start=start, inpaint=inpaint)
     if not args.no_foot_lock:  # shared/FOOTLOCK.md

@@ -120,5 +120,16 @@ def check_request(args: argparse.Namespace) -> dict:
         raise UserError(f"--n {args.n} of {frames} frames x {C} channels is {args.n * frames * C:.3g} values, more "
                         f"than the {MAX_VALUES / 1e6:g} million that sampling works with (shared/limits.json): {ask}")
     open_session(onnx_path, manifest)
+    student = manifest["model"].get("student")
+    own = manifest.get("sampling", {}).get("sampler")
+    if args.mode == "distilled" or (args.mode is None and own == "distilled" and (args.steps is None or not student
+                                                                                  or args.steps == student["steps"])):
+        if not student:
+            raise UserError("--sampler distilled: this model has no student network (manifest model.student); "
+                            "make one with python -m trainer distill DIR")
+        if args.steps is not None and args.steps != student["steps"]:
+            raise UserError(f"--steps {args.steps} with the distilled sampler: its student was distilled for "
+                            f"{student['steps']} steps, the only count it runs")
+        open_session(Path(args.model_dir) / student["file"], manifest)
     check_out(args.out)
     return manifest

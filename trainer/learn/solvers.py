@@ -19,7 +19,8 @@ import numpy as np
 
 from .diffusion import Diffusion, Net, NoiseFn
 
-SAMPLERS = ("ddim", "dpmpp2m")  # manifest sampling.sampler and --sampler; ddim is the reference
+SAMPLERS = ("ddim", "dpmpp2m", "distilled")  # manifest sampling.sampler and --sampler; ddim is the reference,
+# distilled is DDIM (eta 0) with the model's few-step student network (trainer/learn/distill.py)
 
 
 def half_log_snr(diff: Diffusion, t: int) -> float:
@@ -100,12 +101,12 @@ def dpmpp2m_sample(diff: Diffusion, net: Net, noise_fn: NoiseFn, steps: int = 10
 
 def network_calls(sampler: str, T: int, steps: int, t_start: int | None = None) -> int:
     """How many network calls one sampling run makes: DDIM visits t_start and the respaced steps
-    below it; DPM-Solver++(2M) visits min(steps, t_start + 1) timesteps."""
+    below it (so does the distilled student's DDIM); DPM-Solver++(2M) visits min(steps, t_start + 1) timesteps."""
     from .diffusion import respaced_timesteps
 
     if sampler == "dpmpp2m":
         return len(solver_timesteps(T, steps, t_start))
-    if sampler == "ddim":
+    if sampler in ("ddim", "distilled"):
         ts = respaced_timesteps(T, steps)
         return steps if t_start is None else 1 + sum(1 for t in ts if t < t_start)
     raise ValueError(f"sampler: is {sampler!r}, expected one of {', '.join(SAMPLERS)}")

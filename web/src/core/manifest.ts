@@ -111,6 +111,9 @@ export interface Manifest {
     parameters: number;
     opset: number;
     timestep_input?: string;
+    /** A few-step student (trainer/learn/distill.py): a second ONNX file of the folder, sampled with
+     *  respaced DDIM over exactly `steps` steps when sampling.sampler is 'distilled'. */
+    student?: { file: string; steps: number; substeps?: number };
   };
   training: {
     source_file: string;
@@ -124,8 +127,8 @@ export interface Manifest {
   };
   /** variety: the calibrated default (trainer/learn/calibrate_variety.py), absent = 1. sampler and
    *  steps: the calibrated default sampler and its step count (trainer/learn/calibrate_steps.py),
-   *  absent = 'ddim' and 50. */
-  sampling?: { steps?: number; sampler?: 'dpmpp2m' | 'ddim'; eta?: number; smoothing?: number; smoothing_by_variety?: number[][]; variety?: number };
+   *  absent = 'ddim' and 50; 'distilled': DDIM with model.student's network over its steps. */
+  sampling?: { steps?: number; sampler?: 'dpmpp2m' | 'ddim' | 'distilled'; eta?: number; smoothing?: number; smoothing_by_variety?: number[][]; variety?: number };
   /** The training clip as the model saw it: its BVH and its normalized (C, clip_frames) float32 features. */
   clip?: { bvh: string; features: string };
 }
@@ -253,6 +256,18 @@ function crossFieldProblems(m: Manifest): string[] {
   const steps = m.sampling?.steps;
   if (steps !== undefined && steps > m.diffusion.timesteps) {
     problems.push(`sampling/steps: is ${steps}, diffusion/timesteps is ${m.diffusion.timesteps}; DDIM takes at most T steps`);
+  }
+  const student = m.model.student, sampler = m.sampling?.sampler;
+  if (student && student.file === m.model.file) {
+    problems.push(`model/student/file: is ${JSON.stringify(student.file)}, the same file as model/file; the student is a second network`);
+  }
+  if (sampler === 'distilled' && !student) {
+    problems.push('sampling/sampler: is "distilled", but model/student names no student network');
+  } else if (sampler === 'distilled' && student && steps !== student.steps) {
+    problems.push(`sampling/steps: is ${steps}, model/student/steps is ${student.steps}; the distilled sampler runs the steps its student was trained for`);
+  }
+  if (student && student.steps > m.diffusion.timesteps) {
+    problems.push(`model/student/steps: is ${student.steps}, diffusion/timesteps is ${m.diffusion.timesteps}`);
   }
   const table = m.sampling?.smoothing_by_variety ?? [];
   for (let i = 1; i < table.length; i++) {

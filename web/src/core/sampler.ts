@@ -13,9 +13,11 @@ import { inpaint_x0, type Known } from './inpaint';
 import { fillNoise, sampleSeed } from './rng';
 import { dpmpp2m_step, solver_timesteps } from './solver';
 
-/** The samplers: the few-step solver (core/solver.ts), respaced DDIM (the reference), all T ancestral steps. */
-export type SamplerMode = 'dpmpp2m' | 'ddim' | 'ancestral';
-export const SAMPLER_MODES: readonly SamplerMode[] = ['dpmpp2m', 'ddim', 'ancestral'];
+/** The samplers: the few-step solver (core/solver.ts), respaced DDIM (the reference), the distilled
+ *  student (respaced DDIM, eta 0, over the steps its network was trained for: the page runs it with
+ *  the model's student network, manifest model.student), all T ancestral steps. */
+export type SamplerMode = 'dpmpp2m' | 'ddim' | 'distilled' | 'ancestral';
+export const SAMPLER_MODES: readonly SamplerMode[] = ['dpmpp2m', 'ddim', 'distilled', 'ancestral'];
 
 /**
  * x0 = net(x_t, t): x (B, C, L) normalized features, t (B) float32 step indices; returns (B, C, L).
@@ -29,10 +31,10 @@ export interface SampleOptions {
   batch: number;
   /** L, frames per motion. */
   frames: number;
-  /** K respaced steps for 'ddim', K network calls for 'dpmpp2m'; ignored for 'ancestral' (all T steps). */
+  /** K respaced steps for 'ddim' and 'distilled', K network calls for 'dpmpp2m'; ignored for 'ancestral' (all T steps). */
   steps: number;
   mode: SamplerMode;
-  /** DDIM stochasticity, default 0 (deterministic); 'dpmpp2m' is deterministic and ignores it. */
+  /** DDIM stochasticity, default 0 (deterministic); 'dpmpp2m' and 'distilled' are deterministic and ignore it. */
   eta?: number;
   /** User seed, a 32-bit unsigned integer. */
   seed: number;
@@ -58,7 +60,7 @@ export function sampleTimesteps(diff: Diffusion, opts: Pick<SampleOptions, 'step
   if (opts.mode === 'dpmpp2m') return solver_timesteps(T, opts.steps, t0);
   let ts: number[];
   if (opts.mode === 'ancestral') ts = Array.from({ length: T }, (_, i) => T - 1 - i);
-  else if (opts.mode === 'ddim') ts = respaced_timesteps(T, opts.steps).reverse();
+  else if (opts.mode === 'ddim' || opts.mode === 'distilled') ts = respaced_timesteps(T, opts.steps).reverse();
   else throw new Error(`mode is ${JSON.stringify(opts.mode)}, expected one of ${SAMPLER_MODES.map((m) => `"${m}"`).join(', ')}`);
   return t0 === undefined ? ts : [t0, ...ts.filter((t) => t < t0)];
 }
@@ -66,10 +68,12 @@ export function sampleTimesteps(diff: Diffusion, opts: Pick<SampleOptions, 'step
 /**
  * The model's default sampler and step count: manifest sampling.sampler and sampling.steps
  * (calibrated by trainer/learn/calibrate_steps.py), 'ddim' and 50 without them; a sampler other
- * than the model's gets 50 steps (trainer/learn/sample.py default_sampler).
+ * than the model's gets 50 steps, 'distilled' its student's (trainer/learn/sample.py default_sampler).
  */
-export function defaultSampler(m: Pick<Manifest, 'sampling'>, mode?: SamplerMode): { mode: SamplerMode; steps: number } {
+export function defaultSampler(m: Pick<Manifest, 'sampling'> & { model?: Pick<Manifest['model'], 'student'> }, mode?: SamplerMode): { mode: SamplerMode; steps: number } {
   const own = m.sampling?.sampler ?? 'ddim', chosen = mode ?? own;
+  const student = m.model?.student;
+  if (chosen === 'distilled' && student) return { mode: chosen, steps: student.steps }; // the only count it was trained for
   return { mode: chosen, steps: chosen === own ? (m.sampling?.steps ?? 50) : 50 };
 }
 
@@ -79,7 +83,7 @@ function abortError(): Error {
 
 /** Generate `batch` motions; returns the normalized x0 (B, C, L). */
 export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleOptions): Promise<Float32Array> {
-  const B = opts.batch, L = opts.frames, eta = opts.eta ?? 0;
+  const B = opts.batch, L = opts.frames, eta = opts.mode === 'distilled' ? 0 : opts.eta ?? 0;
   if (!(Number.isInteger(B) && B >= 1)) throw new Error(`batch is ${B}, expected a whole number >= 1`);
   if (!(Number.isInteger(L) && L >= 1)) throw new Error(`frames is ${L}, expected a whole number >= 1`);
   if (!(eta >= 0)) throw new Error(`eta is ${eta}, expected a number >= 0`);

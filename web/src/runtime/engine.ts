@@ -4,7 +4,7 @@
  * Failures are EngineError (a headline and plain-language problems) or Cancelled (./client.ts).
  */
 import { Cancelled, EngineError, WorkerClient } from './client';
-import type { FromWorker, GenerateParams, GenerateTimings, PoseData, RuntimeInfo, ToWorker } from './protocol';
+import type { FromWorker, GenerateParams, GenerateTimings, NetworkFile, PoseData, RuntimeInfo, ToWorker } from './protocol';
 
 export { Cancelled, EngineError };
 
@@ -17,9 +17,12 @@ export class Engine {
 
   /** Open `model` (the bytes of model.onnx) with `manifest` (parsed JSON); rejects with EngineError
    *  listing every mismatch between them. The ArrayBuffer is transferred (unusable afterwards).
-   *  warmupMs: network calls on zeros after loading, to get WASM compiled (0 = none). */
-  async load(manifest: unknown, source: string, model: ArrayBuffer, threads: number, warmupMs = 0, modelName = 'model.onnx'): Promise<RuntimeInfo> {
-    const msg = await this.client.request((id) => ({ type: 'load', id, manifest, source, model, modelName, threads, warmupMs }), [model]);
+   *  warmupMs: network calls on zeros after loading, to get WASM compiled (0 = none). student: the
+   *  few-step student network (manifest model.student), transferred too. */
+  async load(manifest: unknown, source: string, model: ArrayBuffer, threads: number, warmupMs = 0, modelName = 'model.onnx',
+    student: NetworkFile | null = null): Promise<RuntimeInfo> {
+    const transfer = student ? [model, student.bytes] : [model];
+    const msg = await this.client.request((id) => ({ type: 'load', id, manifest, source, model, modelName, threads, warmupMs, ...(student ? { student } : {}) }), transfer);
     if (msg.type !== 'loaded') throw new EngineError(`unexpected reply ${msg.type}`);
     return msg.info;
   }

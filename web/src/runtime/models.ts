@@ -33,6 +33,8 @@ export interface ModelFiles {
   clipBvhName: string | null;
   /** NORMALIZED clip features, (C, clip_frames) float32. */
   clipFeatures: Float32Array | null;
+  /** The few-step student network (manifest model.student.file), its bytes and name; null when the model has none. */
+  student: { bytes: ArrayBuffer; name: string } | null;
   /** A skinned character whose bones are named as the joints (GLB, glTF or FBX bytes), with its file name for messages; null when the model has none. */
   character: { bytes: ArrayBuffer; name: string } | null;
   /** Dropped or picked files: the names read, and those left alone (checkpoint.pt, ...). */
@@ -111,9 +113,14 @@ export async function fetchModel(path: string): Promise<ModelFiles> {
   const folder = new URL(path.replace(/\/?$/, '/'), base());
   const source = `models/${path}/manifest.json`;
   const manifest = parseJson(await (await fetchOk(new URL('manifest.json', folder).href, source)).text(), source) as
-    { model?: { file?: string }; clip?: { bvh?: string; features?: string } };
+    { model?: { file?: string; student?: { file?: string } }; clip?: { bvh?: string; features?: string } };
   const file = manifest?.model?.file ?? 'model.onnx';
   const model = await (await fetchOk(new URL(file, folder).href, `models/${path}/${file}`)).arrayBuffer();
+  const studentFile = manifest?.model?.student?.file;
+  const studentName = `models/${path}/${studentFile}`;
+  const student = typeof studentFile === 'string'
+    ? { bytes: await (await fetchOk(new URL(studentFile, folder).href, `the model's student network ${studentName}`)).arrayBuffer(), name: studentName }
+    : null;
   const optional = async (name: string | undefined) => {
     if (!name) return null;
     const r = await fetch(new URL(name, folder).href);
@@ -124,7 +131,7 @@ export async function fetchModel(path: string): Promise<ModelFiles> {
   const charName = `models/${path}/${CHARACTER_FILE}`;
   const char = await fetchOk(new URL(CHARACTER_FILE, folder).href, `the model's character ${charName}`, true);
   return {
-    source, manifest, model, modelName: `models/${path}/${file}`,
+    source, manifest, model, modelName: `models/${path}/${file}`, student,
     clipBvh: bvh ? await bvh.text() : null,
     clipBvhName: bvh ? `models/${path}/${manifest.clip!.bvh}` : null,
     clipFeatures: f32 ? new Float32Array(await f32.arrayBuffer()) : null,
@@ -139,34 +146,44 @@ export const CHARACTER_FILE = 'character.glb';
 const CHARACTER_EXTS = ['.glb', '.gltf', '.fbx'];
 
 /**
- * Sort dropped or picked files by extension: exactly one .onnx and one .json, at most one .bvh,
+ * Sort dropped or picked files by extension: exactly one .onnx and one .json (and the student .onnx
+ * the manifest names in model.student.file, which must come too), at most one .bvh,
  * one .f32 and one character (.glb, .gltf or .fbx); anything else (the trainer's checkpoint.pt, a README) is ignored and listed in
  * `ignored`. A BVH alone is a clip, not a model: the error says how to train it.
  */
 export async function readDroppedFiles(files: File[]): Promise<ModelFiles> {
   const by = (ext: string) => files.filter((f) => f.name.toLowerCase().endsWith(ext));
-  const onnx = by('.onnx'), json = by('.json'), bvh = by('.bvh'), f32 = by('.f32');
+  const onnxAll = by('.onnx'), json = by('.json'), bvh = by('.bvh'), f32 = by('.f32');
   const chars = files.filter((f) => CHARACTER_EXTS.some((e) => f.name.toLowerCase().endsWith(e)));
-  if (!onnx.length && !json.length && bvh.length) {
+  if (!onnxAll.length && !json.length && bvh.length) {
     throw new ModelFileError(`${bvh.map((f) => f.name).join(', ')} ${bvh.length > 1 ? 'are clips' : 'is a clip'}, not a model: train it first`, [
       `a model is the folder the trainer writes: model.onnx and manifest.json (with clip.bvh and clip.f32 beside them)`,
       `train one with: ${TRAIN_HINT} (then pick it in the list, or drop that folder's files here)`]);
   }
   const problems: string[] = [];
   const names = (fs: File[]) => (fs.length ? ` (${fs.map((f) => f.name).join(', ')})` : '');
+  const source = json.length === 1 ? `dropped ${json[0].name}` : 'dropped files';
+  const manifest = json.length === 1 ? parseJson(await json[0].text(), source) : null;
+  // The manifest may name a second network, the few-step student (model.student.file).
+  const studentFile = (manifest as { model?: { student?: { file?: unknown } } } | null)?.model?.student?.file;
+  const studentDrop = typeof studentFile === 'string' ? onnxAll.filter((f) => f.name === studentFile) : [];
+  const onnx = onnxAll.filter((f) => !studentDrop.includes(f));
   if (onnx.length !== 1) problems.push(`expected one .onnx model file, got ${onnx.length}${names(onnx)}`);
   if (json.length !== 1) problems.push(`expected one manifest .json file, got ${json.length}${names(json)}`);
+  if (typeof studentFile === 'string' && !studentDrop.length) {
+    problems.push(`the manifest names a student network ${studentFile} (model.student.file): drop it with the other files`);
+  }
   if (bvh.length > 1) problems.push(`expected at most one training clip .bvh, got ${bvh.length}${names(bvh)}`);
   if (f32.length > 1) problems.push(`expected at most one clip features .f32, got ${f32.length}${names(f32)}`);
   if (chars.length > 1) problems.push(`expected at most one character (${CHARACTER_EXTS.join(', ')}), got ${chars.length}${names(chars)}`);
   if (problems.length) throw new ModelFileError('these files are not one model', problems);
-  const used = [onnx[0], json[0], ...bvh, ...f32, ...chars];
-  const source = `dropped ${json[0].name}`;
+  const used = [onnx[0], ...studentDrop, json[0], ...bvh, ...f32, ...chars];
   return {
     source,
-    manifest: parseJson(await json[0].text(), source),
+    manifest,
     model: await onnx[0].arrayBuffer(),
     modelName: onnx[0].name,
+    student: studentDrop[0] ? { bytes: await studentDrop[0].arrayBuffer(), name: studentDrop[0].name } : null,
     clipBvh: bvh[0] ? await bvh[0].text() : null,
     clipBvhName: bvh[0]?.name ?? null,
     clipFeatures: f32[0] ? new Float32Array(await f32[0].arrayBuffer()) : null,

@@ -10,7 +10,7 @@
  * is the same motion for motion whatever the pool's size.
  */
 import { Engine } from './engine';
-import type { GenerateParams, GenerateTimings, PoseData, RuntimeInfo } from './protocol';
+import type { GenerateParams, GenerateTimings, NetworkFile, PoseData, RuntimeInfo } from './protocol';
 
 type OnProgress = (done: number, total: number, elapsedMs: number) => void;
 
@@ -36,10 +36,13 @@ export class EnginePool {
 
   /** Open the model in every worker (each gets its own copy of `model`, which is transferred and
    *  unusable afterwards); resolves with the first worker's RuntimeInfo, its `threads` the
-   *  threads of one worker. Rejects as Engine.load does. */
-  async load(manifest: unknown, source: string, model: ArrayBuffer, threads: number, warmupMs = 0, modelName = 'model.onnx'): Promise<RuntimeInfo> {
-    const copies = this.engines.map((_, i) => (i === this.engines.length - 1 ? model : model.slice(0)));
-    const infos = await Promise.all(this.engines.map((e, i) => e.load(manifest, source, copies[i], threads, warmupMs, modelName)));
+   *  threads of one worker. Rejects as Engine.load does. student: as Engine.load, copied the same way. */
+  async load(manifest: unknown, source: string, model: ArrayBuffer, threads: number, warmupMs = 0, modelName = 'model.onnx',
+    student: NetworkFile | null = null): Promise<RuntimeInfo> {
+    const last = this.engines.length - 1;
+    const copies = this.engines.map((_, i) => (i === last ? model : model.slice(0)));
+    const students = this.engines.map((_, i) => (student && { name: student.name, bytes: i === last ? student.bytes : student.bytes.slice(0) }));
+    const infos = await Promise.all(this.engines.map((e, i) => e.load(manifest, source, copies[i], threads, warmupMs, modelName, students[i])));
     return infos[0];
   }
 

@@ -22,7 +22,7 @@ export interface GenerateParams {
   /** Respaced steps K (mode 'ddim'; an SDEdit start runs only the entries below startStep), or
    *  network calls (mode 'dpmpp2m', core/solver.ts); ignored by 'ancestral', which runs all T steps. */
   steps: number;
-  /** The sampler (core/sampler.ts SamplerMode). */
+  /** The sampler (core/sampler.ts SamplerMode); 'distilled' runs the student network, whose steps are model.student.steps. */
   mode: SamplerMode;
   /** DDIM eta, 0 = deterministic given the starting noise. */
   eta: number;
@@ -50,9 +50,17 @@ export interface GenerateParams {
 export type ToWorker =
   /** source/modelName: the manifest's and the model file's names, for messages. warmupMs: after
    *  loading, spend up to this long on warm-up network calls (0 = none). */
-  | { type: 'load'; id: number; manifest: unknown; source: string; model: ArrayBuffer; modelName: string; threads: number; warmupMs: number }
+  | { type: 'load'; id: number; manifest: unknown; source: string; model: ArrayBuffer; modelName: string; threads: number; warmupMs: number;
+      /** The few-step student network (manifest model.student), run by mode 'distilled'; absent: none. */
+      student?: NetworkFile }
   | { type: 'generate'; id: number; params: GenerateParams }
   | { type: 'cancel'; id: number };
+
+/** The bytes of an .onnx file and its name, for messages. */
+export interface NetworkFile {
+  bytes: ArrayBuffer;
+  name: string;
+}
 
 export interface RuntimeInfo {
   backend: string;

@@ -22,6 +22,8 @@ declare const self: DedicatedWorkerGlobalScope;
 
 let ort: typeof OrtTypes | null = null;
 let session: OrtTypes.InferenceSession | null = null;
+/** The few-step student's session (manifest model.student), run by mode 'distilled'; null: none loaded. */
+let studentSession: OrtTypes.InferenceSession | null = null;
 let manifest: Manifest | null = null;
 let diffusion: Diffusion | null = null;
 let running: { id: number; abort: AbortController; done: number; total: number; requestedAt: number } | null = null;
@@ -44,8 +46,20 @@ async function load(msg: Extract<ToWorker, { type: 'load' }>): Promise<void> {
     post({ type: 'error', id: msg.id, message: `${msg.modelName} does not match ${msg.source}`, problems });
     return;
   }
+  let st: OrtTypes.InferenceSession | null = null;
+  if (msg.student) {
+    const opened = await openSession(rt, msg.student.bytes, msg.student.name, m);
+    if (opened.problems.length) {
+      await Promise.all([s.release(), opened.session.release()]);
+      post({ type: 'error', id: msg.id, message: `${msg.student.name} does not match ${msg.source}`, problems: opened.problems });
+      return;
+    }
+    st = opened.session;
+  }
   if (session) await session.release();
+  if (studentSession) await studentSession.release();
   session = s;
+  studentSession = st;
   manifest = m;
   diffusion = makeDiffusion(m.diffusion);
   post({ type: 'loaded', id: msg.id, info: runtimeInfo(rt, s, loadMs) });
@@ -57,7 +71,11 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
     post({ type: 'cancelled', id, requestedAt: 0, stoppedAt: 0, total: 0 });
     return;
   }
-  const m = manifest, s = session, rt = ort, loop = p.loop ?? false;
+  if (p.mode === 'distilled' && !studentSession) throw new Error('the distilled sampler needs the model\'s student network (manifest model.student), which was not loaded');
+  if (p.mode === 'distilled' && p.steps !== manifest.model.student?.steps) {
+    throw new Error(`the student was distilled for ${manifest.model.student?.steps} steps, asked for ${p.steps}`);
+  }
+  const m = manifest, s = p.mode === 'distilled' ? studentSession! : session, rt = ort, loop = p.loop ?? false;
   const C = m.features.num_channels, B = p.batch, L = p.frames;
   const tooLarge = sizeProblem('a generation', B, L + (loop ? 2 * loopPad(m) : 0), C); // the loop's padding included
   if (tooLarge) throw new Error(tooLarge);
@@ -122,7 +140,8 @@ async function warmUp(budgetMs: number): Promise<void> {
   if (!session || !manifest || !ort || budgetMs <= 0) return;
   const m = manifest, C = m.features.num_channels, L = warmUpFrames(m); // within the size cap, or 0
   if (!L) return;
-  const { net } = sessionNet(ort, session, m, new AbortController().signal);
+  const own = m.sampling?.sampler === 'distilled' && studentSession ? studentSession : session; // the default sampler's network
+  const { net } = sessionNet(ort, own, m, new AbortController().signal);
   const x = new Float32Array(C * L), t = new Float32Array([m.diffusion.timesteps - 1]);
   const t0 = performance.now();
   for (let i = 0; i < 50 && performance.now() - t0 < budgetMs; i++) await net(x, t, 1, C, L);

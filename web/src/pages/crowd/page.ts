@@ -32,7 +32,7 @@ import { CrowdCharacter } from './character';
 import { aim, readDirection, showDirectionFields, straightWalk, travelAngle, type Direction } from './direction';
 import { CrowdDownloads } from './downloads';
 import { Placer, footprintOfTrack, rootTrack } from './placement';
-import { GenerationQueue, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
+import { GenerationQueue, modeFor, planCrowd, type AgentSpec, type CrowdSettings, type QueueModel } from './queue';
 import { RunStats } from './runStats';
 import { batchSize, crowdSampler, poolSize, readSettings, workersText } from './settings';
 import { Visibility, crowdDuration } from './timeline';
@@ -154,7 +154,7 @@ export class CrowdPage {
       const m = parseManifest(files.manifest, files.source);
       // The model's character (model folder: character.glb) loads meanwhile; a failure only costs the bodies.
       const character = this.character.load(files.character, m, CAPACITY);
-      const info = await this.engine.load(files.manifest, files.source, files.model, this.shape.threads);
+      const info = await this.engine.load(files.manifest, files.source, files.model, this.shape.threads, 0, files.modelName, files.student);
       const C = m.features.num_channels, clipFrames = m.training.clip_frames;
       const clip = files.clipFeatures && files.clipFeatures.length === C * clipFrames ? files.clipFeatures : null;
       this.cancelCrowd();
@@ -165,6 +165,7 @@ export class CrowdPage {
       this.queueModel = {
         diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
         loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: crowdSampler(m).mode, sampling: m.sampling,
+        studentSteps: m.model.student?.steps,
       };
       // Every agent as good as a variation in the single view: the model's calibrated sampler and
       // step count (trainer/learn/calibrate_steps.py) are the default, never fewer.
@@ -210,7 +211,8 @@ export class CrowdPage {
       this.state.info = info;
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
       $('model-info').textContent = `${m.name}: ${m.skeleton.names.length} joints, ${(1 / m.frame_time).toFixed(1)} fps, ` +
-        `${m.model.parameters.toLocaleString('en')} parameters; ONNX Runtime wasm, ${workersText(this.engine.size, info.threads)}` +
+        `${m.model.parameters.toLocaleString('en')} parameters${m.model.student ? `, a distilled ${m.model.student.steps}-step student` : ''}; ` +
+        `ONNX Runtime wasm, ${workersText(this.engine.size, info.threads)}` +
         (clip ? '.' : '; no training clip features, so closeness is unavailable.') +
         (files.used.length ? ` Read ${files.used.join(', ')}${files.ignored.length ? `; ignored ${files.ignored.join(', ')} (not used by the page)` : ''}.` : '');
       this.setStatus('ready');
@@ -349,7 +351,7 @@ export class CrowdPage {
         count: s.count, steps: s.steps, wallMs, batches: this.run.batches, netCalls: this.run.netCalls, times: { ...this.run.times }, loop: s.loop, closeness: s.closeness,
         seconds: this.agents.map((g) => g!.spec.frames * this.manifest!.frame_time),
       };
-      $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.run.batches} batches, ${s.steps} ${this.queueModel!.sampler} steps` +
+      $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.run.batches} batches, ${s.steps} ${modeFor(this.queueModel!, s.steps)} steps` +
         `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}). ` +
         lockSummary(this.agents.flatMap((g) => (g ? [g.lock] : [])));
       // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).

@@ -39,8 +39,10 @@ export interface QueueModel {
   /** Frames of circular padding loopNet adds on each side (loopPad(manifest)). */
   loopPad: number;
   eta: number;
-  /** The sampler every agent uses: the model's calibrated one (core defaultSampler). */
+  /** The sampler every agent uses: the model's calibrated one (core defaultSampler); see modeFor. */
   sampler: SamplerMode;
+  /** The steps of the model's distilled student (manifest model.student.steps), when it has one. */
+  studentSteps?: number;
   /** Normalized clip features (C, clipFrames), or null when the model folder has none. */
   clip: Float32Array | null;
   clipFrames: number;
@@ -85,11 +87,17 @@ export function batchSpecs(specs: AgentSpec[], maxBatch: number): AgentSpec[][] 
   return out;
 }
 
+/** The sampler a batch of `steps` steps runs: the model's; a distilled student runs only its own
+ *  count, so another count (the user raised Steps) runs DPM-Solver++(2M) on the model's network. */
+export function modeFor(model: Pick<QueueModel, 'sampler' | 'studentSteps'>, steps: number): SamplerMode {
+  return model.sampler === 'distilled' && steps !== model.studentSteps ? 'dpmpp2m' : model.sampler;
+}
+
 /** The worker request for one batch: batch seed, SDEdit start and the clip windows. */
 export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
   const first = batch[0], B = batch.length, L = first.frames, C = model.channels;
   const job: GenerateParams = {
-    batch: B, frames: L, steps: first.steps, mode: model.sampler, eta: model.eta, loop: first.loop,
+    batch: B, frames: L, steps: first.steps, mode: modeFor(model, first.steps), eta: model.eta, loop: first.loop,
     seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0,
   };
   const t0 = closenessStep(first.closeness, model.diffusion.T);
@@ -115,7 +123,7 @@ export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
 /** Cost of a batch in frame-steps. */
 export function jobWork(batch: AgentSpec[], model: QueueModel): number {
   const s = batch[0];
-  const steps = sampleTimesteps(model.diffusion, { steps: s.steps, mode: model.sampler, startStep: closenessStep(s.closeness, model.diffusion.T) }).length;
+  const steps = sampleTimesteps(model.diffusion, { steps: s.steps, mode: modeFor(model, s.steps), startStep: closenessStep(s.closeness, model.diffusion.T) }).length;
   return batch.length * (s.frames + (s.loop ? 2 * model.loopPad : 0)) * steps;
 }
 

@@ -35,7 +35,8 @@ export function workersText(workers: number, threads: number): string {
  *  (benchmarks compare it with DDIM: scripts/bench-steps.mjs). */
 export function crowdSampler(m: Manifest): { mode: SamplerMode; steps: number } {
   const asked = new URLSearchParams(location.search).get('sampler');
-  return defaultSampler(m, SAMPLER_MODES.includes(asked as SamplerMode) && asked !== 'ancestral' ? asked as SamplerMode : undefined);
+  const usable = SAMPLER_MODES.includes(asked as SamplerMode) && asked !== 'ancestral' && (asked !== 'distilled' || !!m.model.student);
+  return defaultSampler(m, usable ? asked as SamplerMode : undefined);
 }
 
 /** The crowd form read against the model `m`; `clip`: the model has the training clip's features

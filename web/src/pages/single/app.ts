@@ -142,7 +142,7 @@ export class App {
       // Everything that can fail on the page's side before the worker swaps its session.
       const rig = makeRig(manifest);
       const clip = clipActor(manifest, rig, files);
-      const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName);
+      const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName, files.student);
       const C = manifest.features.num_channels;
       const clipFeatures = files.clipFeatures?.length === C * manifest.training.clip_frames ? files.clipFeatures : null;
       const feet = new FootLocker(manifest.skeleton, manifest.frame_time, manifest.features.up_axis, clip?.pose);
@@ -171,7 +171,8 @@ export class App {
       $('model-info').textContent =
         `${manifest.name}: ${manifest.skeleton.names.length} joints, learned from ${manifest.training.source_file} ` +
         `(${manifest.training.clip_frames} frames @ ${(1 / manifest.frame_time).toFixed(1)} fps); ` +
-        `${manifest.model.parameters.toLocaleString('en')} parameters; ONNX Runtime ${info.backend}, ` +
+        `${manifest.model.parameters.toLocaleString('en')} parameters` +
+        `${manifest.model.student ? `, a distilled ${manifest.model.student.steps}-step student` : ''}; ONNX Runtime ${info.backend}, ` +
         `${info.threads} thread${info.threads > 1 ? 's' : ''}${info.crossOriginIsolated ? '' : ' (page not cross-origin isolated)'}.` +
         (files.used.length ? ` Read ${files.used.join(', ')}${files.ignored.length ? `; ignored ${files.ignored.join(', ')} (not used by the page)` : ''}.` : '');
       this.setStatus('ready');
@@ -426,7 +427,7 @@ export class App {
     });
     $<HTMLSelectElement>('mode').addEventListener('change', () => {
       const mode = $<HTMLSelectElement>('mode').value as SamplerMode;
-      $<HTMLInputElement>('steps').disabled = mode === 'ancestral';
+      $<HTMLInputElement>('steps').disabled = mode === 'ancestral' || mode === 'distilled'; // the student runs only its own steps
       // the model's calibrated count for its own sampler, 50 (the reference) for DDIM otherwise
       if (this.model && mode !== 'ancestral') $<HTMLInputElement>('steps').value = String(defaultSampler(this.model.manifest, mode).steps);
     });

@@ -48,7 +48,9 @@ export function readSettings(m: Manifest, clip: Float32Array | null, over: { fra
   const batch = over.batch ?? get('n-variations', 'Variations', 1, 64, true);
   const seconds = over.frames ? over.frames * m.frame_time : get('length', 'Length', m.model.min_frames * m.frame_time, 600, false);
   const mode = $<HTMLSelectElement>('mode').value as GenerateParams['mode'];
-  const steps = mode === 'ancestral' ? m.diffusion.timesteps : get('steps', 'Steps', 1, m.diffusion.timesteps, true);
+  const steps = mode === 'ancestral' ? m.diffusion.timesteps
+    : mode === 'distilled' && m.model.student ? m.model.student.steps // the student's own count
+      : get('steps', 'Steps', 1, m.diffusion.timesteps, true);
   const seed = over.seed ?? get('seed', 'Seed', 0, 2 ** 32 - 1, true);
   if (problems.length) throw new ModelFileError('', problems);
   const frames = over.frames ?? Math.max(m.model.min_frames, Math.round(seconds / m.frame_time));
@@ -70,10 +72,13 @@ export function readSettings(m: Manifest, clip: Float32Array | null, over: { fra
  *  radius and speed hint, the shortest Length. */
 export function applyDefaults(model: Pick<Loaded, 'manifest' | 'rig' | 'clipFeatures'>): void {
   const m = model.manifest;
-  const { mode, steps } = defaultSampler(m); // the calibrated sampler and steps (trainer/learn/calibrate_steps.py)
+  const { mode, steps } = defaultSampler(m); // the calibrated sampler and steps (trainer/learn/calibrate_steps.py, distill.py)
+  // The distilled student is offered only by a model that has one; it runs the steps it was trained for.
+  const distilled = $<HTMLSelectElement>('mode').querySelector<HTMLOptionElement>('option[value="distilled"]')!;
+  distilled.hidden = distilled.disabled = !m.model.student;
   $<HTMLSelectElement>('mode').value = mode;
   $<HTMLInputElement>('steps').value = String(steps);
-  $<HTMLInputElement>('steps').disabled = false;
+  $<HTMLInputElement>('steps').disabled = mode === 'distilled';
   $<HTMLInputElement>('steps').max = String(m.diffusion.timesteps);
   // The Path edit's defaults: a circle twice the skeleton's size, the clip's own speed shown.
   $<HTMLInputElement>('path-radius').value = String(Number((2 * model.rig.size).toPrecision(2)));
