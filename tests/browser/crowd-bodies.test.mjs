@@ -104,7 +104,8 @@ export const tests = [
       const dir = join(ctx.tmp, 'crowd-bodies-drop');
       mkdirSync(dir, { recursive: true });
       const files = { 'manifest.json': JSON.stringify({ ...manifest, name: 'dropped-spider' }) };
-      for (const f of [manifest.model.file, manifest.clip.bvh, manifest.clip.features]) files[f] = await (await page.request.get(`${folder}${f}`)).body();
+      const networks = [manifest.model.file, ...(manifest.model.student ? [manifest.model.student.file] : [])]; // the model and its distilled student
+      for (const f of [...networks, manifest.clip.bvh, manifest.clip.features]) files[f] = await (await page.request.get(`${folder}${f}`)).body();
       files['my spider.glb'] = readFileSync(join(ROOT, 'web/public/models/spider/character.glb'));
       files['box.glb'] = readFileSync(join(ROOT, 'tests/fixtures/character-static.glb'));
       for (const [name, data] of Object.entries(files)) writeFileSync(join(dir, name), data);

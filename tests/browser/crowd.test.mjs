@@ -345,18 +345,19 @@ export const tests = [
         await page.fill('#count', '2');
       }
 
-      // A whole model folder, picked: the page reads the four files it uses and ignores the checkpoint.
+      // A whole model folder, picked: the page reads the files it uses and ignores the checkpoint.
       const { folder, manifest } = await defaultModel(page, ctx.url);
       const dir = join(ctx.tmp, 'crowd-drop');
       mkdirSync(dir, { recursive: true });
       const files = { 'manifest.json': JSON.stringify({ ...manifest, name: 'dropped-model' }), 'checkpoint.pt': 'not a model' };
-      for (const f of [manifest.model.file, manifest.clip.bvh, manifest.clip.features]) files[f] = await (await page.request.get(`${folder}${f}`)).body();
+      const networks = [manifest.model.file, ...(manifest.model.student ? [manifest.model.student.file] : [])]; // the model and its distilled student
+      for (const f of [...networks, manifest.clip.bvh, manifest.clip.features]) files[f] = await (await page.request.get(`${folder}${f}`)).body();
       for (const [name, data] of Object.entries(files)) writeFileSync(join(dir, name), data);
       await page.setInputFiles('#file-input', Object.keys(files).map((f) => join(dir, f)));
       await page.waitForFunction(() => window.__crowd.status === 'ready' && window.__crowd.model === 'dropped-model', null, { timeout: 60_000 });
       assert.equal(await page.evaluate(() => document.getElementById('errors').hidden), true, await page.innerText('#errors'));
       assert.deepEqual(await page.evaluate(() => window.__crowd.files.ignored), ['checkpoint.pt']);
-      assert.equal((await page.evaluate(() => window.__crowd.files.used)).length, 4);
+      assert.equal((await page.evaluate(() => window.__crowd.files.used)).length, 3 + networks.length);
       assert.match(await page.innerText('#model-info'), /^dropped-model:.*ignored checkpoint\.pt/);
       assert.equal(await page.isDisabled('#closeness'), false, 'the dropped clip features were not used');
       const run = await generateCrowd(page, { count: 2, min: 2, max: 2, steps: 2, seed: 1 });

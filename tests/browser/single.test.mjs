@@ -203,6 +203,14 @@ export const tests = [
       const manifest = await (await page.request.get(`${ctx.url}models/${index.default}/manifest.json`)).json();
       assert.equal(await page.inputValue('#mode'), manifest.sampling.sampler ?? 'ddim', 'the calibrated sampler is the default');
       assert.equal(Number(await page.inputValue('#steps')), manifest.sampling.steps, 'the calibrated steps are the default');
+      if (manifest.model.student) { // the distilled student: offered, run on its own network at its own steps
+        assert.equal(await page.isDisabled('#steps'), manifest.sampling.sampler === 'distilled', 'the student runs only its own steps');
+        const own = await generate(page, { n: 1, seconds: 3, seed: 4, mode: 'distilled' });
+        const K = manifest.model.student.steps, grid = Array.from({ length: K }, (_, k) => Math.floor(k * 999 / (K - 1) + 0.5));
+        assert.equal(own.params.mode, 'distilled');
+        assert.equal(own.netCalls, 1 + grid.filter((t) => t < own.params.startStep).length, 'DDIM\'s visits from the start step');
+        assert.match(await page.innerText('#model-info'), new RegExp(`a distilled ${K}-step student`));
+      }
       await page.selectOption('#mode', 'ddim');
       assert.equal(await page.inputValue('#steps'), (manifest.sampling.sampler ?? 'ddim') !== 'ddim' ? '50' : String(manifest.sampling.steps),
         'DDIM, when it is not the model\'s sampler, starts at the reference\'s 50 steps');

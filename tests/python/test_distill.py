@@ -173,3 +173,29 @@ def test_distill_command_refuses_bad_requests(model_dir, capsys):
     assert "--steps is 1" in capsys.readouterr().err
     assert main(["distill", str(model_dir), "--minutes", "0"]) == 1
     assert "--minutes is 0" in capsys.readouterr().err
+
+
+def test_calibrate_checks_the_student_again(model_dir, monkeypatch, tmp_path, capsys):
+    """`trainer calibrate` sets the step count again and then checks the folder's student against
+    the new settings: it stays the default while it passes, the solver's count comes back when not."""
+    from trainer.learn import calibrate_steps
+    from trainer.learn.calibrate import recalibrate
+
+    none_passed = {"sampler": "dpmpp2m", "reference": ["ddim", 50], "samples": 8, "seeds": [101, 102],
+                   "candidates": [4, 6], "tolerance": calibrate_steps.TOLERANCE, "steps_calls_scores_ok": []}
+    monkeypatch.setattr(calibrate_steps, "calibrate_steps", lambda *a, **k: ("ddim", 50, dict(none_passed)))
+    folder, (manifest, record, adopted) = _distill(model_dir, monkeypatch, True, tmp_path)
+    assert adopted
+    m = recalibrate(folder)
+    assert m["sampling"]["sampler"] == "distilled" and m["sampling"]["steps"] == 4
+    assert "it is the default sampler now" in capsys.readouterr().out
+
+    def fail(manifest, teacher, student, clip, clip_z, steps, n=8, seeds=distill_model.SEEDS):
+        return {"ok": False, "steps": steps, "seeds": list(seeds), "samples": n, "variety": 1.0, "tolerance": {},
+                "reference_scores": [], "student_scores": [], "misses": ["seed 102: global_diversity 0.02 against 0.01"]}
+
+    monkeypatch.setattr(distill_model, "check_student", fail)
+    m = recalibrate(folder)
+    assert (m["sampling"]["sampler"], m["sampling"]["steps"]) == ("ddim", 50)  # what the step calibration chose
+    assert m["training"]["distillation"]["distill_steps"] > 0  # the distillation's own record is kept
+    assert "not kept" in capsys.readouterr().out
