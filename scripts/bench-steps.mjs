@@ -63,7 +63,7 @@ async function generate(page, count) {
 
 const loadBefore = load();
 /** The count trainer/learn/calibrate_steps.py chose for the solver (the first that passes, with the next): the
- *  model's default before a distilled student replaced it (trainer/learn/distill_model.py calibrated_sampler). */
+ *  model's default before a distilled student replaced it (trainer/learn/calibrate_steps.py chosen). */
 function solverCount(cal) {
   const t = cal?.steps_calls_scores_ok ?? [];
   for (let i = 0; i + 1 < t.length; i++) if (t[i][3] && t[i + 1][3]) return t[i][0];

@@ -42,14 +42,9 @@ def default_models() -> list[Path]:
 
 
 def open_model(model_dir: Path):
-    """(manifest, net, clip motion, normalized clip features or None, default variety) of a model
-    folder, its network on onnxruntime with one thread."""
-    manifest, net, clip, clip_z, variety, _ = open_with_student(model_dir)
-    return manifest, net, clip, clip_z, variety
-
-
-def open_with_student(model_dir: Path):
-    """open_model's five and the folder's distilled student network (trainer.learn.distill) or None."""
+    """(manifest, net, clip motion, normalized clip features or None, default variety, student net
+    or None) of a model folder, its network and its distilled student's (trainer.learn.distill) on
+    onnxruntime with one thread."""
     from ..learn.manifest import load_model_dir
     from ..learn.sample import OnnxNet, clip_features, default_variety
     from ..motion.bvh import read_bvh
@@ -74,7 +69,7 @@ def measure(model_dir: Path, n: int, seed: int) -> dict:
     from .steps_doc import machine_line
 
     machine = machine_line()
-    manifest, net, clip, clip_z, variety, student_net = open_with_student(model_dir)
+    manifest, net, clip, clip_z, variety, student_net = open_model(model_dir)
     t0 = variety_step(variety, manifest["diffusion"]["timesteps"])
     runs = []
     plan = [(sampler, k) for sampler in SAMPLERS for k in CALLS]
@@ -102,11 +97,9 @@ def calibration(model_dir: Path) -> dict:
     from ..learn.sample import OnnxNet, clip_features
     from ..motion.bvh import read_bvh
 
-    from ..learn.distill_model import calibrated_sampler
-
     manifest, onnx_path = load_model_dir(model_dir)
     if calibrate_steps.is_current(manifest):
-        solver = list(calibrated_sampler(manifest["training"]["steps_calibration"]))
+        solver = list(calibrate_steps.chosen(manifest["training"]["steps_calibration"]))
         return {"sampler": manifest["sampling"]["sampler"], "steps": manifest["sampling"]["steps"], "source": "manifest",
                 "solver": solver}
     net = OnnxNet(Path(onnx_path).read_bytes(), threads=1)
@@ -126,7 +119,7 @@ def check(model_dir: Path, cal: dict, n: int = CHECK_SAMPLES, seed: int = CHECK_
     "reference", "calibrated" (scores), "ok"}."""
     from ..learn.calibrate_steps import REFERENCE, scores_of, within_tolerance
 
-    manifest, net, clip, clip_z, variety, student_net = open_with_student(model_dir)
+    manifest, net, clip, clip_z, variety, student_net = open_model(model_dir)
     ref = scores_of(manifest, net, clip, *REFERENCE, n, seed, variety, clip_z)
     at = scores_of(manifest, student_net if cal["sampler"] == "distilled" else net, clip, cal["sampler"],
                    int(cal["steps"]), n, seed, variety, clip_z)

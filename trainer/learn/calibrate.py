@@ -114,19 +114,15 @@ def describe(record: dict) -> str:
 def describe_calibration(manifest: dict) -> list[str]:
     """The lines the user reads after a calibration: the smoothing, the variety (where there were
     clip features to calibrate it), the step count."""
-    from .calibrate_steps import describe as describe_steps
+    from .calibrate_steps import chosen, describe as describe_steps
     from .calibrate_variety import describe as describe_variety
 
     tr, sampling = manifest["training"], manifest["sampling"]
     lines = [describe(tr["smoothing_calibration"])]
     if "variety_calibration" in tr:
         lines.append(describe_variety(tr["variety_calibration"], sampling["variety"]))
-    sampler, steps = sampling["sampler"], sampling["steps"]
-    if sampler == "distilled":  # the step line speaks of the count the calibration chose without the student
-        from .distill_model import calibrated_sampler
-
-        sampler, steps = calibrated_sampler(tr["steps_calibration"])
-    return lines + [describe_steps(tr["steps_calibration"], sampler, steps)]
+    # the count the step calibration chose (a distilled student, the default since, has its own line)
+    return lines + [describe_steps(tr["steps_calibration"], *chosen(tr["steps_calibration"]))]
 
 
 def is_current(manifest: dict, target: float = TARGET_JITTER) -> bool:

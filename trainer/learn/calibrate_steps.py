@@ -82,7 +82,7 @@ def calibrate_steps(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray
     t0 = variety_step(variety, T)
     rounded = lambda sc: {key: round(v, 4) for key, v in sc.items()}  # noqa: E731
     refs = [scores_of(manifest, net, clip_motion, *REFERENCE, n, seed, variety, clip_z) for seed in seeds]
-    table, chosen = [], None
+    table = []
     for k in candidates:
         per_seed, ok = [], True
         for seed, ref in zip(seeds, refs):
@@ -93,15 +93,25 @@ def calibrate_steps(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray
                 break
         table.append([k, sampler_calls(SAMPLER, T, k, t0), per_seed, ok])
         if len(table) >= 2 and table[-2][3] and ok:
-            chosen = table[-2][0]
-            break
-    if chosen is None and table and table[-1][3] and table[-1][0] == candidates[-1]:
-        chosen = candidates[-1]  # the last candidate has no next one to confirm it
-    sampler, steps = (SAMPLER, chosen) if chosen is not None else REFERENCE
+            break  # a count and the next one passed
     record = {"sampler": SAMPLER, "reference": list(REFERENCE), "samples": n, "seeds": list(seeds), "variety": variety,
               "candidates": list(candidates), "tolerance": dict(TOLERANCE),
               "reference_scores": [rounded(r) for r in refs], "steps_calls_scores_ok": table}
-    return sampler, steps, record
+    return (*chosen(record), record)
+
+
+def chosen(record: dict) -> tuple[str, int]:
+    """(sampler, steps) a calibration record says: its first count that passed with the next one
+    (or the last candidate, passing, which has no next one to confirm it), else the reference.
+    A model whose default became its distilled student keeps this record, so it still says what
+    the solver's count is."""
+    table = record.get("steps_calls_scores_ok") or []
+    for row, after in zip(table, table[1:]):
+        if row[3] and after[3]:
+            return record["sampler"], int(row[0])
+    if table and table[-1][3] and table[-1][0] == record["candidates"][-1]:
+        return record["sampler"], int(table[-1][0])
+    return REFERENCE[0], int(REFERENCE[1])
 
 
 def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray | None = None) -> dict:

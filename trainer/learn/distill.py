@@ -127,7 +127,7 @@ class Distiller:
         self.ema = copy.deepcopy(self.student).requires_grad_(False).eval()
         self.params, self.ema_params = list(self.student.parameters()), list(self.ema.parameters())
         self.opt = torch.optim.AdamW(self.params, lr=lr, weight_decay=0.0)
-        self.diff, self.steps, self.substeps, self.batch, self.lr = diff, steps, substeps, batch, lr
+        self.diff, self.substeps, self.batch, self.lr = diff, substeps, batch, lr
         self.grid = visits(diff.T, steps, t_start)  # the steps sampling visits (from the default variety's start)
         self.data = torch.as_tensor(np.ascontiguousarray(z, dtype=np.float32))
         self.L = min(int(crop), self.data.shape[1])
@@ -194,4 +194,3 @@ class Distiller:
                                f"step {self.step_count}, loss {loss:.5f}")
         finally:
             bar.close()
-        self.seconds = time.monotonic() - t0

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import UserError
 from . import distill
-from .calibrate_steps import REFERENCE, SAMPLES, TOLERANCE, scores_of, within_tolerance
+from .calibrate_steps import REFERENCE, SAMPLES, TOLERANCE, chosen, scores_of, within_tolerance
 from .solvers import network_calls
 
 STUDENT_FILE = "student.onnx"
@@ -60,10 +60,7 @@ def adopt(manifest: dict, record: dict) -> bool:
     from .sdedit import variety_step
 
     t0 = variety_step(record["variety"], T)
-    own, own_steps = sampling.get("sampler", "ddim"), int(sampling.get("steps", 50))
-    if own == "distilled":  # compare with what the step calibration chose without a student
-        cal = manifest["training"].get("steps_calibration")
-        own, own_steps = calibrated_sampler(cal) if cal else REFERENCE
+    own, own_steps = without_student(manifest)
     before = network_calls(own, T, own_steps, t0)
     after = network_calls("distilled", T, record["steps"], t0)
     record["calls"], record["calls_before"], record["sampler_before"] = after, before, [own, own_steps]
@@ -75,15 +72,16 @@ def adopt(manifest: dict, record: dict) -> bool:
     return False
 
 
-def calibrated_sampler(cal: dict) -> tuple[str, int]:
-    """The sampler and count trainer.learn.calibrate_steps chose, read back from its record."""
-    table = cal.get("steps_calls_scores_ok") or []
-    for i in range(len(table) - 1):
-        if table[i][3] and table[i + 1][3]:
-            return cal["sampler"], int(table[i][0])
-    if table and table[-1][3] and table[-1][0] == cal["candidates"][-1]:
-        return cal["sampler"], int(table[-1][0])
-    return tuple(cal["reference"])  # type: ignore[return-value]
+def without_student(manifest: dict) -> tuple[str, int]:
+    """The sampler and steps the folder samples with when it has no student: its sampling.sampler
+    and steps, or, when that is the student, what its step calibration chose
+    (trainer.learn.calibrate_steps.chosen; the reference without a calibration)."""
+    sampling = manifest.get("sampling", {})
+    own = sampling.get("sampler", "ddim")
+    if own != "distilled":
+        return own, int(sampling.get("steps", 50))
+    cal = manifest["training"].get("steps_calibration")
+    return chosen(cal) if cal else (REFERENCE[0], int(REFERENCE[1]))
 
 
 def describe(record: dict, adopted: bool) -> str:
@@ -158,9 +156,8 @@ def distill_model_dir(model_dir, steps: int = distill.STEPS, minutes: float = di
 
     t_start = variety_step(default_variety(manifest, True), diff.T)  # the default variety's first step (None: noise)
     if not steps:  # half the calls of the sampler the step calibration chose
-        cal = manifest["training"].get("steps_calibration")
-        own = calibrated_sampler(cal) if cal else (manifest["sampling"].get("sampler", "ddim"), manifest["sampling"].get("steps", 50))
-        calls = network_calls(own[0], T, int(own[1]), t_start)
+        own = without_student(manifest)
+        calls = network_calls(own[0], T, own[1], t_start)
         steps = distill.auto_steps(calls)
         if network_calls("distilled", T, steps, t_start) >= calls:
             raise UserError(f"{folder}: its calibrated sampler ({own[0]}, {calls} network calls) is as fast as a "

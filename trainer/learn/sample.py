@@ -91,16 +91,23 @@ def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, s
         return dpmpp2m_sample(diff, net, noise_fn, steps, x_start=x_start, t_start=t0, callback=callback,
                               inpaint=inpaint)
     if mode == "distilled":  # DDIM over the steps the student was trained for, deterministic
-        student = manifest["model"].get("student")
-        if not student:
-            raise UserError("--sampler distilled: this model has no student network (manifest model.student); "
-                            "make one with python -m trainer distill DIR")
-        if steps != student["steps"]:
-            raise UserError(f"--sampler distilled: the student was distilled for {student['steps']} steps, "
-                            f"asked for {steps}")
+        check_student_steps(manifest, steps)
         eta = 0.0
     return diff.ddim_sample(net, noise_fn, steps=steps, eta=eta, progress=progress, callback=callback,
                             x_start=x_start, t_start=t0, inpaint=inpaint)
+
+
+def check_student_steps(manifest: dict, steps: int) -> dict:
+    """The manifest's model.student for sampling "distilled" with `steps`; UserError when the model
+    has none or was distilled for another count."""
+    student = manifest["model"].get("student")
+    if not student:
+        raise UserError("--sampler distilled: this model has no student network (manifest model.student); "
+                        "make one with python -m trainer distill DIR")
+    if steps != student["steps"]:
+        raise UserError(f"--sampler distilled: the student was distilled for {student['steps']} steps, "
+                        f"asked for {steps}, the only count it runs")
+    return student
 
 
 def network_for(model_dir, manifest: dict, mode: str, threads: int = 1) -> "OnnxNet":

@@ -95,7 +95,7 @@ def check_request(args: argparse.Namespace) -> dict:
     """The model folder's manifest once every option, the model and --out have been checked. Sets
     args.clip_z (the folder's normalized clip features, trainer.learn.sample.clip_features, read
     once here) and args.edit (check_edit)."""
-    from .sample import clip_features
+    from .sample import check_student_steps, clip_features, default_sampler
 
     _finite("--seconds", args.seconds, 0.0, strict=True)
     _finite("--smoothing", args.smoothing, 0.0)
@@ -120,16 +120,8 @@ def check_request(args: argparse.Namespace) -> dict:
         raise UserError(f"--n {args.n} of {frames} frames x {C} channels is {args.n * frames * C:.3g} values, more "
                         f"than the {MAX_VALUES / 1e6:g} million that sampling works with (shared/limits.json): {ask}")
     open_session(onnx_path, manifest)
-    student = manifest["model"].get("student")
-    own = manifest.get("sampling", {}).get("sampler")
-    if args.mode == "distilled" or (args.mode is None and own == "distilled" and (args.steps is None or not student
-                                                                                  or args.steps == student["steps"])):
-        if not student:
-            raise UserError("--sampler distilled: this model has no student network (manifest model.student); "
-                            "make one with python -m trainer distill DIR")
-        if args.steps is not None and args.steps != student["steps"]:
-            raise UserError(f"--steps {args.steps} with the distilled sampler: its student was distilled for "
-                            f"{student['steps']} steps, the only count it runs")
-        open_session(Path(args.model_dir) / student["file"], manifest)
+    sampler, steps = default_sampler(manifest, args.mode, args.steps)  # what run() will sample with
+    if sampler == "distilled":
+        open_session(Path(args.model_dir) / check_student_steps(manifest, steps)["file"], manifest)
     check_out(args.out)
     return manifest

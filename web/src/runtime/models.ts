@@ -117,10 +117,11 @@ export async function fetchModel(path: string): Promise<ModelFiles> {
   const file = manifest?.model?.file ?? 'model.onnx';
   const model = await (await fetchOk(new URL(file, folder).href, `models/${path}/${file}`)).arrayBuffer();
   const studentFile = manifest?.model?.student?.file;
-  const studentName = `models/${path}/${studentFile}`;
-  const student = typeof studentFile === 'string'
-    ? { bytes: await (await fetchOk(new URL(studentFile, folder).href, `the model's student network ${studentName}`)).arrayBuffer(), name: studentName }
-    : null;
+  let student: ModelFiles['student'] = null;
+  if (typeof studentFile === 'string') {
+    const name = `models/${path}/${studentFile}`;
+    student = { bytes: await (await fetchOk(new URL(studentFile, folder).href, `the model's student network ${name}`)).arrayBuffer(), name };
+  }
   const optional = async (name: string | undefined) => {
     if (!name) return null;
     const r = await fetch(new URL(name, folder).href);
