@@ -132,6 +132,25 @@ def test_paths_match_the_vectors_and_the_decoded_root_walks_them(tiny):
     assert np.allclose(circle_points(5.0)[0], circle_points(5.0)[-1])
 
 
+def test_a_path_turns_through_its_corners_not_at_them(tiny):
+    """The heading is the path's direction smoothed over TURN_SECONDS: a right-angle corner is
+    turned over several frames (the unsmoothed heading turned it in one), the whole turn is kept,
+    and on a circle of many frames per chord the yaw rate is steady instead of a spike per corner."""
+    manifest, _, _ = tiny
+    feats, norm = manifest["features"], manifest["normalization"]
+    yaw = next(s for s in feats["slices"] if s["kind"] == "yaw_rate")["offset"]
+    mean, std = norm["mean"][yaw], norm["std"][yaw]
+    L, speed = 60, 1.0
+    x, _, start = path_root([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0]], L, FT, speed, feats, norm)
+    rate = x[yaw] * std + mean  # radians per frame
+    assert start["yaw"] == pytest.approx(0.0, abs=1e-6)  # leaves along forward0
+    assert rate[:-1].sum() == pytest.approx(np.pi / 2, abs=1e-3)  # ends facing along side
+    assert np.abs(rate).max() < 0.2 * np.pi / 2  # no frame turns more than a fifth of the corner
+    x, _, _ = path_root(circle_points(1.0), 300, FT, 0.2, feats, norm, closed=True)  # about 6 frames per chord
+    rate = (x[yaw] * std + mean)[10:-10]
+    assert rate.min() > 0.9 * rate.mean() and rate.max() < 1.1 * rate.mean()
+
+
 def _request(manifest, clip, n, frames):
     spec = FeatureSpec.from_json(manifest["features"])
     whole = keep_mask(clip, [(10 * FT, 12 * FT, 2 * FT), (40 * FT, 41 * FT, 14 * FT)], FT, frames)

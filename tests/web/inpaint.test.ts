@@ -138,6 +138,21 @@ describe('path_root', () => {
     }
   });
 
+  it('turns through a corner over several frames, and steadily round a circle (the heading smoothed over TURN_SECONDS)', () => {
+    const yaw = m.features.slices.find((s) => s.kind === 'yaw_rate')!.offset;
+    const rate = (req: { x_known: Float32Array }, L: number) =>
+      Array.from({ length: L }, (_, i) => req.x_known[yaw * L + i] * m.normalization.std[yaw] + m.normalization.mean[yaw]);
+    const corner = path_root(m, [[0, 0], [0, 1], [1, 1]], 60, 1);
+    const r = rate(corner, 60);
+    expect(corner.start.yaw).toBeCloseTo(0, 6);
+    expect(r.slice(0, -1).reduce((a, b) => a + b, 0)).toBeCloseTo(Math.PI / 2, 3);
+    expect(Math.max(...r.map(Math.abs))).toBeLessThan((0.2 * Math.PI) / 2);
+    const circle = rate(path_root(m, circle_points(1), 300, 0.2, 0, true), 300).slice(10, -10);
+    const mean = circle.reduce((a, b) => a + b, 0) / circle.length;
+    expect(Math.min(...circle)).toBeGreaterThan(0.9 * mean);
+    expect(Math.max(...circle)).toBeLessThan(1.1 * mean);
+  });
+
   it('refuses fewer than two distinct points, a path too short for the motion, a speed of 0', () => {
     expect(() => path_root(m, [[0, 0]], 10, 1)).toThrow(/at least two distinct points, it has 1/);
     expect(() => clean_points([[0, 0], [0, 0]])).toThrow(/at least two distinct points, it has 1/);

@@ -41,7 +41,25 @@ LIMITS = [
     "in-between 6 -> 10 of 10, chicken extension 6 -> 10 of 10) but raises the jitter (walk in-between 1.70 -> 1.85, "
     "chicken in-between 1.19 -> 1.25), so the position blend is the rule. (3) Body parts and paths fix channels on every "
     "frame: they have no join in time and the blend does not change them; their jitter misses (the chicken's thigh, "
-    "the half circles) are the generated body's own.", ""]
+    "the kick's shoulder) are the generated body's own.", ""]
+
+TURNING = [
+    "## Turning", "",
+    "A path is a polyline: the half circle above is 64 of the circle's 128 chords, and a path clicked on the ground has "
+    "corners. The root's heading used to be each chord's direction, so it stood still along a chord and jumped by "
+    "2 pi / 128 at its end (every 1.4 frames on normal.bvh, 3 on the chicken, 12 on the zombie): a body whose heading "
+    "turns in one frame swings every joint at once, and the jitter ratio of the half circles was 1.22 (walk-cycle), "
+    "1.24 (zombie), 1.30 (normal) and 2.27 (chicken) against 0.96-1.03 for the same clips' straight lines. Now the "
+    "heading is the chords' direction smoothed over a Gaussian of TURN_SECONDS (shared/DIFFUSION.md \"Path\"); the "
+    "root's positions stay on the polyline, only the direction the body faces turns through the corner. Measured "
+    "with this page's command on the four models with a path edit (2026-12-20, this machine, seed 0, 5 samples; a "
+    "one-off run with the sigma as a parameter, not kept), half-circle jitter ratio at TURN_SECONDS = 0 (the old rule) / "
+    "0.15 (the default) / 0.3: walk-cycle 1.22 / 1.15 / 1.14, zombie 1.24 / 0.975 / 0.974, normal 1.30 / 1.19 / 1.18, "
+    "Chicken_IdlePecking 2.27 / 1.00 / 1.00; the straight lines the same at all three (no corner to turn); skate after "
+    "locking on the half circles 2.03 / 1.99 / 1.97 (walk-cycle), 1.81 / 1.81 / 1.81 (zombie), 1.98 / 1.97 / 1.93 "
+    "(normal), 4.56 / 4.47 / 4.45 (chicken). Any sigma that spans more than a chord removes the spikes; 0.15 s is the "
+    "smaller of the two measured (a drawn corner is turned over about 0.3 s either side), so a path's sharp turns stay "
+    "sharp.", ""]
 
 
 def _unblended(e: dict) -> dict:
@@ -238,7 +256,7 @@ def render(setup: dict, results: list[dict]) -> str:
           f"{GOAL_PATH:.0%}), and the skate ratio (trainer/motion/metrics.py: planted points' sliding against "
           "the clip's; 1 = as planted as the clip) as generated and after foot locking, beside the unconditioned "
           "samples'. The root's channels are fixed on every frame, so the root is on the path by construction "
-          "(up to the chords of the circle's polyline); what the table tests is whether the body's feet follow "
+          "(up to the chords of the circle's polyline; the body faces along the path smoothed, \"Turning\" below); what the table tests is whether the body's feet follow "
           "it without sliding.", "",
           "| clip | path | length (units) | mean distance / length | skate | skate locked | plain skate | plain locked | meets |",
           "|---|---|---|---|---|---|---|---|---|"]
@@ -250,7 +268,7 @@ def render(setup: dict, results: list[dict]) -> str:
             L.append(f"| {r['clip']} | {e['name']} | {e['path_length']:.3g} | {e['path_distance']:.2e} | "
                      f"{_f(e['skate'])} | {_f(e['skate_locked'])} | {_f(e['plain_skate'])} | "
                      f"{_f(e['plain_skate_locked'])} | {'yes' if ok else '**no**'} |")
-    L += ["", "![paths](editing/paths.png)", "", *LIMITS, "## Network calls", "",
+    L += ["", "![paths](editing/paths.png)", "", *TURNING, *LIMITS, "## Network calls", "",
           "| clip | edit | calls | unconditioned calls |", "|---|---|---|---|"]
     same = True
     for r in results:

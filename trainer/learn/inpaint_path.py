@@ -14,9 +14,12 @@ import numpy as np
 
 from ..errors import UserError
 from ..motion.features import FORWARD0
+from .smoothing import smooth_time
 
 CIRCLE_SEGMENTS = 128  # a circle is this many equal chords, closed
 STILL = 0.1  # a clip whose net travel is under this x its mean ground speed does not travel: phi = 0
+TURN_SECONDS = 0.15  # the heading is the path's direction smoothed over this Gaussian sigma (seconds):
+# a polyline turns at its corners only, and a body whose heading jumps there jerks (docs/editing.md "Turning")
 
 
 def ground_axes(up_axis: int) -> tuple[np.ndarray, np.ndarray]:
@@ -83,6 +86,11 @@ def clip_travel(x: np.ndarray, features: dict) -> tuple[float, float]:
     return speed, phi
 
 
+def wrap(x: np.ndarray) -> np.ndarray:
+    """Angles (radians) into [-pi, pi]: atan2(sin x, cos x)."""
+    return np.arctan2(np.sin(x), np.cos(x))
+
+
 def path_root(points, frames: int, frame_time: float, speed: float, features: dict, normalization: dict,
               phi: float = 0.0, closed: bool = False) -> tuple[np.ndarray, np.ndarray, dict]:
     """x_known, mask (C, L = frames) and the start state of a path request.
@@ -90,7 +98,10 @@ def path_root(points, frames: int, frame_time: float, speed: float, features: di
     points: (K, 2) ground points (a, b) in file units; speed: file units per second (> 0); phi: the
     clip's mean travel direction in its heading frame (clip_travel). Frame i sits at arc length
     s_i = speed * frame_time * i (closed: wrapping). heading theta_i = psi_i - phi, psi_i the
-    direction atan2(a, b) of p_{i+1} - p_i (frame L-1 repeats L-2's); root_velocity_i =
+    direction atan2(a, b) of p_{i+1} - p_i (frame L-1 repeats L-2's), unwrapped (each step
+    wrap(psi_i - psi_{i-1}) added to the last) and smoothed over time (smooth_time, Gaussian sigma
+    TURN_SECONDS / frame_time frames, ends clamped), so the body turns through a corner instead of
+    at it while the root stays on the polyline; root_velocity_i =
     R_up(-theta_i)(p_{i+1} - p_i) as (side, forward) ("world": p_{i+1} - p_i), its last frame
     repeating L-2's; yaw_rate_i = wrap(theta_{i+1} - theta_i) (its last frame repeating L-2's).
     Both are normalized with `normalization` ({"mean", "std"}) and fixed on every frame; nothing
@@ -108,7 +119,8 @@ def path_root(points, frames: int, frame_time: float, speed: float, features: di
     pts = points_at(p, step * np.arange(frames), closed)
     d = np.diff(pts, axis=0)  # (L-1, 2): (side, forward) per frame
     psi = np.arctan2(d[:, 0], d[:, 1])
-    theta = np.concatenate([psi, psi[-1:]]) - phi  # (L,)
+    psi = np.cumsum(np.concatenate([psi[:1], wrap(np.diff(psi))]))  # unwrapped
+    theta = smooth_time(np.concatenate([psi, psi[-1:]]), TURN_SECONDS / frame_time) - phi  # (L,)
     heading = features["root_encoding"] == "heading"
     if heading:
         c, s_ = np.cos(theta[:-1]), np.sin(theta[:-1])  # R_up(-theta) in (side, forward) coordinates
@@ -123,7 +135,7 @@ def path_root(points, frames: int, frame_time: float, speed: float, features: di
         if sl["kind"] == "root_velocity":
             vals = np.concatenate([vel, vel[:, -1:]], axis=1)
         elif sl["kind"] == "yaw_rate":
-            yaw = np.angle(np.exp(1j * np.diff(theta)))
+            yaw = wrap(np.diff(theta))
             vals = np.concatenate([yaw, yaw[-1:]])[None]
         else:
             continue

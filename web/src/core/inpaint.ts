@@ -13,6 +13,7 @@
 import type { LocalPose } from './features';
 import { groundAxes, rotationOrder } from './features';
 import { matrix_to_6d, matrix_to_euler_continuous, matrix_to_quat, quat_continuous } from './rotations';
+import { smoothTime } from './smoothing';
 import type { FeatureSlice, Manifest } from './manifest';
 
 /** Known values and mask, the same shape: (C, L) for one motion or (B, C, L) for a batch. */
@@ -246,6 +247,9 @@ export function features_with_rotations(m: Pick<Manifest, 'features' | 'normaliz
 export const CIRCLE_SEGMENTS = 128;
 /** A clip whose net travel is under this x its mean ground speed does not travel: phi = 0. */
 export const STILL = 0.1;
+/** The heading is the path's direction smoothed over this Gaussian sigma (seconds): a polyline
+ *  turns at its corners only, and a body whose heading jumps there jerks. */
+export const TURN_SECONDS = 0.15;
 
 /**
  * The clip's own travel from its normalized features (C, F): `perFrame`, the mean over frames
@@ -324,7 +328,8 @@ const wrapAngle = (x: number) => Math.atan2(Math.sin(x), Math.cos(x));
 /**
  * The root of an L-frame motion walking a ground path (points (a, b) along side and forward0, file
  * units; at least 2 distinct) at `speed` file units per second: frame i at arc length
- * s_i = speed * ft * i (a `closed` path wraps; an open one must be long enough). phi: the clip's
+ * s_i = speed * ft * i (a `closed` path wraps; an open one must be long enough), facing the path's
+ * direction unwrapped and smoothed over TURN_SECONDS (smoothTime, ends clamped). phi: the clip's
  * mean travel direction in its heading frame (clip_travel). Returns the request (root_velocity and
  * yaw_rate fixed on every frame, nothing else) and the start state {position: p_0, yaw: theta_0}.
  */
@@ -344,8 +349,13 @@ export function path_root(m: Pick<Manifest, 'features' | 'normalization' | 'fram
   const pts = Array.from({ length: L }, (_, i) => point_at(p, cum, step * i, closed));
   // d_i = p_{i+1} - p_i and theta_i = psi_i - phi for i < L - 1; frame L - 1 repeats L - 2's.
   const d = Array.from({ length: L - 1 }, (_, i) => [pts[i + 1][0] - pts[i][0], pts[i + 1][1] - pts[i][1]]);
-  const theta = d.map(([da, db]) => Math.atan2(da, db) - phi);
-  theta.push(theta[L - 2]);
+  // psi_i unwrapped (each step wrapped and added to the last), smoothed over TURN_SECONDS.
+  const raw = d.map(([da, db]) => Math.atan2(da, db));
+  const psi = new Float64Array(L);
+  psi[0] = raw[0];
+  for (let i = 1; i < L - 1; i++) psi[i] = psi[i - 1] + wrapAngle(raw[i] - raw[i - 1]);
+  psi[L - 1] = psi[L - 2];
+  const theta = Array.from(smoothTime(psi, L, TURN_SECONDS / ft), (v) => v - phi);
   const { mean, std } = m.normalization;
   const x_known = new Float32Array(C * L), mask = new Float32Array(C * L);
   const put = (c: number, i: number, v: number) => {
