@@ -216,9 +216,12 @@ export const tests = [
       assert.deepEqual(await page.evaluate(() => window.__crowd.placements()), placed);
       const near = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 90 });
       assert.equal(near.closeness, 0.9);
-      // t0 = 10 + 989 * 0.1 = 109: DDIM runs the start step plus the respaced entries below it (only
-      // t = 0 of 8); DPM-Solver++(2M), the calibrated sampler, its 8 calls from t0 down.
-      assert.equal(near.netCalls, near.batches * ((manifest.sampling.sampler ?? 'ddim') === 'dpmpp2m' ? 8 : 2));
+      // t0 = 10 + 989 * 0.1 = 109: DDIM (and a distilled student at its own 8 steps) runs the start
+      // step plus the respaced entries below it (only t = 0 of 8); DPM-Solver++(2M) (the calibrated
+      // sampler, or what a distilled model runs at another count than its student's) its 8 calls from t0 down.
+      const sampler = manifest.sampling.sampler ?? 'ddim';
+      const mode = sampler === 'distilled' && manifest.model.student.steps !== 8 ? 'dpmpp2m' : sampler;
+      assert.equal(near.netCalls, near.batches * (mode === 'dpmpp2m' ? 8 : 2));
       assert.match(await page.innerText('#gen-info'), /from the clip at step 109/);
       assert.equal(await page.evaluate(() => window.__crowd.shown), 4);
       assert.deepEqual(page.problems, []);
