@@ -62,20 +62,13 @@ async function generate(page, count) {
 }
 
 const loadBefore = load();
-/** The count trainer/learn/calibrate_steps.py chose for the solver (the first that passes, with the next): the
- *  model's default before a distilled student replaced it (trainer/learn/calibrate_steps.py chosen). */
-function solverCount(cal) {
-  const t = cal?.steps_calls_scores_ok ?? [];
-  for (let i = 0; i + 1 < t.length; i++) if (t[i][3] && t[i + 1][3]) return t[i][0];
-  return t.length && t[t.length - 1][3] ? t[t.length - 1][0] : 50;
-}
 const index = await (await fetch(`${server.url}models/index.json`)).json();
 const manifest = await (await fetch(`${server.url}models/${index.default}/manifest.json`)).json();
 const distilled = manifest.sampling?.sampler === 'distilled';
 // One worker with 2 threads was the crowd's engine until the worker pool (runtime/pool.ts).
 const settings = [
   { label: 'before issue 16: DDIM, 8 steps, 1 worker', query: '?sampler=ddim&workers=1&threads=2', steps: 8 },
-  ...(distilled ? [{ label: 'the solver\'s calibrated count, the worker pool', query: '?sampler=dpmpp2m', steps: solverCount(manifest.training.steps_calibration) }]
+  ...(distilled ? [{ label: 'the solver\'s calibrated count, the worker pool', query: '?sampler=dpmpp2m', steps: manifest.sampling.solver?.steps ?? 50 }] // the solver's calibrated count (manifest sampling.solver)
     : [{ label: 'the calibrated default, 1 worker', query: '?workers=1&threads=2' }]),
   { label: 'now: the calibrated default, the worker pool', query: '', now: true },
   { label: 'the calibrated default, the worker pool, batches of 8', query: '?batch=8' },

@@ -129,6 +129,8 @@ def test_a_student_that_passes_becomes_the_default_sampler(model_dir, monkeypatc
     saved = json.loads((folder / "manifest.json").read_text())
     assert saved["sampling"]["sampler"] == "distilled" and saved["sampling"]["steps"] == 4
     assert saved["model"]["student"]["steps"] == 4 and saved["training"]["distillation"]["distill_steps"] > 0
+    before = saved["training"]["distillation"]["sampler_before"]  # what the folder sampled with until now
+    assert saved["sampling"]["solver"] == {"sampler": before[0], "steps": before[1]}
     assert not manifest_problems(saved)
     assert main(["sample", str(folder), "--n", "1", "--seconds", "1", "--no-foot-lock", "--out", str(tmp_path / "a")]) == 0
     assert "distilled, 4 steps)" in capsys.readouterr().out
@@ -166,6 +168,11 @@ def test_manifest_rules_for_the_student(model_dir):
                for p in manifest_problems(dict(m, model=manifest["model"])))
     assert any("the same file as model/file" in p
                for p in manifest_problems(dict(m, model=dict(m["model"], student=dict(student, file=manifest["model"]["file"])))))
+    solver = {"sampler": "dpmpp2m", "steps": 15}  # what a distilled folder runs on its own network
+    assert not manifest_problems(dict(m, sampling=dict(m["sampling"], solver=solver)))
+    assert any("sampling/solver: is given with sampling/sampler 'dpmpp2m'" in p
+               for p in manifest_problems(dict(manifest, sampling=dict(manifest["sampling"], sampler="dpmpp2m", solver=solver))))
+    assert any(p.startswith("sampling/solver") for p in manifest_problems(dict(m, sampling=dict(m["sampling"], solver={"sampler": "distilled", "steps": 6}))))
 
 
 def test_distill_command_refuses_bad_requests(model_dir, capsys):

@@ -134,6 +134,12 @@ def test_sampler_and_steps_default_to_the_models_calibrated_ones(model_dir, tmp_
     assert default_sampler({"sampling": {"sampler": "dpmpp2m", "steps": 8}}, "ddim") == ("ddim", 50)
     assert default_sampler({"sampling": {"sampler": "dpmpp2m", "steps": 8}}, None, 12) == ("dpmpp2m", 12)
     assert default_sampler({"sampling": {"steps": 50}}) == ("ddim", 50)
+    distilled = {"model": {"student": {"file": "student.onnx", "steps": 6}},
+                 "sampling": {"sampler": "distilled", "steps": 6, "solver": {"sampler": "dpmpp2m", "steps": 15}}}
+    assert default_sampler(distilled) == ("distilled", 6)
+    assert default_sampler(distilled, "dpmpp2m") == ("dpmpp2m", 15)  # the solver's calibrated count, not 50
+    assert default_sampler(distilled, "ddim") == ("ddim", 50)
+    assert default_sampler(distilled, None, 12) == ("dpmpp2m", 12)
     manifest, _ = load_model_dir(model_dir)
     sampler, steps = manifest["sampling"]["sampler"], manifest["sampling"]["steps"]
     assert sampler in ("dpmpp2m", "ddim") and manifest["training"]["steps_calibration"]["seeds"] == [101, 102]

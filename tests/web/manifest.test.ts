@@ -121,6 +121,12 @@ describe('manifest: parseManifest', () => {
     m.model.student = { file: 'student.onnx', steps: 8, substeps: 6 };
     m.sampling = { sampler: 'distilled', steps: 8 };
     expect(parseManifest(m).model.student).toEqual({ file: 'student.onnx', steps: 8, substeps: 6 });
+    m.sampling.solver = { sampler: 'dpmpp2m', steps: 15 };
+    expect(parseManifest(m).sampling?.solver).toEqual({ sampler: 'dpmpp2m', steps: 15 });
+    m.sampling.sampler = 'dpmpp2m';
+    expect(problemsOf(m)).toContain('sampling/solver: is given with sampling/sampler "dpmpp2m"; it is what a distilled folder samples with without its student, so it needs sampler "distilled"');
+    m.sampling.sampler = 'distilled';
+    delete m.sampling.solver;
     m.sampling.steps = 6;
     expect(problemsOf(m)).toContain('sampling/steps: is 6, model/student/steps is 8; the distilled sampler runs the steps its student was trained for');
     m.model.student.file = m.model.file;

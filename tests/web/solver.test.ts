@@ -71,6 +71,10 @@ describe('the model\'s default sampler (trainer/learn/sample.py default_sampler)
     const student = { model: { student: { file: 'student.onnx', steps: 8 } } };
     expect(defaultSampler({ ...student, sampling: { sampler: 'distilled', steps: 8 } })).toEqual({ mode: 'distilled', steps: 8 });
     expect(defaultSampler({ ...student, sampling: { sampler: 'dpmpp2m', steps: 15 } }, 'distilled')).toEqual({ mode: 'distilled', steps: 8 });
+    const solver = { sampler: 'dpmpp2m' as const, steps: 15 }; // a distilled folder's count on its own network
+    expect(defaultSampler({ ...student, sampling: { sampler: 'distilled', steps: 8, solver } }, 'dpmpp2m')).toEqual({ mode: 'dpmpp2m', steps: 15 });
+    expect(defaultSampler({ ...student, sampling: { sampler: 'distilled', steps: 8, solver } }, 'ddim')).toEqual({ mode: 'ddim', steps: 50 });
+    expect(defaultSampler({ ...student, sampling: { sampler: 'distilled', steps: 8 } }, 'dpmpp2m')).toEqual({ mode: 'dpmpp2m', steps: 50 });
     for (const startStep of [undefined, 950, 300]) {
       expect(sampleTimesteps(diff, { steps: 8, mode: 'distilled', startStep })).toEqual(sampleTimesteps(diff, { steps: 8, mode: 'ddim', startStep }));
     }

@@ -66,9 +66,11 @@ def adopt(manifest: dict, record: dict) -> bool:
     record["calls"], record["calls_before"], record["sampler_before"] = after, before, [own, own_steps]
     if record["ok"] and after < before:
         sampling["sampler"], sampling["steps"] = "distilled", int(record["steps"])
+        sampling["solver"] = {"sampler": own, "steps": int(own_steps)}  # what the folder runs without its student
         return True
     if sampling.get("sampler") == "distilled":
         sampling["sampler"], sampling["steps"] = own, own_steps
+    sampling.pop("solver", None)
     return False
 
 

@@ -136,6 +136,9 @@ def manifest_problems(m: dict) -> list[str]:
     elif sampler == "distilled" and steps != student["steps"]:
         problems.append(f"sampling/steps: is {steps}, model/student/steps is {student['steps']}; the distilled "
                         f"sampler runs the steps its student was trained for")
+    if "solver" in m.get("sampling", {}) and sampler != "distilled":
+        problems.append(f"sampling/solver: is given with sampling/sampler {sampler or 'ddim'!r}; it is what a distilled "
+                        f"folder samples with without its student, so it needs sampler \"distilled\"")
     if student and student["steps"] > m["diffusion"]["timesteps"]:
         problems.append(f"model/student/steps: is {student['steps']}, diffusion/timesteps is {m['diffusion']['timesteps']}")
     table = m.get("sampling", {}).get("smoothing_by_variety") or []

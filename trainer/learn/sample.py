@@ -222,7 +222,8 @@ def default_variety(manifest: dict, has_clip: bool = True, mode: str = "ddim") -
 def default_sampler(manifest: dict, sampler: str | None = None, steps: int | None = None) -> tuple[str, int]:
     """(sampler, steps) for what the user gave (None: not given): the model's calibrated
     sampling.sampler and sampling.steps (trainer.learn.calibrate_steps), DDIM and 50 without them;
-    a sampler other than the model's gets 50 steps unless steps are given, "distilled" its student's;
+    a sampler other than the model's gets 50 steps unless steps are given ("distilled" its student's,
+    the sampler of a distilled folder's sampling.solver that solver's calibrated steps);
     steps given without a sampler on a model whose default is its student, and not the student's
     count, run DPM-Solver++(2M) with that many calls (the student runs only its own count)."""
     sampling = manifest.get("sampling", {})
@@ -234,8 +235,11 @@ def default_sampler(manifest: dict, sampler: str | None = None, steps: int | Non
     if steps is None:
         if sampler == "distilled" and student:
             steps = int(student["steps"])  # the only count the student was trained for
+        elif sampler == own:
+            steps = int(sampling.get("steps", 50))
         else:
-            steps = int(sampling.get("steps", 50)) if sampler == own else 50
+            solver = sampling.get("solver") or {}
+            steps = int(solver["steps"]) if sampler == solver.get("sampler") else 50
     return sampler, int(steps)
 
 

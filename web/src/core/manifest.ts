@@ -128,7 +128,11 @@ export interface Manifest {
   /** variety: the calibrated default (trainer/learn/calibrate_variety.py), absent = 1. sampler and
    *  steps: the calibrated default sampler and its step count (trainer/learn/calibrate_steps.py),
    *  absent = 'ddim' and 50; 'distilled': DDIM with model.student's network over its steps. */
-  sampling?: { steps?: number; sampler?: 'dpmpp2m' | 'ddim' | 'distilled'; eta?: number; smoothing?: number; smoothing_by_variety?: number[][]; variety?: number };
+  sampling?: {
+    steps?: number; sampler?: 'dpmpp2m' | 'ddim' | 'distilled'; eta?: number; smoothing?: number; smoothing_by_variety?: number[][]; variety?: number;
+    /** Only with sampler 'distilled': the sampler and steps on the model's own network (the step calibration's choice). */
+    solver?: { sampler: 'dpmpp2m' | 'ddim'; steps: number };
+  };
   /** The training clip as the model saw it: its BVH and its normalized (C, clip_frames) float32 features. */
   clip?: { bvh: string; features: string };
 }
@@ -265,6 +269,9 @@ function crossFieldProblems(m: Manifest): string[] {
     problems.push('sampling/sampler: is "distilled", but model/student names no student network');
   } else if (sampler === 'distilled' && student && steps !== student.steps) {
     problems.push(`sampling/steps: is ${steps}, model/student/steps is ${student.steps}; the distilled sampler runs the steps its student was trained for`);
+  }
+  if (m.sampling?.solver && sampler !== 'distilled') {
+    problems.push(`sampling/solver: is given with sampling/sampler ${JSON.stringify(sampler ?? 'ddim')}; it is what a distilled folder samples with without its student, so it needs sampler "distilled"`);
   }
   if (student && student.steps > m.diffusion.timesteps) {
     problems.push(`model/student/steps: is ${student.steps}, diffusion/timesteps is ${m.diffusion.timesteps}`);

@@ -74,7 +74,8 @@ export function defaultSampler(m: Pick<Manifest, 'sampling'> & { model?: Pick<Ma
   const own = m.sampling?.sampler ?? 'ddim', chosen = mode ?? own;
   const student = m.model?.student;
   if (chosen === 'distilled' && student) return { mode: chosen, steps: student.steps }; // the only count it was trained for
-  return { mode: chosen, steps: chosen === own ? (m.sampling?.steps ?? 50) : 50 };
+  const solver = m.sampling?.solver; // a distilled folder's calibrated count on its own network
+  return { mode: chosen, steps: chosen === own ? (m.sampling?.steps ?? 50) : chosen === solver?.sampler ? solver.steps : 50 };
 }
 
 function abortError(): Error {
