@@ -211,6 +211,11 @@ export const tests = [
         assert.equal(own.netCalls, 1 + grid.filter((t) => t < own.params.startStep).length, 'DDIM\'s visits from the start step');
         assert.match(await page.innerText('#model-info'), new RegExp(`a distilled ${K}-step student`));
       }
+      if (manifest.sampling.solver) { // a distilled folder's own sampler starts at its calibrated count, not 50
+        await page.selectOption('#mode', manifest.sampling.solver.sampler);
+        assert.equal(Number(await page.inputValue('#steps')), manifest.sampling.solver.steps, 'the solver at its calibrated count');
+        assert.equal(await page.isDisabled('#steps'), false);
+      }
       await page.selectOption('#mode', 'ddim');
       assert.equal(await page.inputValue('#steps'), (manifest.sampling.sampler ?? 'ddim') !== 'ddim' ? '50' : String(manifest.sampling.steps),
         'DDIM, when it is not the model\'s sampler, starts at the reference\'s 50 steps');
