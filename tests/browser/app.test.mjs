@@ -178,6 +178,7 @@ export const tests = [
       if (good.model.student) { // these cases drop one .onnx: the model without its distilled student
         delete good.model.student;
         good.sampling = { ...good.sampling, sampler: 'ddim', steps: 50 };
+        delete good.sampling.solver; // a distilled folder's own sampler, meaningless without the student
       }
       const onnx = await (await page.request.get(`${folder}${good.model.file}`)).body();
       const onnxFile = join(ctx.tmp, 'model.onnx');
