@@ -14,7 +14,7 @@ from trainer.errors import UserError
 from trainer.learn import rng
 from trainer.learn.diffusion import Diffusion
 from trainer.learn.edit_request import build_request, parse_keep
-from trainer.learn.inpaint import Inpaint, check_pieces, inpaint_x0, keep_mask
+from trainer.learn.inpaint import Inpaint, check_pieces, inpaint_x0, keep_guide, keep_mask, own_guide, start_clean
 from trainer.learn.inpaint_parts import combine_parts, joint_channels, meeting_channels
 from trainer.learn.inpaint_path import circle_points, clip_travel, path_root
 from trainer.learn.manifest import load_model_dir
@@ -183,7 +183,12 @@ def test_every_sampler_returns_the_fixed_values_with_the_same_network_calls(tiny
 def test_python_runs_match_the_golden_vectors(tiny):
     manifest, net, clip = tiny
     run = VEC["runs"]
-    req = Inpaint.for_batch(np.array(run["x_known"]), np.array(run["mask"]), run["batch"])
+    pieces = [tuple(p) for p in run["mask_pieces"]["whole"] + run["mask_pieces"]["joints"]["pieces"]]
+    x_guide, guide = keep_guide(clip, pieces, FT, run["frames"])
+    assert np.array_equal(guide, np.array(run["guide"]))
+    np.testing.assert_allclose(x_guide, run["x_guide"], atol=1e-6)
+    req = Inpaint.for_batch(np.array(run["x_known"]), np.array(run["mask"]), run["batch"], None,
+                            (np.array(run["x_guide"]), np.array(run["guide"])))
     assert np.array_equal(req.mask[0], _request(manifest, clip, 1, 16).mask[0])
     diff = Diffusion.from_json(manifest["diffusion"])
     C, L, B = run["channels"], run["frames"], run["batch"]
@@ -257,6 +262,40 @@ def test_combine_parts_takes_the_picked_part_and_frees_the_join(tiny):
     assert np.array_equal(x_known[picked], a[picked]) and np.array_equal(x_known[:4], b[:4])
     free = np.flatnonzero(mask.min(axis=1) == 0).tolist()
     assert free == meeting_channels(spec, manifest["skeleton"], ["Neck:1"]).tolist() == [*range(10, 22), 34, 35, 36]
+
+
+def test_an_sdedit_start_takes_the_fixed_values_then_the_guide_then_the_clip():
+    g = np.random.default_rng(1)
+    clip, known, x_guide = g.normal(size=(3, 2, 3, 5))
+    mask, guide = np.zeros((2, 3, 5)), np.zeros((2, 3, 5))
+    mask[:, 0, :2] = 1
+    guide[:, :, 1:4] = 1  # overlaps the mask on frame 1 of channel 0: the fixed value wins
+    out = start_clean(clip, Inpaint(known, mask, None, x_guide, guide))
+    want = np.where(mask > 0, known, np.where(guide > 0, x_guide, clip))
+    assert np.array_equal(out, want) and not np.array_equal(out, start_clean(clip, Inpaint(known, mask)))
+    with pytest.raises(ValueError, match="together"):
+        Inpaint(known, mask, None, x_guide, None)
+
+
+def test_a_body_part_starts_the_rest_from_the_same_moment_of_its_source(tiny):
+    """--joints: the request guides every channel of the kept frames with the source, so an SDEdit
+    start begins the generated rest in step with the kept part (docs/editing.md: a start from
+    another moment of the clip made the rest fight the part); --combine-with guides the meeting
+    joints from the values combine_parts holds there."""
+    manifest, _, clip = tiny
+    req = build_request(manifest, clip, 30, ["0.2:0.8@0.1"], joints="Neck:1")  # source 6..24 at output 3..21
+    x_guide, guide = req.guide
+    frames = np.flatnonzero(guide.max(axis=0) > 0)
+    assert frames.tolist() == list(range(3, 22)) and guide[:, frames].min() == 1  # every channel, not only Neck's
+    assert req.mask[:, frames].min() == 0  # which the mask does not all fix
+    np.testing.assert_array_equal(x_guide[:, frames], clip[:, 6:25])
+    start = start_clean(np.zeros((2,) + req.mask.shape), req.inpaint(2))
+    np.testing.assert_array_equal(start[:, :, frames], np.repeat(clip[None, :, 6:25], 2, 0))
+    assert not start[:, :, :frames[0]].any()  # frames no piece maps start from the clip windows (zeros here)
+    x_known, mask = combine_parts(clip[:, :16], clip[:, 20:36], FeatureSpec.from_json(manifest["features"]),
+                                  manifest["skeleton"], ["Neck:1"])
+    xg, gd = own_guide(x_known, mask)
+    assert np.array_equal(gd, 1.0 - mask) and np.array_equal(xg, x_known)
 
 
 def test_request_defaults_length_to_fit_pieces_and_reads_a_source_bvh(tiny, model_dir, tmp_path):

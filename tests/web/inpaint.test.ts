@@ -3,9 +3,9 @@ import { resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import {
-  circle_points, clean_points, clip_travel, combine_parts, decode, denormalize, inpaint_x0, joint_channels, keep_mask, line_points, loopNet,
+  circle_points, clean_points, clip_travel, combine_parts, decode, denormalize, inpaint_x0, joint_channels, keep_guide, keep_mask, line_points, loopNet,
   clipOffset, clipWindow, fillNoise, makeDiffusion, meeting_joints, merge, ortNet, parseManifest, path_length, path_root, q_sample,
-  restore_fixed_rotations, sample, sampleSeed, tile_known, varietyStep, features_with_rotations,
+  own_guide, restore_fixed_rotations, sample, sampleSeed, start_clean, tile_known, varietyStep, features_with_rotations,
   type Known, type LocalPose, type Net, type SamplerMode,
 } from '../../web/src/core';
 import { blend_joins, ease, join_width, restore_and_blend, row_offsets } from '../../web/src/core/joins';
@@ -110,6 +110,35 @@ describe('masks of a request (keep_mask, joint_channels, combine_parts)', () => 
     const t = tile_known(one, 2);
     expect(Array.from(t.x_known)).toEqual([1, 2, 3, 1, 2, 3]);
     expect(() => inpaint_x0(new Float32Array(2), one)).toThrow(/x0 has 2 values, x_known 3/);
+  });
+
+  it('an SDEdit start takes the fixed values, then the guide, then the clip; merge and tile_known keep the guide', () => {
+    const clip = Float32Array.from([10, 20, 30, 40]);
+    const k: Known = { x_known: Float32Array.from([1, 2, 3, 4]), mask: Float32Array.from([1, 0, 0, 0]),
+      x_guide: Float32Array.from([5, 6, 7, 8]), guide: Float32Array.from([1, 1, 0, 0]) };
+    expect(Array.from(start_clean(clip, k))).toEqual([1, 6, 30, 40]);
+    expect(Array.from(start_clean(clip, { x_known: k.x_known, mask: k.mask }))).toEqual([1, 20, 30, 40]);
+    const path: Known = { x_known: Float32Array.from([0, 0, 0, 9]), mask: Float32Array.from([0, 0, 0, 1]) };
+    const both = merge(k, path);
+    expect(Array.from(start_clean(clip, both))).toEqual([1, 6, 30, 9]);
+    expect(Array.from(tile_known(both, 2).guide!)).toEqual([1, 1, 0, 0, 1, 1, 0, 0]);
+    expect(() => start_clean(clip, { ...k, guide: undefined })).toThrow(/come together/);
+    const own = own_guide({ x_known: k.x_known, mask: k.mask });
+    expect(Array.from(own.guide!)).toEqual([0, 1, 1, 1]);
+    expect(Array.from(start_clean(clip, own))).toEqual([1, 2, 3, 4]);
+  });
+
+  it('keep_guide covers every channel of the frames the pieces map, with the source', () => {
+    const L = 12, src = source(20);
+    const g = keep_guide(m, src, [{ src_start: 2 * ft, src_end: 5 * ft, out_start: 4 * ft }], L);
+    const S = 20;
+    for (let c = 0; c < C; c++) {
+      for (let i = 0; i < L; i++) {
+        const inside = i >= 4 && i <= 7;
+        expect(g.guide[c * L + i]).toBe(inside ? 1 : 0);
+        if (inside) expect(g.x_guide[c * L + i]).toBe(src[c * S + i - 2]);
+      }
+    }
   });
 });
 
@@ -407,7 +436,8 @@ goldenSuite('inpaint.json', (doc) => {
     const whole = keep_mask(m, clip, piecesOf(r.mask_pieces.whole), L);
     const part = keep_mask(m, clip, piecesOf(r.mask_pieces.joints.pieces), L, joint_channels(m, r.mask_pieces.joints.names));
     const one = merge(whole, part);
-    const known = tile_known(one, B);
+    const guided = keep_guide(m, clip, piecesOf([...r.mask_pieces.whole, ...r.mask_pieces.joints.pieces]), L);
+    const known = tile_known({ ...one, ...guided }, B);
     const tiny = async () => {
       ort.env.wasm.numThreads = 1;
       const session = await ort.InferenceSession.create(readFileSync(resolve(VECTORS, 'tiny', 'model.onnx')));
@@ -417,6 +447,8 @@ goldenSuite('inpaint.json', (doc) => {
     it('the request is Python\'s', () => {
       expect(Array.from(one.mask)).toEqual(flat(r.mask));
       expectClose(one.x_known, flat(r.x_known), 1e-6, 'x_known');
+      expect(Array.from(guided.guide)).toEqual(flat(r.guide));
+      expectClose(guided.x_guide, flat(r.x_guide), 1e-6, 'x_guide');
     });
 
     for (const mode of ['ddim', 'dpmpp2m'] as const) {
@@ -435,7 +467,7 @@ goldenSuite('inpaint.json', (doc) => {
         clipWindow(clip, C, F, L, clipOffset(sampleSeed(r.seed, b), F), x0, b * C * L);
         fillNoise(noise.subarray(b * C * L, (b + 1) * C * L), sampleSeed(r.seed, b), 0, C, L);
       }
-      expectClose(q_sample(diff, inpaint_x0(x0, known, new Float32Array(x0.length)), t0, noise), flat(r.sdedit.x_start), 1e-5, 'x_start');
+      expectClose(q_sample(diff, start_clean(x0, known), t0, noise), flat(r.sdedit.x_start), 1e-5, 'x_start');
       const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode: 'ddim', seed: r.seed, startStep: t0, startX0: x0, known });
       expectClose(z, flat(r.sdedit.final), 1e-4, 'sdedit final');
     });

@@ -134,9 +134,11 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
     m = (g.uniform(size=(2, 3, 4)) < 0.5).astype(float)
     x_known, mask = run_mask(clip, frames, spec, skeleton)
     xk_b, m_b = np.repeat(x_known[None], batch, 0), np.repeat(mask[None], batch, 0)
-    from ..learn.inpaint import Inpaint
+    from ..learn.inpaint import Inpaint, keep_guide
 
-    req = Inpaint(xk_b, m_b)
+    pieces = [(10 * FT, 12 * FT, 2 * FT), (40 * FT, 41 * FT, 14 * FT)] + SPINE_PIECE[0]
+    x_guide, guide = keep_guide(clip, pieces, FT, frames)  # as build_request: every kept piece guides its frames
+    req = Inpaint(xk_b, m_b, None, np.repeat(x_guide[None], batch, 0), np.repeat(guide[None], batch, 0))
     noise_fn = lambda k: rng.batch_noise(seed, k, batch, C, frames)  # noqa: E731
     ddim = diff.ddim_sample(ref, noise_fn, steps=steps, eta=0.0, inpaint=req)
     dpm = dpmpp2m_sample(diff, ref, noise_fn, steps, inpaint=req)
@@ -155,8 +157,9 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
                   "frame_time, speed, features, normalization, phi, closed) -> x_known on `channels` (root_velocity "
                   "then yaw_rate rows, normalized; values: the same denormalized, file units and radians per frame; a circle's points are from its definition, the rounded ones here are for reading), mask_channels, start; inpaint_x0: x0, x_known, mask, out (2 x 3 x 4); "
                   "runs: seed 7, B = 2, 16 frames, the mask below on every sample: ddim (5 steps, eta 0), dpmpp2m "
-                  "(5 calls), sdedit (variety 0.5 -> t0, 5 DDIM steps from q_sample(inpaint_x0(clip windows), t0, "
-                  "draw 0)); final: the returned normalized motion (B x C x L)"),
+                  "(5 calls), sdedit (variety 0.5 -> t0, 5 DDIM steps from q_sample(start_clean(clip windows, the request "
+                  "with its guide), t0, draw 0)); guide: keep_guide(clip, the whole pieces and the Spine piece) -> x_guide "
+                  "and guide (C x frames; only the SDEdit start reads them); final: the returned normalized motion (B x C x L)"),
         "frame_time": FT,
         "keep": _keep_cases(clip, spec, skeleton, r),
         "refused": _refused(clip),
@@ -169,6 +172,7 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
                  "mask_pieces": {"whole": [[10 * FT, 12 * FT, 2 * FT], [40 * FT, 41 * FT, 14 * FT]],
                                  "joints": {"pieces": [list(p) for p in SPINE_PIECE[0]], "names": SPINE_PIECE[1]}},
                  "x_known": r(x_known), "mask": mask.astype(int).tolist(),
+                 "x_guide": r(x_guide), "guide": guide.astype(int).tolist(),
                  "ddim": {"final": r(ddim)}, "dpmpp2m": {"final": r(dpm)},
                  "sdedit": {"variety": 0.5, "t0": t0, "x_start": r(x_start), "final": r(sdedit)}},
     }

@@ -40,8 +40,29 @@ LIMITS = [
     "v0 (j - 1) ease((j - 1) / 4), same script, same samples) brings the next step within p95 more often (walk "
     "in-between 6 -> 10 of 10, chicken extension 6 -> 10 of 10) but raises the jitter (walk in-between 1.70 -> 1.85, "
     "chicken in-between 1.19 -> 1.25), so the position blend is the rule. (3) Body parts and paths fix channels on every "
-    "frame: they have no join in time and the blend does not change them; their jitter misses (the chicken's thigh, "
-    "the kick's shoulder) are the generated body's own.", ""]
+    "frame: they have no join in time and the blend does not change them (for body parts see \"Body parts start from "
+    "their source\").", ""]
+
+BODY_PARTS = [
+    "## Body parts start from their source", "",
+    "An SDEdit start (variety below 1) used to begin every generated value from the clip at the sample's own random "
+    "offset, so a body part kept from the source on every frame sat beside a body started from another moment of the "
+    "clip: the network, seeing a limb and a body out of step, made the rest move more than an unconditioned sample "
+    "does, and the kept limb, carried by that body, swung with it. Now every kept piece also guides the start on all "
+    "channels of the frames it maps (shared/DIFFUSION.md \"Start\", `keep_guide`; a combination of two motions' parts "
+    "starts its meeting joints from the values it holds there, `own_guide`), so the rest starts in step with the part. "
+    "Measured with this page's command on the same models, seed 0, 5 samples (2026-12-20, this machine; before: the "
+    "same command at commit ea86dd1), body part edits, coverage / global diversity / jitter ratio before -> after: "
+    "the kick (Shoulder_L) 0.45 / 0.053 / 1.26 -> 1.00 / 0.013 / 0.86, the chicken (Bip01_R_Thigh) 0.40 / 0.044 / 1.50 "
+    "-> 0.98 / 0.010 / 1.15, the crab 0.26 / 0.051 / 1.16 -> 0.91 / 0.011 / 1.06, 08_01_trimmed (rCollar) 0.18 / 0.067 "
+    "/ 0.86 -> 1.00 / 0.008 / 0.74, the spider 0.82 / 0.020 / 1.02 -> 0.95 / 0.009 / 0.93; the other edits are "
+    "unchanged (their kept frames fix every channel, so the guide adds nothing there). The price: at the model's default variety the regenerated rest now stays near the source (global "
+    "diversity below the unconditioned samples', which start from other moments of the clip); a user who wants a "
+    "more different body raises the variety. That is where the harmonization itself still falls short: at variety "
+    "1 (pure noise, no start to guide) the same body parts' jitter ratios are 1.79 (kick), 1.56 (chicken), 1.27 (crab), "
+    "0.98 (08_01_trimmed) and 0.92 (spider), and at variety 0.99 2.02, 1.43, 1.11, 0.86 and 0.91 (a one-off run of this "
+    "page's body part edits at those varieties, same models and seed, not kept): a limb held to the clip's timing "
+    "beside a body generated from noise moves the body more than unconditioned samples do.", ""]
 
 TURNING = [
     "## Turning", "",
@@ -268,7 +289,7 @@ def render(setup: dict, results: list[dict]) -> str:
             L.append(f"| {r['clip']} | {e['name']} | {e['path_length']:.3g} | {e['path_distance']:.2e} | "
                      f"{_f(e['skate'])} | {_f(e['skate_locked'])} | {_f(e['plain_skate'])} | "
                      f"{_f(e['plain_skate_locked'])} | {'yes' if ok else '**no**'} |")
-    L += ["", "![paths](editing/paths.png)", "", *TURNING, *LIMITS, "## Network calls", "",
+    L += ["", "![paths](editing/paths.png)", "", *TURNING, *BODY_PARTS, *LIMITS, "## Network calls", "",
           "| clip | edit | calls | unconditioned calls |", "|---|---|---|---|"]
     same = True
     for r in results:

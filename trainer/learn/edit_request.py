@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import UserError
 from ..motion.features import FeatureSpec, encode
 from ..motion.motion import Skeleton
-from .inpaint import Inpaint, describe, keep_mask, merge, pieces_length
+from .inpaint import Inpaint, describe, keep_guide, keep_mask, merge, own_guide, pieces_length
 from .inpaint_parts import combine_parts, joint_channels
 from .inpaint_path import circle_points, clean_points, clip_travel, line_points, path_root
 
@@ -24,17 +24,19 @@ from .inpaint_path import circle_points, clean_points, clip_travel, line_points,
 @dataclass
 class EditRequest:
     """x_known, mask: (C, frames) normalized features; start: the start state to decode from (None:
-    the origin, yaw 0); line: what is fixed, in words."""
+    the origin, yaw 0); line: what is fixed, in words; guide: (x_guide, guide) (C, frames), where an
+    SDEdit start takes the generated values from (trainer.learn.inpaint.start_clean), or None."""
 
     x_known: np.ndarray
     mask: np.ndarray
     frames: int
     start: dict | None
     line: str
+    guide: tuple[np.ndarray, np.ndarray] | None = None
 
     def inpaint(self, n: int) -> Inpaint:
         """The same request for each of n samples."""
-        return Inpaint.for_batch(self.x_known, self.mask, n, self.start)
+        return Inpaint.for_batch(self.x_known, self.mask, n, self.start, self.guide)
 
 
 def parse_keep(text: str) -> tuple[float, float, float]:
@@ -155,9 +157,10 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
         frames = max(int(manifest["training"]["clip_frames"]), pieces_length(pieces, ft))
     C = spec.num_channels
     x_known, mask = np.zeros((C, frames)), np.zeros((C, frames))
-    start = None
+    start = guide = None
     if pieces:
         x_known, mask = keep_mask(src, pieces, ft, frames, channels)
+        guide = keep_guide(src, pieces, ft, frames)
         start = src_start if at_clip_start else None
     keep_only = mask.copy()
     if path is not None:
@@ -167,7 +170,7 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
         px, pm, start = path_request(manifest, path, speed, frames, travel)
         x_known, mask = merge((x_known, mask), (px, pm))
     line = describe(keep_only, spec, manifest["skeleton"]["names"], path)
-    return EditRequest(x_known, mask, frames, start, line)
+    return EditRequest(x_known, mask, frames, start, line, guide)
 
 
 def combine_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None, joints: str | None,
@@ -194,5 +197,5 @@ def combine_request(manifest: dict, clip_z: np.ndarray | None, frames: int | Non
     start = (a_start if root_named else b_start) if at_clip_start else None
     line = (f"edit: {', '.join(names)} (and below) from {source or 'the clip'} with the rest of {combine_with}, "
             f"{L} frames; {int((mask == 0).any(axis=1).sum())} channels where they meet generated")
-    return EditRequest(x_known, mask, L, start, line)
+    return EditRequest(x_known, mask, L, start, line, own_guide(x_known, mask))
 

@@ -24,23 +24,36 @@ from .sdedit import round_half_up
 class Inpaint:
     """One inpainting request for a batch: x_known and mask, both (B, C, L) float64 in normalized
     feature space; mask values 0 (generate) or 1 (fixed). start: the start state
-    {"position": (3,), "yaw": radians} the motions are decoded from (a path's), or None."""
+    {"position": (3,), "yaw": radians} the motions are decoded from (a path's), or None. x_guide,
+    guide: (B, C, L) or None, the values an SDEdit start begins from where guide is 1 and the mask 0
+    (start_clean; keep_guide)."""
 
     x_known: np.ndarray
     mask: np.ndarray
     start: dict | None = None
+    x_guide: np.ndarray | None = None
+    guide: np.ndarray | None = None
 
     def __post_init__(self):
         self.x_known = np.asarray(self.x_known, dtype=np.float64)
         self.mask = np.asarray(self.mask, dtype=np.float64)
         if self.x_known.shape != self.mask.shape or self.mask.ndim != 3:
             raise ValueError(f"inpaint: x_known {self.x_known.shape} and mask {self.mask.shape} must both be (B, C, L)")
+        if (self.x_guide is None) != (self.guide is None):
+            raise ValueError("inpaint: x_guide and guide come together")
+        if self.guide is not None:
+            self.x_guide = np.asarray(self.x_guide, dtype=np.float64)
+            self.guide = np.asarray(self.guide, dtype=np.float64)
+            if self.x_guide.shape != self.mask.shape or self.guide.shape != self.mask.shape:
+                raise ValueError(f"inpaint: x_guide {self.x_guide.shape} and guide {self.guide.shape} must be "
+                                 f"the mask's {self.mask.shape}")
 
     @staticmethod
-    def for_batch(x_known: np.ndarray, mask: np.ndarray, batch: int, start: dict | None = None) -> "Inpaint":
-        """The same (C, L) request for each of `batch` samples."""
-        x_known, mask = np.asarray(x_known, dtype=np.float64), np.asarray(mask, dtype=np.float64)
-        return Inpaint(np.repeat(x_known[None], batch, 0), np.repeat(mask[None], batch, 0), start)
+    def for_batch(x_known: np.ndarray, mask: np.ndarray, batch: int, start: dict | None = None,
+                  guide: tuple[np.ndarray, np.ndarray] | None = None) -> "Inpaint":
+        """The same (C, L) request for each of `batch` samples; guide: (x_guide, guide), both (C, L), or None."""
+        tile = lambda a: np.repeat(np.asarray(a, dtype=np.float64)[None], batch, 0)  # noqa: E731
+        return Inpaint(tile(x_known), tile(mask), start, *((tile(guide[0]), tile(guide[1])) if guide else (None, None)))
 
     def apply(self, x0: np.ndarray) -> np.ndarray:
         """inpaint_x0 with this request's values."""
@@ -59,8 +72,13 @@ def inpaint_x0(x0: np.ndarray, x_known: np.ndarray, mask: np.ndarray) -> np.ndar
 
 
 def start_clean(x_clip: np.ndarray, inpaint: Inpaint | None) -> np.ndarray:
-    """The clean motion of an SDEdit start: mask * x_known + (1 - mask) * x_clip, (B, C, L)."""
-    return x_clip if inpaint is None else inpaint.apply(x_clip)
+    """The clean motion of an SDEdit start (B, C, L): x_known on the mask, else x_guide where the
+    request's guide is 1, else the clip window x_clip (shared/DIFFUSION.md "Start")."""
+    if inpaint is None:
+        return x_clip
+    if inpaint.guide is not None:
+        x_clip = np.where(inpaint.guide > 0.5, inpaint.x_guide, np.asarray(x_clip, dtype=np.float64))
+    return inpaint.apply(x_clip)
 
 
 def frame_of(seconds: float, frame_time: float) -> int:
@@ -122,6 +140,20 @@ def keep_mask(source: np.ndarray, pieces, frame_time: float, frames: int,
         x_known[rows, o:o + b - a + 1] = source[rows, a:b + 1]
         mask[rows, o:o + b - a + 1] = 1.0
     return x_known, mask
+
+
+def keep_guide(source: np.ndarray, pieces, frame_time: float, frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """x_guide and guide (C, L = frames) of kept pieces: the source's whole pose, every channel, on
+    every output frame a piece maps (also the channels the piece does not fix), so that an SDEdit
+    start begins the generated rest at the same moment of the source as the part kept beside it.
+    Pieces as keep_mask (and refused as it refuses them)."""
+    return keep_mask(source, pieces, frame_time, frames)
+
+
+def own_guide(x_known: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x_guide, guide) of a request whose every generated value starts from its own x_known there
+    (combine_parts holds the meeting joints' values of A and B off the mask)."""
+    return np.array(x_known, dtype=np.float64), (np.asarray(mask) <= 0.5).astype(np.float64)
 
 
 def merge(first: tuple[np.ndarray, np.ndarray], second: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

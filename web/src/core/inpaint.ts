@@ -16,10 +16,14 @@ import { matrix_to_6d, matrix_to_euler_continuous, matrix_to_quat, quat_continuo
 import { smoothTime } from './smoothing';
 import type { FeatureSlice, Manifest } from './manifest';
 
-/** Known values and mask, the same shape: (C, L) for one motion or (B, C, L) for a batch. */
+/** Known values and mask, the same shape: (C, L) for one motion or (B, C, L) for a batch. x_guide
+ *  and guide (optional, together, the same shape): the values an SDEdit start begins from where
+ *  guide is 1 and the mask 0 (start_clean; keep_guide). */
 export interface Known {
   x_known: Float32Array;
   mask: Float32Array;
+  x_guide?: Float32Array;
+  guide?: Float32Array;
 }
 
 /** A kept piece, seconds: source time src_start to src_end (inclusive), written at output time out_start. */
@@ -49,7 +53,21 @@ export function inpaint_x0(x0: Float32Array, known: Known, out: Float32Array = x
   return out;
 }
 
-/** Two requests of one shape as one; where both fix a value, the second's wins. */
+/**
+ * The clean motion of an SDEdit start (shared/DIFFUSION.md "Start"), into a new array: x_known on
+ * the mask, else x_guide where the request's guide is 1, else the clip windows x_clip; all (B, C, L).
+ */
+export function start_clean(x_clip: Float32Array, known: Known): Float32Array {
+  const { x_known, mask, x_guide, guide } = known, n = x_clip.length;
+  if (x_known.length !== n || mask.length !== n) throw new Error(`start_clean: the clip windows have ${n} values, the request ${mask.length}; expected the same (B, C, L)`);
+  if (!x_guide !== !guide) throw new Error('start_clean: x_guide and guide come together');
+  if (guide && (guide.length !== n || x_guide!.length !== n)) throw new Error(`start_clean: the guide has ${guide.length} values, expected ${n}`);
+  const out = new Float32Array(n);
+  for (let i = 0; i < n; i++) out[i] = mask[i] > 0.5 ? x_known[i] : guide && guide[i] > 0.5 ? x_guide![i] : x_clip[i];
+  return out;
+}
+
+/** Two requests of one shape as one; where both fix a value, the second's wins (and so does its guide). */
 export function merge(first: Known, second: Known): Known {
   const n = first.mask.length;
   if (second.mask.length !== n) throw new Error(`merge: requests of ${n} and ${second.mask.length} values, expected one shape`);
@@ -59,18 +77,28 @@ export function merge(first: Known, second: Known): Known {
     x_known[i] = two ? second.x_known[i] : first.x_known[i];
     mask[i] = Math.max(first.mask[i], second.mask[i]);
   }
-  return { x_known, mask };
+  if (!first.guide && !second.guide) return { x_known, mask };
+  const x_guide = new Float32Array(n), guide = new Float32Array(n);
+  for (let i = 0; i < n; i++) {
+    const two = !!second.guide && second.guide[i] > 0.5, one = !!first.guide && first.guide[i] > 0.5;
+    x_guide[i] = two ? second.x_guide![i] : one ? first.x_guide![i] : 0;
+    guide[i] = two || one ? 1 : 0;
+  }
+  return { x_known, mask, x_guide, guide };
 }
 
 /** A (C, L) request repeated for B motions: (B, C, L). */
 export function tile_known(known: Known, B: number): Known {
   if (!(Number.isInteger(B) && B >= 1)) throw new Error(`tile_known: batch is ${B}, expected a whole number >= 1`);
-  const n = known.mask.length, x_known = new Float32Array(B * n), mask = new Float32Array(B * n);
-  for (let b = 0; b < B; b++) {
-    x_known.set(known.x_known, b * n);
-    mask.set(known.mask, b * n);
-  }
-  return { x_known, mask };
+  const n = known.mask.length;
+  const tile = (a: Float32Array) => {
+    const out = new Float32Array(B * n);
+    for (let b = 0; b < B; b++) out.set(a, b * n);
+    return out;
+  };
+  const out: Known = { x_known: tile(known.x_known), mask: tile(known.mask) };
+  if (known.guide) Object.assign(out, { x_guide: tile(known.x_guide!), guide: tile(known.guide) });
+  return out;
 }
 
 /** Joint index of each name, or an error naming the unknown one and a few known ones. */
@@ -150,6 +178,25 @@ export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: 
     }
   });
   return { x_known, mask };
+}
+
+/**
+ * x_guide and guide (C, L = frames) of kept pieces: the source's whole pose, every channel, on every
+ * output frame a piece maps (also the channels the piece does not fix), so that an SDEdit start
+ * begins the generated rest at the same moment of the source as the part kept beside it. Pieces
+ * as keep_mask (and refused as it refuses them).
+ */
+export function keep_guide(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number): { x_guide: Float32Array; guide: Float32Array } {
+  const all = keep_mask(m, source, pieces, frames);
+  return { x_guide: all.x_known, guide: all.mask };
+}
+
+/** The request with a guide on every generated value, from its own x_known there (combine_parts
+ *  holds the meeting joints' values of A and B off the mask). */
+export function own_guide(known: Known): Known {
+  const guide = new Float32Array(known.mask.length);
+  for (let i = 0; i < guide.length; i++) guide[i] = known.mask[i] > 0.5 ? 0 : 1;
+  return { x_known: known.x_known, mask: known.mask, x_guide: known.x_known.slice(), guide };
 }
 
 /** Where a picked part meets the rest: the picked subtrees' top joints (named joints not inside

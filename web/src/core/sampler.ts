@@ -9,7 +9,7 @@
  */
 import { ddim_sigma, ddim_step, p_sample, q_sample, respaced_timesteps, type Diffusion } from './diffusion';
 import type { Manifest } from './manifest';
-import { inpaint_x0, type Known } from './inpaint';
+import { inpaint_x0, start_clean, type Known } from './inpaint';
 import { fillNoise, sampleSeed } from './rng';
 import { dpmpp2m_step, solver_timesteps } from './solver';
 
@@ -44,7 +44,8 @@ export interface SampleOptions {
   startX0?: Float32Array;
   /** Inpainting (shared/DIFFUSION.md "Conditioning by inpainting"): known values and mask, both
    *  (B, C, L); after every network call x0 = mask * x_known + (1 - mask) * x0, and an SDEdit start
-   *  starts from mask * x_known + (1 - mask) * startX0. The network calls are the same as without it. */
+   *  starts from start_clean(startX0, known) (x_known, else the guide, else startX0). The network
+   *  calls are the same as without it. */
   known?: Known;
   /** Called after every step with (steps done, steps in all). */
   onStep?: (done: number, total: number) => void;
@@ -107,7 +108,7 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     if (!opts.startX0 || opts.startX0.length !== n) {
       throw new Error(`startX0 has ${opts.startX0?.length ?? 0} values, expected B * C * L = ${n} for an SDEdit start`);
     }
-    q_sample(diff, known ? inpaint_x0(opts.startX0, known, new Float32Array(n)) : opts.startX0, ts[0], noise, x);
+    q_sample(diff, known ? start_clean(opts.startX0, known) : opts.startX0, ts[0], noise, x);
   } else {
     x.set(noise);
   }

@@ -30,7 +30,7 @@ export class Engine {
   /** Sample `params.batch` motions; rejects with Cancelled after cancel(). params.startX0 and
    *  params.known, when given, are transferred. */
   async generate(params: GenerateParams, onProgress?: OnProgress): Promise<{ poses: PoseData[]; timings: GenerateTimings }> {
-    const arrays = [params.startX0, params.known?.x_known, params.known?.mask].filter((a): a is Float32Array => !!a);
+    const arrays = [params.startX0, params.known?.x_known, params.known?.mask, params.known?.x_guide, params.known?.guide].filter((a): a is Float32Array => !!a);
     const transfer = [...new Set(arrays.map((a) => a.buffer as ArrayBuffer))];
     const msg = await this.client.request((id) => ({ type: 'generate', id, params }), transfer,
       onProgress && ((m) => onProgress(m.done, m.total, m.elapsedMs)));

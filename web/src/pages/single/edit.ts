@@ -8,7 +8,7 @@
  * sentence naming it (a ModelFileError, shown in the page's error panel).
  */
 import {
-  circle_points, clip_travel, combine_parts, frame_of, joint_channels, keep_mask, line_points, merge, path_root,
+  circle_points, clip_travel, combine_parts, frame_of, joint_channels, keep_guide, keep_mask, line_points, merge, own_guide, path_root,
 } from '../../core/index';
 import type { Known, Manifest, Piece } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
@@ -102,7 +102,7 @@ function keepRequest(m: Manifest, kind: EditKind, src: EditSource, pieces: Piece
   if (frames < m.model.min_frames) fail(`the edit is ${frames} frames long, this model needs at least ${m.model.min_frames}: make it longer`);
   let known: Known;
   try {
-    known = keep_mask(m, src.features, pieces, frames);
+    known = { ...keep_mask(m, src.features, pieces, frames), ...keep_guide(m, src.features, pieces, frames) };
   } catch (e) {
     return fail(`${src.label}: ${(e as Error).message}`);
   }
@@ -158,13 +158,15 @@ function partsRequest(m: Manifest, ctx: EditContext): EditRequest {
       return out;
     };
     return {
-      kind: 'parts', frames: L, known: combine_parts(m, cut(src), cut(other), names), start: null, ranges: [[0, (L - 1) * m.frame_time]],
+      kind: 'parts', frames: L, known: own_guide(combine_parts(m, cut(src), cut(other), names)), start: null, ranges: [[0, (L - 1) * m.frame_time]],
       joints, path: null, speed: null, summary: `${names.join(', ')} of ${src.label} with the rest of ${other.label}, joined where they meet`,
     };
   }
   const L = src.frames;
   if (L < m.model.min_frames) fail(`Body parts: ${src.label} is ${L} frames long, this model needs at least ${m.model.min_frames}`);
-  const known = keep_mask(m, src.features, [{ src_start: 0, src_end: (L - 1) * m.frame_time, out_start: 0 }], L, joint_channels(m, names));
+  const whole = [{ src_start: 0, src_end: (L - 1) * m.frame_time, out_start: 0 }];
+  // the rest starts from the source's own frames (an SDEdit start), so it begins in step with the part kept
+  const known = { ...keep_mask(m, src.features, whole, L, joint_channels(m, names)), ...keep_guide(m, src.features, whole, L) };
   return { kind: 'parts', frames: L, known, start: null, ranges: [[0, (L - 1) * m.frame_time]], joints, path: null, speed: null, summary: `${names.join(', ')} of ${src.label} kept, the rest generated` };
 }
 
