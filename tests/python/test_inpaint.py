@@ -15,6 +15,7 @@ from trainer.learn import rng
 from trainer.learn.diffusion import Diffusion
 from trainer.learn.edit_request import build_request, parse_keep
 from trainer.learn.inpaint import Inpaint, check_pieces, inpaint_x0, keep_guide, keep_mask, own_guide, start_clean
+from trainer.learn.inpaint_joins import join_width
 from trainer.learn.inpaint_parts import combine_parts, joint_channels, meeting_channels
 from trainer.learn.inpaint_path import circle_points, clip_travel, path_root
 from trainer.learn.manifest import load_model_dir
@@ -189,6 +190,8 @@ def test_python_runs_match_the_golden_vectors(tiny):
     np.testing.assert_allclose(x_guide, run["x_guide"], atol=1e-6)
     req = Inpaint.for_batch(np.array(run["x_known"]), np.array(run["mask"]), run["batch"], None,
                             (np.array(run["x_guide"]), np.array(run["guide"])))
+    assert run["join_width"] == join_width(manifest)
+    req.width = run["join_width"]  # as sample_features sets it: every replaced x0's joins blended
     assert np.array_equal(req.mask[0], _request(manifest, clip, 1, 16).mask[0])
     diff = Diffusion.from_json(manifest["diffusion"])
     C, L, B = run["channels"], run["frames"], run["batch"]

@@ -445,6 +445,7 @@ goldenSuite('inpaint.json', (doc) => {
     };
 
     it('the request is Python\'s', () => {
+      expect(r.join_width).toBe(join_width(m));
       expect(Array.from(one.mask)).toEqual(flat(r.mask));
       expectClose(one.x_known, flat(r.x_known), 1e-6, 'x_known');
       expect(Array.from(guided.guide)).toEqual(flat(r.guide));
@@ -453,7 +454,7 @@ goldenSuite('inpaint.json', (doc) => {
 
     for (const mode of ['ddim', 'dpmpp2m'] as const) {
       it(`${mode}, ${r.steps} network calls`, async () => {
-        const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode, seed: r.seed, known });
+        const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode, seed: r.seed, known, joinWidth: r.join_width });
         expectClose(z, flat(r[mode].final), 1e-4, `${mode} final`);
         expect(fixedValues(z, known).differ).toBe(0);
       });
@@ -467,8 +468,8 @@ goldenSuite('inpaint.json', (doc) => {
         clipWindow(clip, C, F, L, clipOffset(sampleSeed(r.seed, b), F), x0, b * C * L);
         fillNoise(noise.subarray(b * C * L, (b + 1) * C * L), sampleSeed(r.seed, b), 0, C, L);
       }
-      expectClose(q_sample(diff, start_clean(x0, known), t0, noise), flat(r.sdedit.x_start), 1e-5, 'x_start');
-      const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode: 'ddim', seed: r.seed, startStep: t0, startX0: x0, known });
+      expectClose(q_sample(diff, blend_joins(start_clean(x0, known), known.mask, L, r.join_width), t0, noise), flat(r.sdedit.x_start), 1e-5, 'x_start');
+      const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode: 'ddim', seed: r.seed, startStep: t0, startX0: x0, known, joinWidth: r.join_width });
       expectClose(z, flat(r.sdedit.final), 1e-4, 'sdedit final');
     });
   });

@@ -20,7 +20,7 @@ from ..errors import UserError
 from ..learn import rng
 from ..learn.diffusion import Diffusion
 from ..learn.inpaint import inpaint_x0, keep_mask, merge, start_clean
-from ..learn.inpaint_joins import blend_joins
+from ..learn.inpaint_joins import blend_joins, join_width
 from ..learn.inpaint_parts import joint_channels, meeting_channels
 from ..learn.inpaint_path import circle_points, clip_travel, line_points, path_root
 from ..learn.sdedit import start_windows, variety_step
@@ -138,7 +138,8 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
 
     pieces = [(10 * FT, 12 * FT, 2 * FT), (40 * FT, 41 * FT, 14 * FT)] + SPINE_PIECE[0]
     x_guide, guide = keep_guide(clip, pieces, FT, frames)  # as build_request: every kept piece guides its frames
-    req = Inpaint(xk_b, m_b, None, np.repeat(x_guide[None], batch, 0), np.repeat(guide[None], batch, 0))
+    req = Inpaint(xk_b, m_b, None, np.repeat(x_guide[None], batch, 0), np.repeat(guide[None], batch, 0),
+                  join_width(manifest))  # the joins of every replaced x0 blended, as sample_features sets it
     noise_fn = lambda k: rng.batch_noise(seed, k, batch, C, frames)  # noqa: E731
     ddim = diff.ddim_sample(ref, noise_fn, steps=steps, eta=0.0, inpaint=req)
     dpm = dpmpp2m_sample(diff, ref, noise_fn, steps, inpaint=req)
@@ -156,7 +157,7 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
                   "must refuse; joint_channels / meeting_channels: channel indices; paths: path_root(points, frames, "
                   "frame_time, speed, features, normalization, phi, closed) -> x_known on `channels` (root_velocity "
                   "then yaw_rate rows, normalized; values: the same denormalized, file units and radians per frame; a circle's points are from its definition, the rounded ones here are for reading), mask_channels, start; inpaint_x0: x0, x_known, mask, out (2 x 3 x 4); "
-                  "runs: seed 7, B = 2, 16 frames, the mask below on every sample: ddim (5 steps, eta 0), dpmpp2m "
+                  "runs: seed 7, B = 2, 16 frames, the mask below on every sample, join_width = join_width(the tiny manifest) (every replaced x0 and the SDEdit start's clean motion blended): ddim (5 steps, eta 0), dpmpp2m "
                   "(5 calls), sdedit (variety 0.5 -> t0, 5 DDIM steps from q_sample(start_clean(clip windows, the request "
                   "with its guide), t0, draw 0)); guide: keep_guide(clip, the whole pieces and the Spine piece) -> x_guide "
                   "and guide (C x frames; only the SDEdit start reads them); final: the returned normalized motion (B x C x L)"),
@@ -169,6 +170,7 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
         "inpaint_x0": {"x0": r(x0s), "x_known": r(known), "mask": m.astype(int).tolist(),
                        "out": r(inpaint_x0(x0s, known, m))},
         "runs": {"seed": seed, "batch": batch, "frames": frames, "channels": C, "steps": steps,
+                 "join_width": join_width(manifest),
                  "mask_pieces": {"whole": [[10 * FT, 12 * FT, 2 * FT], [40 * FT, 41 * FT, 14 * FT]],
                                  "joints": {"pieces": [list(p) for p in SPINE_PIECE[0]], "names": SPINE_PIECE[1]}},
                  "x_known": r(x_known), "mask": mask.astype(int).tolist(),

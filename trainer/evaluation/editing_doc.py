@@ -39,9 +39,20 @@ LIMITS = [
     "with the position blend); a velocity term that fades over only a few frames instead (the offset plus "
     "v0 (j - 1) ease((j - 1) / 4), same script, same samples) brings the next step within p95 more often (walk "
     "in-between 6 -> 10 of 10, chicken extension 6 -> 10 of 10) but raises the jitter (walk in-between 1.70 -> 1.85, "
-    "chicken in-between 1.19 -> 1.25), so the position blend is the rule. (3) Body parts and paths fix channels on every "
+    "chicken in-between 1.19 -> 1.25), so the position blend is the rule. Since then the blend also runs inside the sampler (\"The blend inside the sampler\" above), which is what brings the next step within p95. (3) Body parts and paths fix channels on every "
     "frame: they have no join in time and the blend does not change them (for body parts see \"Body parts start from "
     "their source\").", ""]
+
+LOOP_SEEDS = [
+    "The same with this page's command at `--seed 1` and `--seed 2` (2026-12-20, this machine, the five models with "
+    "joins; the in-betweens, extensions and keyframes), after sampling only / also inside: seed 1: 14 / 17 of 20 "
+    "edits within the jitter goal, 283 / 290 of 300 joins and 228 / 287 of 300 next steps within p95 (worst jitter "
+    "ratio 1.47 / 1.27); seed 2: 16 / 18 of 20, 289 / 295 of 300, 232 / 287 of 300 (worst 1.40 / 1.23). Over the "
+    "three seeds the blend inside turns six misses into passes and one pass into a miss: the chicken's keyframes at "
+    "seed 0 (1.14 -> 1.28; at seeds 1 and 2 1.20 -> 1.27 and 1.11 -> 1.18): next to a pinned single pose the blend "
+    "takes the pose's velocity from its generated neighbours, which are still noisy while the sampler is far from "
+    "its end. The next step after a join, which the blend after sampling could not reach (\"What limits the joins\" "
+    "(2)), is within p95 on 287-290 of 300 instead of 228-232.", ""]
 
 BODY_PARTS = [
     "## Body parts start from their source", "",
@@ -92,7 +103,8 @@ def width_table(results: list[dict]) -> list[str]:
     """Joins within p95 and jitter ratios of the edits with joins, the same samples blended at each width."""
     L = ["## Join blend width", "",
          "The same samples (the rows above) with the joins blended at other widths w, from the network's receptive "
-         "field rf (manifest model.receptive_field; 0: not blended, as before the blend was added). The rule is "
+         "field rf (manifest model.receptive_field; 0: not blended after sampling; the blend inside the sampler "
+         "is at the rule's width in every row). The rule is "
          "w = rf - 1 (shared/DIFFUSION.md \"Joins\"). Joins: within the clip's 95th percentile, over the "
          "in-betweens, extension and keyframes; jitter: generated frames' jitter over the unconditioned samples' "
          f"(goal at most {GOAL_JITTER:g}), per edit.", "",
@@ -129,6 +141,42 @@ def width_table(results: list[dict]) -> list[str]:
         totals.append(f"{rule}: {ok} of {n} joins and {nok} of {nn} next steps within p95, {met} of {cnt} edits "
                       "within the jitter goal")
     return L + ["", "In all: " + "; ".join(totals) + ".", ""]
+
+
+def loop_table(results: list[dict]) -> list[str]:
+    """The edits with joins sampled with and without the blend inside the sampler."""
+    L = ["## The blend inside the sampler", "",
+         "Every x0 the sampler steps with has its joins blended (shared/DIFFUSION.md \"The rule\"), so the next "
+         "network call sees a motion that continues the kept runs; before, the joins were blended only after "
+         "sampling, and the network refined a motion with a seam in it. The same requests, seeds and models, sampled "
+         "both ways (both blended after sampling, at the rule's width); jitter: generated frames over the "
+         f"unconditioned samples' (goal at most {GOAL_JITTER:g}); joins and next steps: within the clip's 95th "
+         "percentile, as above.", "",
+         "| clip | edit | jitter, after sampling only | jitter, also inside | joins, after only | joins, also inside | next steps, after only | next steps, also inside |",
+         "|---|---|---|---|---|---|---|---|"]
+    tot = np.zeros(6, dtype=int)
+    n = 0
+    for r in results:
+        p = r["p95_change"]
+        for e in r["edits"]:
+            off = e.get("no_loop_blend")
+            if not off:
+                continue
+            a, b = off["jitter_generated"] / e["plain_jitter"], e["jitter_generated"] / e["plain_jitter"]
+            ja, jb = np.array(off["joins"]), np.array(e["joins"])
+            na, nb = np.array(off["next_steps"]), np.array(e["next_steps"])
+            cnt = [a <= GOAL_JITTER, b <= GOAL_JITTER, (ja <= p).sum(), (jb <= p).sum(), (na <= p).sum(), (nb <= p).sum()]
+            tot += np.array(cnt, dtype=int)
+            n += 1
+            cell = lambda x: f"{x:.3g}" if x <= GOAL_JITTER else f"**{x:.3g}**"  # noqa: E731
+            L.append(f"| {r['clip']} | {e['name']} | {cell(a)} | {cell(b)} | {cnt[2]} of {len(ja)} | {cnt[3]} of {len(jb)} | "
+                     f"{cnt[4]} of {len(na)} | {cnt[5]} of {len(nb)} |")
+    joins = sum(len(e["joins"]) for r in results for e in r["edits"] if e.get("no_loop_blend"))
+    nexts = sum(len(e["next_steps"]) for r in results for e in r["edits"] if e.get("no_loop_blend"))
+    L += ["", f"In all, after sampling only / also inside: {tot[0]} / {tot[1]} of {n} edits within the jitter goal, "
+          f"{tot[2]} / {tot[3]} of {joins} joins and {tot[4]} / {tot[5]} of {nexts} next steps within p95.", "",
+          *LOOP_SEEDS]
+    return L
 
 
 def _travel_share(r: dict) -> float:
@@ -169,14 +217,16 @@ def summary(results: list[dict]) -> list[str]:
             "rest is float64 rounding of FK).",
             f"- **Joins**: {j_ok} of {j_all} joins ({j_ok / max(j_all, 1):.0%}) are within the clip's own 95th percentile of "
             f"frame-to-frame change; naive cut-and-paste: {n_ok} of {j_all} ({n_ok / max(j_all, 1):.0%}). By edit: "
-            f"{per_kind}. Without the join blend (the same samples, w = 0): {b_ok} of {j_all} ({b_ok / max(j_all, 1):.0%}); "
+            f"{per_kind}. Without the blend after sampling (the same samples, w = 0): {b_ok} of {j_all} ({b_ok / max(j_all, 1):.0%}); "
             f"naive cut-and-paste with the same blend: {nb_ok} of {j_all}. The blend lands each join's first generated "
             "frame on the kept run's own continuation (\"Join blend width\", below).",
             f"- **The generated part**: {sum(j <= GOAL_JITTER for j in jit)} of {len(jit)} edits keep the jitter of their "
             f"generated frames within {GOAL_JITTER:g} x that of unconditioned samples (worst {max(jit):.2f}); misses: "
             f"{', '.join(misses) or 'none'}. On the edits with joins (in-between, extension, keyframes): "
             f"{sum(j <= GOAL_JITTER for j in after)} of {len(after)} with the blend, {sum(j <= GOAL_JITTER for j in before)} "
-            "without it; body parts and paths have no join in time, the blend leaves them as they were.",
+            "without the blend after sampling (\"The blend inside the sampler\" below: without the blend inside, "
+            f"{sum(e['no_loop_blend']['jitter_generated'] / e['plain_jitter'] <= GOAL_JITTER for _, e in rows if e.get('no_loop_blend'))}); "
+            "body parts and paths have no join in time, the blend leaves them as they were.",
             f"- **Path following**: the root is on the asked path by construction (largest mean distance "
             f"{max(paths):.1e} of the path's length); whether the body walks it is the skate ratio. After foot "
             f"locking, on the clips that walk one way (travel share above 0.5): {'; '.join(walkers)}. On clips "
@@ -237,7 +287,7 @@ def render(setup: dict, results: list[dict]) -> str:
           "step between a kept and a generated frame, against the clip's own 95th percentile of that change; "
           "naive cut-and-paste: the same pieces pasted into the unconditioned samples of the same seed. As "
           "generated (before foot locking), with the joins blended (shared/DIFFUSION.md \"Joins\"); not blended: the "
-          "same samples without the blend; naive + blend: the pasted motion with the same blend.", "",
+          "same samples without the blend after sampling (the blend inside the sampler stays); naive + blend: the pasted motion with the same blend.", "",
           "| clip | edit | clip p95 | joins within p95 | median join | not blended within p95 | not blended median | naive within p95 | naive median | naive + blend within p95 |",
           "|---|---|---|---|---|---|---|---|---|---|"]
     jm = jt = nm = 0
@@ -253,7 +303,7 @@ def render(setup: dict, results: list[dict]) -> str:
                      f"{(nv <= p).sum()} of {len(nv)} | {np.median(nv):.3g} | {(nb <= p).sum()} of {len(nb)} |")
     L += ["", f"In all, {jm} of {jt} joins are within the clip's 95th percentile; naive cut-and-paste: {nm} of {jt}.",
           "", "![joins](editing/joins.png)", "", "![in-between filmstrip](editing/inbetween.png)", "",
-          *width_table(results),
+          *width_table(results), *loop_table(results),
           "## The generated part", "",
           "Coverage and global diversity (trainer/motion/metrics.py `score`, whole outputs against the clip) "
           "beside unconditioned samples of the same length and seed; jitter ratio of the generated frames "

@@ -16,7 +16,9 @@ on clips that travel, a straight line and a half circle at the clip's own speed.
 compared with n unconditioned samples of the same length, seed and sampler, and its joins with a
 naive cut-and-paste: the same pieces pasted into those unconditioned samples. The joins are blended
 as sample_motions blends them (trainer/learn/inpaint_joins.py, width join_width); the edits with
-joins are also measured blended at other widths (WIDTHS, 0 = not blended) from the same samples.
+joins are also measured blended at other widths (WIDTHS, 0 = not blended after sampling) from the
+same samples, and sampled again without the blend inside the sampler (Inpaint.width 0: the joins
+blended only after sampling, the rule before it was added to the loop).
 """
 from __future__ import annotations
 
@@ -49,7 +51,7 @@ MAIN = ("Crab-dance-long", "Chicken_IdlePecking", "08_01_trimmed", "dataset-1_ki
 TRAVEL = ("08_01_trimmed", "Chicken_IdlePecking", "normal", "zombie", "walk-cycle")
 GOALS = {"fidelity": 1e-3, "jitter": 1.2, "path": 0.05}
 # The join blend's widths of the table over w, from the receptive field rf (join_width is rf - 1).
-WIDTHS = (("0 (not blended)", lambda rf: 0), ("ceil(rf / 4)", lambda rf: -(-rf // 4)),
+WIDTHS = (("0 (not blended after sampling)", lambda rf: 0), ("ceil(rf / 4)", lambda rf: -(-rf // 4)),
           ("ceil(rf / 2)", lambda rf: -(-rf // 2)), ("rf - 1 (the rule)", lambda rf: max(1, rf - 1)),
           ("2 (rf - 1)", lambda rf: 2 * max(1, rf - 1)))
 
@@ -125,9 +127,11 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
 
     width = join_width(manifest)
 
-    def sample(req, frames, v):
+    def sample(req, frames, v, in_loop=True):
         counted = Counter(net)
         inp = req.inpaint(n) if req is not None else None
+        if inp is not None and not in_loop:  # the joins blended only after sampling, as before the loop did it
+            inp.width = 0
         z = sample_features(manifest, counted, n, frames, steps, seed, mode=sampler, variety=v, clip=clip_z,
                             inpaint=inp)
         z = restore_fixed(smooth_time(z, smoothing), inp)  # the joins are blended by the caller (sample_motions' order)
@@ -198,6 +202,10 @@ def evaluate_model(model_dir: Path, n: int, seed: int, threads: int, plots: dict
             row["naive_joins"] = [float(em.frame_change(p)[t]) for p in naive_pos for t in pairs]
             row["naive_blend_joins"] = join_numbers(blend_joins(naive, inp.mask, width), None, pairs, fixed)[0]
             row["jitter_generated"] = em.jitter_ratio_of([mean_jitter(p, ~fixed) for p in gen_pos], src_pos)
+            z_off = sample(req, frames, v, in_loop=False)[0]  # the same request without the blend inside the sampler
+            jn, jit, nxt = join_numbers(blend_joins(z_off, inp.mask, width), start, pairs, fixed)
+            row["no_loop_blend"] = {"joins": jn, "jitter_generated": jit, "next_steps": nxt}
+            row["next_steps"] = [float(em.frame_change(p)[t]) for p in gen_pos for t in em.next_steps(fixed)]
             row["widths"] = []
             for rule, of in WIDTHS:  # the same samples blended at other widths (0: not blended)
                 w = of(int(manifest["model"]["receptive_field"]))

@@ -26,13 +26,15 @@ class Inpaint:
     feature space; mask values 0 (generate) or 1 (fixed). start: the start state
     {"position": (3,), "yaw": radians} the motions are decoded from (a path's), or None. x_guide,
     guide: (B, C, L) or None, the values an SDEdit start begins from where guide is 1 and the mask 0
-    (start_clean; keep_guide)."""
+    (start_clean; keep_guide). width: the join width W (inpaint_joins.join_width) over which apply
+    blends the joins of every replaced x0; None: sample_features sets the manifest's, 0: no blend."""
 
     x_known: np.ndarray
     mask: np.ndarray
     start: dict | None = None
     x_guide: np.ndarray | None = None
     guide: np.ndarray | None = None
+    width: int | None = None
 
     def __post_init__(self):
         self.x_known = np.asarray(self.x_known, dtype=np.float64)
@@ -56,8 +58,12 @@ class Inpaint:
         return Inpaint(tile(x_known), tile(mask), start, *((tile(guide[0]), tile(guide[1])) if guide else (None, None)))
 
     def apply(self, x0: np.ndarray) -> np.ndarray:
-        """inpaint_x0 with this request's values."""
-        return inpaint_x0(x0, self.x_known, self.mask)
+        """The x0 a sampler steps with (B, C, L): inpaint_x0 with this request's values, then the joins
+        blended over `width` frames (blend_joins), so that the next network call sees a motion that
+        continues its kept runs."""
+        from .inpaint_joins import blend_joins  # inpaint_joins builds on this module
+
+        return blend_joins(inpaint_x0(x0, self.x_known, self.mask), self.mask, self.width or 0)
 
     def fixed_frames(self) -> np.ndarray:
         """(B, L) bool: frames where any channel is fixed."""
@@ -165,7 +171,7 @@ def merge(first: tuple[np.ndarray, np.ndarray], second: tuple[np.ndarray, np.nda
 
 def restore_fixed(z: np.ndarray, inpaint: Inpaint | None) -> np.ndarray:
     """After output smoothing: the fixed values put back, z = mask * x_known + (1 - mask) * z (B, C, L)."""
-    return z if inpaint is None else inpaint.apply(z)
+    return z if inpaint is None else inpaint_x0(z, inpaint.x_known, inpaint.mask)
 
 
 def fixed_joints(mask: np.ndarray, spec) -> list[tuple[int, np.ndarray]]:

@@ -19,6 +19,7 @@ rate. Sample b of seed S is the same motion however many samples are asked for.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -73,6 +74,8 @@ def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, s
         raise UserError(f"--sampler: expected one of {', '.join(MODES)}, got {mode!r}")
     if inpaint is not None and inpaint.mask.shape != (n, C, frames):
         raise ValueError(f"inpaint: mask {inpaint.mask.shape}, the samples are {(n, C, frames)}")
+    if inpaint is not None and inpaint.width is None:  # the joins of every replaced x0 blended (DIFFUSION.md)
+        inpaint = dataclasses.replace(inpaint, width=join_width(manifest))
     diff = Diffusion.from_json(manifest["diffusion"])
     noise_fn = lambda k: batch_noise(seed, k, n, C, frames)  # noqa: E731
     t0 = variety_step(variety, diff.T)

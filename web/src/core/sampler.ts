@@ -10,6 +10,7 @@
 import { ddim_sigma, ddim_step, p_sample, q_sample, respaced_timesteps, type Diffusion } from './diffusion';
 import type { Manifest } from './manifest';
 import { inpaint_x0, start_clean, type Known } from './inpaint';
+import { blend_joins } from './joins';
 import { fillNoise, sampleSeed } from './rng';
 import { dpmpp2m_step, solver_timesteps } from './solver';
 
@@ -43,10 +44,15 @@ export interface SampleOptions {
   /** SDEdit start: normalized clip features (B, C, L). Required when startStep is given. */
   startX0?: Float32Array;
   /** Inpainting (shared/DIFFUSION.md "Conditioning by inpainting"): known values and mask, both
-   *  (B, C, L); after every network call x0 = mask * x_known + (1 - mask) * x0, and an SDEdit start
-   *  starts from start_clean(startX0, known) (x_known, else the guide, else startX0). The network
-   *  calls are the same as without it. */
+   *  (B, C, L); after every network call x0 = mask * x_known + (1 - mask) * x0 (joins blended:
+   *  joinWidth), and an SDEdit start starts from start_clean(startX0, known) (x_known, else the
+   *  guide, else startX0). The network calls are the same as without it. */
   known?: Known;
+  /** With `known`: the join width W (joins.ts join_width, manifest model.receptive_field - 1); every
+   *  replaced x0, and an SDEdit start's clean motion, gets its joins blended over W frames
+   *  (blend_joins) before the step uses it, so that the next call sees a motion that continues its
+   *  kept runs. 0 or absent: not blended. */
+  joinWidth?: number;
   /** Called after every step with (steps done, steps in all). */
   onStep?: (done: number, total: number) => void;
   /** Aborting stops the loop before the next step: sample() then rejects with an AbortError. */
@@ -98,7 +104,8 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
   if (known && (known.x_known.length !== n || known.mask.length !== n)) {
     throw new Error(`known has x_known of ${known.x_known.length} and mask of ${known.mask.length} values, expected B * C * L = ${n}`);
   }
-  const fixed = known ? new Float32Array(n) : null; // the net's x0 with the known values put in
+  const fixed = known ? new Float32Array(n) : null; // the net's x0 with the known values put in (and its joins blended)
+  const W = opts.joinWidth ?? 0;
   const views = seeds.map((_, b) => noise.subarray(b * size, (b + 1) * size));
   const fill = (k: number) => {
     for (let b = 0; b < B; b++) fillNoise(views[b], seeds[b], k, C, L);
@@ -108,7 +115,7 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     if (!opts.startX0 || opts.startX0.length !== n) {
       throw new Error(`startX0 has ${opts.startX0?.length ?? 0} values, expected B * C * L = ${n} for an SDEdit start`);
     }
-    q_sample(diff, known ? start_clean(opts.startX0, known) : opts.startX0, ts[0], noise, x);
+    q_sample(diff, known ? blend_joins(start_clean(opts.startX0, known), known.mask, L, W) : opts.startX0, ts[0], noise, x);
   } else {
     x.set(noise);
   }
@@ -120,7 +127,7 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     const out = await net(x, tArr, B, C, L);
     if (opts.signal?.aborted) throw abortError();
     if (out.length !== n) throw new Error(`the network returned ${out.length} values, expected B * C * L = ${n}`);
-    const x0 = known ? inpaint_x0(out, known, fixed!) : out;
+    const x0 = known ? blend_joins(inpaint_x0(out, known, fixed!), known.mask, L, W) : out;
     const k = s + 1; // draw k is the noise of the k-th step
     if (opts.mode === 'ancestral') {
       if (t > 0) fill(k);

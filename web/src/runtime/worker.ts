@@ -89,7 +89,7 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   try {
     z = await sample(loop ? loopNet(net, loopPad(m)) : net, diffusion, C, {
       batch: B, frames: L, steps: p.steps, mode: p.mode, eta: p.eta, seed: p.seed, signal: abort.signal,
-      startStep: p.startStep, startX0: p.startX0, known: p.known,
+      startStep: p.startStep, startX0: p.startX0, known: p.known, joinWidth: join_width(m),
       onStep: (done: number, total: number) => {
         run.done = done;
         run.total = total;
