@@ -144,7 +144,7 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
     ddim = diff.ddim_sample(ref, noise_fn, steps=steps, eta=0.0, inpaint=req)
     dpm = dpmpp2m_sample(diff, ref, noise_fn, steps, inpaint=req)
     t0 = variety_step(0.5, diff.T)
-    clean = start_clean(start_windows(clip, seed, batch, frames), req)
+    clean = req.blend(start_clean(start_windows(clip, seed, batch, frames), req))
     x_start = diff.q_sample(clean, np.full(batch, t0), noise_fn(0))
     sdedit = diff.ddim_sample(ref, noise_fn, steps=steps, eta=0.0, x_start=x_start, t_start=t0, inpaint=req)
     parts = [{"joints": n, "channels": joint_channels(spec, skeleton, n).tolist(),

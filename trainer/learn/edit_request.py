@@ -160,7 +160,8 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
     start = guide = None
     if pieces:
         x_known, mask = keep_mask(src, pieces, ft, frames, channels)
-        guide = keep_guide(src, pieces, ft, frames)
+        if channels is not None:  # a piece of every channel fixes its frames whole: nothing left to guide
+            guide = keep_guide(src, pieces, ft, frames)
         start = src_start if at_clip_start else None
     keep_only = mask.copy()
     if path is not None:

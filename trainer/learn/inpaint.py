@@ -61,9 +61,13 @@ class Inpaint:
         """The x0 a sampler steps with (B, C, L): inpaint_x0 with this request's values, then the joins
         blended over `width` frames (blend_joins), so that the next network call sees a motion that
         continues its kept runs."""
+        return self.blend(inpaint_x0(x0, self.x_known, self.mask))
+
+    def blend(self, z: np.ndarray) -> np.ndarray:
+        """z (B, C, L) with its joins blended over `width` frames (blend_joins; None or 0: z unchanged)."""
         from .inpaint_joins import blend_joins  # inpaint_joins builds on this module
 
-        return blend_joins(inpaint_x0(x0, self.x_known, self.mask), self.mask, self.width or 0)
+        return blend_joins(z, self.mask, self.width or 0)
 
     def fixed_frames(self) -> np.ndarray:
         """(B, L) bool: frames where any channel is fixed."""
@@ -84,7 +88,7 @@ def start_clean(x_clip: np.ndarray, inpaint: Inpaint | None) -> np.ndarray:
         return x_clip
     if inpaint.guide is not None:
         x_clip = np.where(inpaint.guide > 0.5, inpaint.x_guide, np.asarray(x_clip, dtype=np.float64))
-    return inpaint.apply(x_clip)
+    return inpaint_x0(x_clip, inpaint.x_known, inpaint.mask)
 
 
 def frame_of(seconds: float, frame_time: float) -> int:

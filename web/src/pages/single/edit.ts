@@ -102,7 +102,7 @@ function keepRequest(m: Manifest, kind: EditKind, src: EditSource, pieces: Piece
   if (frames < m.model.min_frames) fail(`the edit is ${frames} frames long, this model needs at least ${m.model.min_frames}: make it longer`);
   let known: Known;
   try {
-    known = { ...keep_mask(m, src.features, pieces, frames), ...keep_guide(m, src.features, pieces, frames) };
+    known = keep_mask(m, src.features, pieces, frames); // every channel fixed on the kept frames: nothing to guide
   } catch (e) {
     return fail(`${src.label}: ${(e as Error).message}`);
   }
