@@ -17,6 +17,7 @@ import { cpus, loadavg } from 'node:os';
 import { join, resolve } from 'node:path';
 import { chromium } from 'playwright-core';
 import { CHROMIUM_ARGS_LIST, ROOT, serve } from '../tests/browser/server.mjs';
+import { openCrowd as open, generate as generateCrowd } from './crowd-page.mjs';
 import { writeSection } from './doc-section.mjs';
 
 const SECTION = '## Crowd: calibrated steps';
@@ -34,32 +35,8 @@ if (!args.includes('--no-build')) {
 }
 const server = await serve();
 const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: CHROMIUM_ARGS_LIST });
-
-/** A crowd page opened with `query`, its default steps replaced by `steps` when given. */
-async function openCrowd(query) {
-  const page = await browser.newPage({ viewport: { width: 1280, height: 720 } });
-  page.on('pageerror', (e) => log(`[page error] ${e.message}`));
-  await page.goto(`${server.url}crowd.html${query}`);
-  await page.waitForFunction(() => ['ready', 'error'].includes(window.__crowd?.status), null, { timeout: 120_000 });
-  if ((await page.evaluate(() => window.__crowd.status)) !== 'ready') throw new Error(`the crowd page did not open: ${await page.innerText('#errors')}`);
-  return page;
-}
-
-/** Generate `count` agents of SECONDS each on `page`; returns window.__crowd.lastRun. */
-async function generate(page, count) {
-  await page.fill('#count', String(count));
-  await page.fill('#min-length', String(SECONDS));
-  await page.fill('#max-length', String(SECONDS));
-  await page.fill('#seed', '1');
-  await page.setChecked('#loop', true);
-  await page.evaluate(() => { window.__before = window.__crowd.lastRun; });
-  await page.click('#generate');
-  await page.waitForFunction(() => (window.__crowd.status === 'ready' && window.__crowd.lastRun !== window.__before)
-    || !document.getElementById('errors').hidden, null, { timeout: 900_000, polling: 200 });
-  const err = await page.evaluate(() => (document.getElementById('errors').hidden ? '' : document.getElementById('errors').innerText));
-  if (err) throw new Error(`generation failed: ${err}`);
-  return page.evaluate(() => window.__crowd.lastRun);
-}
+const openCrowd = (query) => open(browser, server, query, log);
+const generate = (page, count) => generateCrowd(page, count, SECONDS);
 
 const loadBefore = load();
 const index = await (await fetch(`${server.url}models/index.json`)).json();

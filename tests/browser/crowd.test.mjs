@@ -228,6 +228,26 @@ export const tests = [
     },
   },
   {
+    name: 'Lock feet: the workers lock the agents while it is on, nothing is locked while it is off, and turning it on locks those generated without it',
+    async run(ctx) {
+      const page = await openCrowd(ctx);
+      assert.equal(await page.isChecked('#lock-feet'), true, 'Lock feet is on by default');
+      const on = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 2, seed: 7 });
+      assert.ok(on.times.lockMs > 0, 'the workers locked nothing with Lock feet on');
+      assert.equal(await page.evaluate(() => window.__crowd.locked()), 4);
+      assert.match(await page.innerText('#gen-info'), /Lock feet: \d+ feet, planted on \d+% of their frames \(4 of 4 motions\)\./);
+      await page.setChecked('#lock-feet', false);
+      assert.equal(await page.evaluate(() => window.__crowd.locked()), 0, 'turned off, the agents are drawn as generated');
+      const off = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 2, seed: 8 });
+      assert.equal(off.times.lockMs, 0, 'the workers locked feet with Lock feet off');
+      assert.equal(await page.evaluate(() => window.__crowd.locked()), 0);
+      assert.doesNotMatch(await page.innerText('#gen-info'), /Lock feet/);
+      await page.setChecked('#lock-feet', true);
+      assert.equal(await page.evaluate(() => window.__crowd.locked()), 4, 'turned on, the agents generated without it are locked');
+      assert.deepEqual(page.problems, []);
+    },
+  },
+  {
     name: 'at 1280x800: unique ids, the agent panel in view, hide / solo / show all, Space after BVH, transport, frame all and presets',
     async run(ctx) {
       const page = await openCrowd(ctx);

@@ -69,6 +69,14 @@ describe('crowd plan and batches', () => {
     expect(() => makeJob(specs, { ...model, clip: null })).toThrow(/needs the training clip/);
   });
 
+  it('a job carries the feet to lock its motions with only while the model has them ("Lock feet" on)', () => {
+    const specs = planCrowd({ ...settings, minSeconds: 1, maxSeconds: 1 }, model).slice(0, 1);
+    const feet = { up_axis: 1 as const, threshold: 0.1, legs: [{ chain: [0, 1], points: [2], floors: [0] }] };
+    expect(makeJob(specs, model).feet).toBeUndefined();
+    expect(makeJob(specs, { ...model, lockFeet: null }).feet).toBeUndefined();
+    expect(makeJob(specs, { ...model, lockFeet: feet }).feet).toBe(feet);
+  });
+
   it('jobs use the model\'s sampler: DPM-Solver++(2M) makes its steps\' calls from an SDEdit start too', () => {
     const solver: QueueModel = { ...model, sampler: 'dpmpp2m' };
     const specs = planCrowd({ ...settings, minSeconds: 1, maxSeconds: 1, closeness: 0.5 }, solver).slice(0, 1);

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import {
-  FootLocker, LEASH, blendFrames, fabrik, findFeet, footLock, holdOffsets, localPoseFromBvh, lockSummary, matrix_to_6d,
+  FootLocker, LEASH, blendFrames, fabrik, findFeet, footLock, holdOffsets, localPoseFromBvh, lockSummary, lockWithFeet, matrix_to_6d,
   plantedFrames, posePoints, swing,
 } from '../../web/src/core/index';
 import type { Feet, LocalPose, Skeleton } from '../../web/src/core/index';
@@ -126,6 +126,22 @@ describe('FootLocker and lockSummary', () => {
     expect(lockSummary([sliding.report, sliding.report])).toBe(
       `Lock feet does not apply: ${doc.unchanged.sliding_reference.replace(/^foot locking does not apply: /, '')}.`);
     expect(lockSummary([])).toBe('');
+  });
+
+  it('hands the reference\'s feet to a worker and takes back the lock it computed, without locking again', () => {
+    const { doc, skel, walk, ref } = creature();
+    const locker = new FootLocker(skel, doc.frame_time, 1, ref);
+    const feet = locker.referenceFeet() as Feet;
+    expect(typeof feet).toBe('object');
+    expect(locker.referenceFeet()).toBe(feet); // found once
+    const worker = lockWithFeet(skel, walk, doc.frame_time, structuredClone(feet)); // what the worker does with the sent copy
+    expect(worker.pose.rots).toEqual(locker.lock({ ...walk, rots: walk.rots.slice() }).pose.rots); // the same lock as the page's own
+    const fresh = new FootLocker(skel, doc.frame_time, 1, ref), raw = { ...walk, rots: walk.rots.slice() };
+    fresh.adopt(raw, worker.pose.rots, worker.report);
+    expect(fresh.lock(raw).pose.rots).toBe(worker.pose.rots); // adopted, not computed again
+    expect(fresh.lock(raw).report).toBe(worker.report);
+    expect(new FootLocker(skel, doc.frame_time, 1).referenceFeet()).toBeNull(); // no reference: each motion's own feet
+    expect(new FootLocker(skel, doc.frame_time, 1, walk).referenceFeet()).toMatch(/^foot locking does not apply/);
   });
 });
 

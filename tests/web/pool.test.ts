@@ -16,7 +16,7 @@ class FakeEngine {
   async generate(params: GenerateParams) {
     this.sent.push(params.seed);
     await new Promise<void>((r) => this.gates.push(r));
-    return { poses: [], timings: { sampleMs: 0, netMs: 0, decodeMs: 0, netCalls: 0 } };
+    return { poses: [], timings: { sampleMs: 0, netMs: 0, decodeMs: 0, lockMs: 0, netCalls: 0 } };
   }
   release(): void { this.gates.shift()?.(); }
   cancel(): void { this.cancels++; }

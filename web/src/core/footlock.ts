@@ -309,14 +309,25 @@ export class FootLocker {
   lock<P extends LocalPose>(pose: P): { pose: P; report: LockReport } {
     let r = this.done.get(pose.rots);
     if (!r) {
-      if (this.reference && this.feet === null) this.feet = feetOf(this.skel, this.reference, this.frameTime, this.up);
-      const feet = this.feet ?? feetOf(this.skel, pose, this.frameTime, this.up);
+      const feet = this.referenceFeet() ?? feetOf(this.skel, pose, this.frameTime, this.up);
       const out = lockWithFeet(this.skel, pose, this.frameTime, feet);
-      r = { rots: out.pose.rots, report: out.report };
-      this.done.set(pose.rots, r);
-      if (r.rots !== pose.rots) this.done.set(r.rots, r);
+      this.adopt(pose, out.pose.rots, out.report);
+      r = this.done.get(pose.rots)!;
     }
     return { pose: r.rots === pose.rots ? pose : { ...pose, rots: r.rots }, report: r.report };
+  }
+
+  /** The reference's feet (or why there are none), found once; null without a reference (each motion's own are used). */
+  referenceFeet(): Feet | string | null {
+    if (this.reference && this.feet === null) this.feet = feetOf(this.skel, this.reference, this.frameTime, this.up);
+    return this.feet;
+  }
+
+  /** Takes the lock of `pose` computed elsewhere (a worker's lockWithFeet with referenceFeet()): lock(pose) then returns it. */
+  adopt(pose: LocalPose, rots: Float64Array, report: LockReport): void {
+    const r = { rots, report };
+    this.done.set(pose.rots, r);
+    if (rots !== pose.rots) this.done.set(rots, r);
   }
 }
 

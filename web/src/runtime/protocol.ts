@@ -10,7 +10,7 @@
  *
  * Seeds: sample b of a request with `seed` S is sampleSeed(S, b) (shared/DIFFUSION.md).
  */
-import type { Cycle, Known, LocalPose, SamplerMode } from '../core/index';
+import type { Cycle, Feet, Known, LocalPose, LockReport, SamplerMode } from '../core/index';
 
 export type { SamplerMode };
 
@@ -45,6 +45,10 @@ export interface GenerateParams {
   /** Per motion, the root's start state to decode from (a path's first point and heading); absent:
    *  the origin with yaw 0. Not used by a seamless loop. */
   starts?: { position: number[]; yaw: number }[];
+  /** "Lock feet" in the worker: the feet the page found in the training clip (core/contacts.ts
+   *  findFeet, once per model); each motion then comes back with its feet locked too
+   *  (PoseData.locked, core/footlock.ts lockWithFeet). Absent: the motions come back as generated. */
+  feet?: Feet;
 }
 
 export type ToWorker =
@@ -80,6 +84,8 @@ export interface PoseData extends LocalPose {
   /** The motion's normalized features (C, L) as decoded (after smoothing, fixed values put back):
    *  what a later edit keeps pieces of (always set by the worker). */
   features?: Float32Array;
+  /** The motion with its feet locked (GenerateParams.feet): its rotations (F, J, 3, 3) and what locking did. */
+  locked?: { rots: Float64Array; report: LockReport };
 }
 
 export interface GenerateTimings {
@@ -89,6 +95,8 @@ export interface GenerateTimings {
   netMs: number;
   /** Wall time of denormalize + decode of every motion, ms. */
   decodeMs: number;
+  /** Wall time of locking the feet of every motion (GenerateParams.feet), ms; 0 without. */
+  lockMs: number;
   /** Network evaluations made (one per step, whole batch at once). */
   netCalls: number;
 }

@@ -2,7 +2,8 @@
  * THE sampling worker, serving every page (runtime/protocol.ts): it owns the ONNX Runtime
  * session and runs the whole diffusion loop off the main thread, so no page ever freezes. A
  * request may loop (core loopNet) and start from the noised clip (SDEdit); the motions come back
- * decoded, with each loop's cycle transform.
+ * decoded, with each loop's cycle transform, and with their feet locked too when the request
+ * carries the feet (GenerateParams.feet: the crowd's "Lock feet").
  *
  * onnxruntime-web is loaded through ./ortRuntime.ts, which keeps it out of every entry chunk.
  *
@@ -13,7 +14,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { decode, decodeLoop, denormalize, join_width, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
+import { decode, decodeLoop, denormalize, join_width, lockWithFeet, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
 import type { Diffusion, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
@@ -127,8 +128,15 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
     }
   }
   const decodeMs = performance.now() - t1;
-  post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, netCalls: stats.calls } },
-    [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer, q.features!.buffer]))] as ArrayBuffer[]);
+  // "Lock feet": locked here, beside the other workers' sampling, rather than on the page's thread.
+  const t3 = performance.now();
+  for (const q of p.feet ? poses : []) {
+    const l = lockWithFeet(m.skeleton, q, m.frame_time, p.feet!);
+    q.locked = { rots: l.pose.rots, report: l.report };
+  }
+  const lockMs = p.feet ? performance.now() - t3 : 0;
+  post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, lockMs, netCalls: stats.calls } },
+    [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer, q.features!.buffer, ...(q.locked ? [q.locked.rots.buffer] : [])]))] as ArrayBuffer[]);
 }
 
 /**

@@ -15,7 +15,8 @@ export interface Agent extends ExportAgent {
   regenerations: number;
   /** The motion as generated; `pose` (drawn and exported) is it with its feet locked while "Lock feet" is on. */
   raw: PoseData;
-  lock: LockReport;
+  /** What locking its feet did; null until it is locked (only while "Lock feet" is on, once). */
+  lock: LockReport | null;
 }
 
 /** What the renderer draws of an agent: every agent's clock starts at time 0 of the timeline. */
@@ -53,6 +54,8 @@ export interface CrowdState {
   camera(): number[] | null;
   /** Agents hidden on the stage. */
   hidden(): number[];
+  /** How many agents are drawn (and exported) with their feet locked now. */
+  locked(): number;
   /** How many agents are drawn as bodies now (0 while the stage draws sticks). */
   bodiesShown(): number;
   /** Show n agents reusing the motions generated so far (cycling through them), newly placed: for rendering benchmarks. */

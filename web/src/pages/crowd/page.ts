@@ -97,6 +97,7 @@ export class CrowdPage {
       transport: () => self.playback?.snapshot() ?? null,
       camera: () => (self.renderer ? [...self.renderer.camera.position.toArray(), ...self.renderer.controls.target.toArray()] : null),
       hidden: () => self.visibility.list(),
+      locked: () => self.agents.filter((g) => g && g.pose.rots !== g.raw.rots).length,
       bodiesShown: () => self.renderer?.bodiesShown() ?? 0,
       replicate: (n) => self.replicate(n),
     };
@@ -167,6 +168,7 @@ export class CrowdPage {
         loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: crowdSampler(m).mode, sampling: m.sampling,
         studentSteps: m.model.student?.steps,
       };
+      this.lockInWorkers($<HTMLInputElement>('lock-feet').checked);
       // Every agent as good as a variation in the single view: the model's calibrated sampler and
       // step count (trainer/learn/calibrate_steps.py) are the default, never fewer.
       $<HTMLInputElement>('steps').value = String(crowdSampler(m).steps);
@@ -323,7 +325,10 @@ export class CrowdPage {
   /** An agent's motion arrived: lock its feet, place it, show it. */
   private place(spec: AgentSpec, raw: PoseData): void {
     const m = this.manifest!, rig = this.rig!, placer = this.placer!, r = this.renderer!;
-    const lock = this.feet!.lock(raw), pose = $<HTMLInputElement>('lock-feet').checked ? lock.pose : raw;
+    // Locked only while "Lock feet" is on (showLocked locks the others when it is turned on), by the
+    // worker when it had the feet (GenerateParams.feet).
+    if (raw.locked) this.feet!.adopt(raw, raw.locked.rots, raw.locked.report);
+    const lock = $<HTMLInputElement>('lock-feet').checked ? this.feet!.lock(raw) : null, pose = lock ? lock.pose : raw;
     const old = this.agents[spec.index];
     const track = rootTrack(pose.trans, pose.frames, pose.joints, m.features.up_axis);
     const fp = footprintOfTrack(track, rig.size / 2);
@@ -333,7 +338,7 @@ export class CrowdPage {
     const aimed = this.queueModel?.walk ? aim(this.direction, travelAngle(track)) ?? undefined : undefined;
     const placement: Placement = placer.place(spec.index, fp, old?.placement, regen, aimed);
     if (first) this.frame();
-    const agent: Agent = { spec, pose, raw, lock: lock.report, cycle: pose.cycle, placement, regenerations: regen };
+    const agent: Agent = { spec, pose, raw, lock: lock?.report ?? null, cycle: pose.cycle, placement, regenerations: regen };
     this.agents[spec.index] = agent;
     if (!this.visibility.isHidden(spec.index)) r.setAgent(spec.index, posed(agent));
     this.state.shown = this.agents.filter((g) => g).length;
@@ -353,7 +358,7 @@ export class CrowdPage {
       };
       $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.run.batches} batches, ${s.steps} ${modeFor(this.queueModel!, s.steps)} steps` +
         `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}). ` +
-        lockSummary(this.agents.flatMap((g) => (g ? [g.lock] : [])));
+        lockSummary(this.agents.flatMap((g) => (g?.lock ? [g.lock] : [])));
       // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).
       if (this.placer!.discRadius > this.framedRadius * 1.05) this.frame();
     }
@@ -404,13 +409,27 @@ export class CrowdPage {
 
   /** "Lock feet" toggled: every agent drawn and exported locked (or as generated), each locked once. */
   private showLocked(on: boolean): void {
+    this.lockInWorkers(on);
     this.agents.forEach((g, i) => {
       if (!g || !this.feet) return;
-      g.pose = on ? { ...this.feet.lock(g.raw).pose, cycle: g.cycle } : g.raw;
+      if (on) {
+        const lock = this.feet.lock(g.raw);
+        const pose: PoseData = { ...lock.pose, cycle: g.cycle };
+        g.pose = pose;
+        g.lock = lock.report;
+      } else {
+        g.pose = g.raw;
+      }
       if (!this.visibility.isHidden(i)) this.renderer?.setAgent(i, posed(g));
     });
     if (this.state.selected !== null) this.panel.select(this.state.selected);
     this.playback?.invalidate();
+  }
+
+  /** The workers lock the motions they generate while "Lock feet" is on and the clip's feet are known (else the page locks them on arrival). */
+  private lockInWorkers(on: boolean): void {
+    const feet = on ? this.feet?.referenceFeet() : null;
+    if (this.queueModel) this.queueModel.lockFeet = feet && typeof feet !== 'string' ? feet : null;
   }
 
   /** Benchmark aid: n agents reusing the generated motions, placed afresh with the same seed. */

@@ -11,7 +11,7 @@
  * network call costs, so the bar moves evenly over batches of different lengths.
  */
 import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, smoothing_for, tile_known } from '../../core/index';
-import type { Diffusion, Known, SamplerMode } from '../../core/index';
+import type { Diffusion, Feet, Known, SamplerMode } from '../../core/index';
 import type { AgentSpec } from '../../export/crowd';
 import type { GenerateParams, PoseData } from '../../runtime/protocol';
 
@@ -51,6 +51,9 @@ export interface QueueModel {
   sampling?: { smoothing?: number; smoothing_by_variety?: number[][] };
   /** Every agent walks a path (./direction.ts): the request of an L-frame motion, or absent. */
   walk?: ((L: number) => Known & { start: { position: number[]; yaw: number } }) | null;
+  /** The feet each batch's worker locks its motions with (GenerateParams.feet): set while "Lock feet"
+   *  is on and the clip's feet are known; null or absent: the motions come back as generated. */
+  lockFeet?: Feet | null;
 }
 
 /**
@@ -117,6 +120,7 @@ export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
     job.known = tile_known(w, B);
     job.starts = batch.map(() => w.start);
   }
+  if (model.lockFeet) job.feet = model.lockFeet;
   return job;
 }
 

@@ -6,11 +6,12 @@
 import type { GenerateTimings } from '../../runtime/protocol';
 
 export interface RunTimes {
-  /** Summed over the run's batches: the workers' sampling loops, their session.run calls and their decoding, ms. */
+  /** Summed over the run's batches: the workers' sampling loops, their session.run calls, their decoding and their foot locking, ms. */
   sampleMs: number;
   netMs: number;
   decodeMs: number;
-  /** The page's own handling of arriving agents (foot locking, placing; main thread), ms. */
+  lockMs: number;
+  /** The page's own handling of arriving agents (placing them; locking their feet when no worker did; main thread), ms. */
   arriveMs: number;
 }
 
@@ -19,14 +20,14 @@ export class RunStats {
   start = performance.now();
   batches = 0;
   netCalls = 0;
-  times: RunTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, arriveMs: 0 };
+  times: RunTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, lockMs: 0, arriveMs: 0 };
 
   /** A new run starts now. */
   reset(): void {
     this.start = performance.now();
     this.batches = 0;
     this.netCalls = 0;
-    this.times = { sampleMs: 0, netMs: 0, decodeMs: 0, arriveMs: 0 };
+    this.times = { sampleMs: 0, netMs: 0, decodeMs: 0, lockMs: 0, arriveMs: 0 };
   }
 
   /** One batch came back from a worker. */
@@ -36,6 +37,7 @@ export class RunStats {
     this.times.sampleMs += t.sampleMs;
     this.times.netMs += t.netMs;
     this.times.decodeMs += t.decodeMs;
+    this.times.lockMs += t.lockMs;
   }
 
   /** The page spent `ms` on an arriving agent. */
