@@ -52,7 +52,18 @@ LOOP_SEEDS = [
     "seed 0 (1.14 -> 1.28; at seeds 1 and 2 1.20 -> 1.27 and 1.11 -> 1.18): next to a pinned single pose the blend "
     "takes the pose's velocity from its generated neighbours, which are still noisy while the sampler is far from "
     "its end. The next step after a join, which the blend after sampling could not reach (\"What limits the joins\" "
-    "(2)), is within p95 on 287-290 of 300 instead of 228-232.", ""]
+    "(2)), is within p95 on 287-290 of 300 instead of 228-232.", "",
+    "Tried for that miss (2026-12-21, this machine, this page's command on the five models with joins, one-off "
+    "changes of trainer/learn/inpaint_joins.py, not kept; numbers with the blend inside, against the rule's at the "
+    "same seed): (a) one-frame runs not blended inside the sampler (only after it): at seeds 0 / 1 19 / 16 of 20 "
+    "edits within the jitter goal (the rule: 18 / 17), the chicken's keyframes 1.14 / 1.20 (1.28 / 1.27) but "
+    "08_01_trimmed's 1.20 / 1.25 (1.10 / 1.09) and the crab's 1.18 / 1.16 (1.12 / 1.04), next steps within p95 "
+    "265 / 260 of 300 (290 / 287): the miss moves to another clip and the keyframes' next steps are lost. (b) the "
+    "step through a keyframe taken from its source (the source's central step at the pinned frame) instead of its "
+    "generated neighbours, inside and after: at seeds 0 / 1 / 2 18 / 17 / 17 of 20 (18 / 17 / 18), the chicken's "
+    "keyframes 1.32 / 1.32 / 1.20 (1.28 / 1.27 / 1.18), joins within p95 290 / 290 / 290 of 300 (295 / 290 / 295): "
+    "the pose's own velocity is not what the network's frames around it move with, so the offsets grow. Neither is "
+    "the rule.", ""]
 
 BODY_PARTS = [
     "## Body parts start from their source", "",
