@@ -62,7 +62,7 @@ for (const s of settings) {
     const r = await generate(page, n);
     res[n] = r;
     log(`[bench-steps] ${s.label}: ${n} agents, ${steps} steps: ${(r.wallMs / 1000).toFixed(1)} s, ${r.netCalls} network calls in ${r.batches} batches; ` +
-      `workers: sampling ${f1(r.times.sampleMs)} s (session.run ${f1(r.times.netMs)} s), decoding ${f1(r.times.decodeMs)} s; page: arrivals ${f1(r.times.arriveMs)} s`);
+      `workers: sampling ${f1(r.times.sampleMs)} s (session.run ${f1(r.times.netMs)} s), decoding ${f1(r.times.decodeMs)} s, locking ${f1(r.times.lockMs)} s; page: arrivals ${f1(r.times.arriveMs)} s`);
   }
   const sampler = (await page.innerText('#gen-info')).match(/batches, \d+ (\w+) steps/)?.[1] ?? '?';
   const engine = info.match(/ONNX Runtime wasm, ([^.;]*)/)?.[1] ?? '?';
@@ -81,13 +81,13 @@ Model: ${now.info.split(';')[0]}. Agents of ${SECONDS} s, seamless loops, closen
 ${rows.map((r) => `| ${r.label} | ${r.engine} | ${r.sampler} | ${r.steps} | ${f1(r.res[50].wallMs)} | ${r.res[50].netCalls} | ${f1(r.res[200].wallMs)} | ${r.res[200].netCalls} |`).join('\n')}
 
 Where the 200-agent runs' time went: summed over batches, the workers' sampling loops (of which inside
-ONNX Runtime's session.run) and their decoding, and the page's handling of each arriving agent (foot
-locking, placing; on the main thread); with several workers the sums exceed the wall time. "per agent and
-call": session.run time over agents x network calls per agent.
+ONNX Runtime's session.run), their decoding and their foot locking ("Lock feet" is on by default), and
+the page's handling of each arriving agent (placing it; on the main thread); with several workers the
+sums exceed the wall time. "per agent and call": session.run time over agents x network calls per agent.
 
-| setting | wall (s) | sampling (s) | in session.run (s) | per agent and call (ms) | decoding (s) | page: arrivals (s) |
-|---|---|---|---|---|---|---|
-${rows.map((r) => { const x = r.res[200], t = x.times, perAgent = x.netCalls / x.batches; return `| ${r.label} | ${f1(x.wallMs)} | ${f1(t.sampleMs)} | ${f1(t.netMs)} | ${(t.netMs / (200 * perAgent)).toFixed(1)} | ${f1(t.decodeMs)} | ${f1(t.arriveMs)} |`; }).join('\n')}
+| setting | wall (s) | sampling (s) | in session.run (s) | per agent and call (ms) | decoding (s) | foot locking (s) | page: arrivals (s) |
+|---|---|---|---|---|---|---|---|
+${rows.map((r) => { const x = r.res[200], t = x.times, perAgent = x.netCalls / x.batches; return `| ${r.label} | ${f1(x.wallMs)} | ${f1(t.sampleMs)} | ${f1(t.netMs)} | ${(t.netMs / (200 * perAgent)).toFixed(1)} | ${f1(t.decodeMs)} | ${f1(t.lockMs)} | ${f1(t.arriveMs)} |`; }).join('\n')}
 
 - Goal "50 agents of ${SECONDS} s at full quality in <= 4 s": ${now.res[50].wallMs <= 4000 ? 'met' : 'not met'} (${f1(now.res[50].wallMs)} s; ${f1(before.res[50].wallMs)} s before).
 - Goal "200 agents in <= 15 s": ${now.res[200].wallMs <= 15000 ? 'met' : 'not met'} (${f1(now.res[200].wallMs)} s; ${f1(before.res[200].wallMs)} s before).
