@@ -14,7 +14,8 @@ from trainer.errors import UserError
 from trainer.learn import rng
 from trainer.learn.diffusion import Diffusion
 from trainer.learn.edit_request import build_request, parse_keep
-from trainer.learn.inpaint import Inpaint, check_pieces, inpaint_x0, keep_guide, keep_mask, own_guide, start_clean
+from trainer.learn.inpaint import (Inpaint, check_pieces, context_guide, inpaint_x0, keep_guide, keep_mask, merge, own_guide,
+                                   start_clean, start_mask)
 from trainer.learn.inpaint_joins import join_width
 from trainer.learn.inpaint_parts import combine_parts, joint_channels, meeting_channels
 from trainer.learn.inpaint_path import circle_points, clip_travel, path_root
@@ -78,6 +79,9 @@ def test_keep_mask_joint_channels_and_refusals_match_the_vectors(tiny):
         x_known, mask = keep_mask(clip, [tuple(p) for p in case["pieces"]], FT, case["frames"], ch)
         assert mask.astype(int).tolist() == case["mask"], case["pieces"]
         np.testing.assert_allclose(x_known, case["x_known"], rtol=1e-6, atol=1e-9)
+        x_ctx, ctx = context_guide(clip, [tuple(p) for p in case["pieces"]], FT, case["frames"], case["context"]["width"])
+        assert np.flatnonzero(ctx.max(axis=0) > 0).tolist() == case["context"]["frames"], case["pieces"]
+        np.testing.assert_allclose(x_ctx, case["context"]["x_guide"], rtol=1e-6, atol=1e-9)
     # an in-between: output frames 0..3 are source 3..6, 11..14 are source 30..33
     x_known, mask = keep_mask(clip, [(0.1, 0.2, 0.0), (1.0, 1.1, 0.35)], FT, 16)
     assert np.array_equal(x_known[:, 11:15], clip[:, 30:34]) and np.array_equal(x_known[:, :4], clip[:, 3:7])
@@ -185,7 +189,8 @@ def test_python_runs_match_the_golden_vectors(tiny):
     manifest, net, clip = tiny
     run = VEC["runs"]
     pieces = [tuple(p) for p in run["mask_pieces"]["whole"] + run["mask_pieces"]["joints"]["pieces"]]
-    x_guide, guide = keep_guide(clip, pieces, FT, run["frames"])
+    x_guide, guide = merge(context_guide(clip, pieces, FT, run["frames"], run["context_width"]),
+                           keep_guide(clip, pieces, FT, run["frames"]))
     assert np.array_equal(guide, np.array(run["guide"]))
     np.testing.assert_allclose(x_guide, run["x_guide"], atol=1e-6)
     req = Inpaint.for_batch(np.array(run["x_known"]), np.array(run["mask"]), run["batch"], None,
@@ -280,21 +285,57 @@ def test_an_sdedit_start_takes_the_fixed_values_then_the_guide_then_the_clip():
         Inpaint(known, mask, None, x_guide, None)
 
 
+def test_context_guide_continues_each_piece_as_its_source_did():
+    clip = np.arange(2 * 20, dtype=np.float64).reshape(2, 20)  # channel c, source frame s: 20 c + s
+    # a keyframe (source 10 at output 5) and a piece (source 2..4 at output 9..11), width 2, 14 frames
+    x_guide, guide = context_guide(clip, [(10 * FT, 10 * FT, 5 * FT), (2 * FT, 4 * FT, 9 * FT)], FT, 14, 2)
+    on = np.flatnonzero(guide[0] > 0)
+    assert on.tolist() == [3, 4, 6, 7, 8, 12, 13] and np.array_equal(guide[0], guide[1])
+    # before the keyframe: source 8, 9; after it: 11, 12; output 7 is 2 after the keyframe and 2 before the
+    # piece: the earlier piece wins the tie (source 12); output 8 is nearer the piece (source 1); after it 5, 6
+    assert x_guide[0, on].tolist() == [8, 9, 11, 12, 1, 5, 6] and x_guide[1, on].tolist() == [28, 29, 31, 32, 21, 25, 26]
+    # the source's ends bound the context; a piece mapping the whole output leaves none
+    x_guide, guide = context_guide(clip, [(FT, 3 * FT, 0.0)], FT, 8, 3)
+    assert np.flatnonzero(guide[0]).tolist() == [3, 4, 5] and x_guide[0, 3:6].tolist() == [4, 5, 6]
+    _, edge = context_guide(clip, [(0.0, 2 * FT, 2 * FT)], FT, 5, 3)  # before it: source -1, -2: none
+    assert not edge.any()
+    assert not context_guide(clip, [(0.0, 7 * FT, 0.0)], FT, 8, 3)[1].any()
+
+
+def test_an_sdedit_start_blends_the_clip_window_against_the_guide_too():
+    """start_mask: the mask and the guide; blend_start blends the clip window's side where a guided
+    stretch meets it, so the start continues the guide instead of stepping away from it."""
+    L = 12
+    known, mask = np.zeros((1, 1, L)), np.zeros((1, 1, L))
+    mask[..., 4] = 1  # a keyframe at 4 ...
+    x_guide, guide = np.zeros((1, 1, L)), np.zeros((1, 1, L))
+    guide[..., 2:4] = guide[..., 5:7] = 1  # ... with its context 2..3 and 5..6
+    x_guide[..., 2:7] = known[..., 2:7] = np.arange(5.0)[None, None] * 0.1 + 1.0
+    req = Inpaint(known, mask, None, x_guide, guide, width=3)
+    assert np.array_equal(start_mask(req), np.maximum(mask, guide))
+    z = start_clean(np.zeros((1, 1, L)), req)  # 0 on the clip window, 1.0 .. 1.4 on the guided run
+    out = req.blend_start(z)
+    assert np.array_equal(out[..., 2:7], z[..., 2:7])  # the guided and kept values are never changed
+    assert abs(out[0, 0, 7] - 1.5) < 1e-12 and abs(out[0, 0, 1] - 0.9) < 1e-12  # the window lands on the run's continuation
+    assert not np.array_equal(req.blend(z)[..., 5:7], z[..., 5:7])  # the mask alone would move the guided frames
+
+
 def test_a_body_part_starts_the_rest_from_the_same_moment_of_its_source(tiny):
     """--joints: the request guides every channel of the kept frames with the source, so an SDEdit
     start begins the generated rest in step with the kept part (docs/editing.md: a start from
     another moment of the clip made the rest fight the part); --combine-with guides the meeting
     joints from the values combine_parts holds there."""
     manifest, _, clip = tiny
-    req = build_request(manifest, clip, 30, ["0.2:0.8@0.1"], joints="Neck:1")  # source 6..24 at output 3..21
+    req = build_request(manifest, clip, 40, ["0.2:0.8@0.2"], joints="Neck:1")  # source 6..24 at output 6..24
     x_guide, guide = req.guide
-    frames = np.flatnonzero(guide.max(axis=0) > 0)
-    assert frames.tolist() == list(range(3, 22)) and guide[:, frames].min() == 1  # every channel, not only Neck's
-    assert req.mask[:, frames].min() == 0  # which the mask does not all fix
-    np.testing.assert_array_equal(x_guide[:, frames], clip[:, 6:25])
+    W = join_width(manifest)
+    frames = np.flatnonzero(guide.max(axis=0) > 0)  # the piece's frames and its context (within W, as the source has them)
+    assert frames.tolist() == list(range(max(0, 6 - W), min(40, 25 + W))) and guide[:, frames].min() == 1  # every channel
+    assert req.mask[:, 6:25].min() == 0  # which the mask does not all fix
+    np.testing.assert_array_equal(x_guide[:, frames], clip[:, frames])  # the piece keeps the source's timing here
     start = start_clean(np.zeros((2,) + req.mask.shape), req.inpaint(2))
-    np.testing.assert_array_equal(start[:, :, frames], np.repeat(clip[None, :, 6:25], 2, 0))
-    assert not start[:, :, :frames[0]].any()  # frames no piece maps start from the clip windows (zeros here)
+    np.testing.assert_array_equal(start[:, :, frames], np.repeat(clip[None, :, frames], 2, 0))
+    assert not start[:, :, frames[-1] + 1:].any()  # frames no piece reaches start from the clip windows (zeros here)
     x_known, mask = combine_parts(clip[:, :16], clip[:, 20:36], FeatureSpec.from_json(manifest["features"]),
                                   manifest["skeleton"], ["Neck:1"])
     xg, gd = own_guide(x_known, mask)

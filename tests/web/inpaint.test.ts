@@ -3,9 +3,9 @@ import { resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import {
-  circle_points, clean_points, clip_travel, combine_parts, decode, denormalize, inpaint_x0, joint_channels, keep_guide, keep_mask, line_points, loopNet,
+  circle_points, clean_points, clip_travel, combine_parts, context_guide, decode, denormalize, inpaint_x0, joint_channels, keep_guide, keep_mask, line_points, loopNet,
   clipOffset, clipWindow, fillNoise, makeDiffusion, meeting_joints, merge, ortNet, parseManifest, path_length, path_root, q_sample,
-  own_guide, restore_fixed_rotations, sample, sampleSeed, start_clean, tile_known, varietyStep, features_with_rotations,
+  own_guide, restore_fixed_rotations, sample, sampleSeed, start_clean, start_mask, tile_known, varietyStep, features_with_rotations,
   type Known, type LocalPose, type Net, type SamplerMode,
 } from '../../web/src/core';
 import { blend_joins, ease, join_width, restore_and_blend, row_offsets } from '../../web/src/core/joins';
@@ -126,6 +126,22 @@ describe('masks of a request (keep_mask, joint_channels, combine_parts)', () => 
     const own = own_guide({ x_known: k.x_known, mask: k.mask });
     expect(Array.from(own.guide!)).toEqual([0, 1, 1, 1]);
     expect(Array.from(start_clean(clip, own))).toEqual([1, 2, 3, 4]);
+  });
+
+  it('context_guide continues each piece as its source did; start_mask is the mask and the guide', () => {
+    const mm = { ...m, features: { ...m.features, num_channels: 2 }, frame_time: ft };
+    const src = Float32Array.from({ length: 40 }, (_, i) => i); // channel c, source frame s: 20 c + s
+    // a keyframe (source 10 at output 5) and a piece (source 2..4 at output 9..11), width 2, 14 frames
+    const g = context_guide(mm, src, [{ src_start: 10 * ft, src_end: 10 * ft, out_start: 5 * ft }, { src_start: 2 * ft, src_end: 4 * ft, out_start: 9 * ft }], 14, 2);
+    const on = Array.from({ length: 14 }, (_, f) => f).filter((f) => g.guide[f] > 0.5);
+    expect(on).toEqual([3, 4, 6, 7, 8, 12, 13]); // output 7 ties between the two: the earlier piece (source 12)
+    expect(on.map((f) => g.x_guide[f])).toEqual([8, 9, 11, 12, 1, 5, 6]);
+    expect(on.map((f) => g.x_guide[14 + f])).toEqual([28, 29, 31, 32, 21, 25, 26]);
+    expect(context_guide(mm, src, [{ src_start: 0, src_end: 2 * ft, out_start: 2 * ft }], 5, 3).guide.some((v) => v > 0)).toBe(false); // before source 0: none
+    expect(() => context_guide(mm, src, [{ src_start: 0, src_end: 30 * ft, out_start: 0 }], 40, 3)).toThrow(/source has frames 0 to 19/);
+    const k = { x_known: new Float32Array(4), mask: Float32Array.from([1, 0, 0, 0]), x_guide: new Float32Array(4), guide: Float32Array.from([0, 1, 0, 1]) };
+    expect(Array.from(start_mask(k))).toEqual([1, 1, 0, 1]);
+    expect(start_mask({ x_known: k.x_known, mask: k.mask })).toBe(k.mask);
   });
 
   it('keep_guide covers every channel of the frames the pieces map, with the source', () => {
@@ -394,6 +410,10 @@ goldenSuite('inpaint.json', (doc) => {
       const r = keep_mask(m, clip, piecesOf(k.pieces), k.frames, k.joints ? joint_channels(m, k.joints) : null);
       expect(Array.from(r.mask)).toEqual(flat(k.mask));
       expectClose(r.x_known, flat(k.x_known), 1e-6, `x_known of ${JSON.stringify(k.pieces)}`);
+      const g = context_guide(m, clip, piecesOf(k.pieces), k.frames, k.context.width);
+      const on = Array.from({ length: k.frames }, (_, f) => f).filter((f) => g.guide[f] > 0.5); // channel 0: every channel alike
+      expect(on).toEqual(k.context.frames);
+      expectClose(g.x_guide, flat(k.context.x_guide), 1e-6, `context of ${JSON.stringify(k.pieces)}`);
     }
     for (const r of doc.refused) expect(() => keep_mask(m, clip, piecesOf(r.pieces), r.frames), r.why).toThrow();
   });
@@ -436,7 +456,10 @@ goldenSuite('inpaint.json', (doc) => {
     const whole = keep_mask(m, clip, piecesOf(r.mask_pieces.whole), L);
     const part = keep_mask(m, clip, piecesOf(r.mask_pieces.joints.pieces), L, joint_channels(m, r.mask_pieces.joints.names));
     const one = merge(whole, part);
-    const guided = keep_guide(m, clip, piecesOf([...r.mask_pieces.whole, ...r.mask_pieces.joints.pieces]), L);
+    const pieces = piecesOf([...r.mask_pieces.whole, ...r.mask_pieces.joints.pieces]);
+    const ctx = context_guide(m, clip, pieces, L, r.context_width), own = keep_guide(m, clip, pieces, L);
+    const both = merge({ x_known: ctx.x_guide, mask: ctx.guide }, { x_known: own.x_guide, mask: own.guide });
+    const guided = { x_guide: both.x_known, guide: both.mask };
     const known = tile_known({ ...one, ...guided }, B);
     const tiny = async () => {
       ort.env.wasm.numThreads = 1;
@@ -468,7 +491,7 @@ goldenSuite('inpaint.json', (doc) => {
         clipWindow(clip, C, F, L, clipOffset(sampleSeed(r.seed, b), F), x0, b * C * L);
         fillNoise(noise.subarray(b * C * L, (b + 1) * C * L), sampleSeed(r.seed, b), 0, C, L);
       }
-      expectClose(q_sample(diff, blend_joins(start_clean(x0, known), known.mask, L, r.join_width), t0, noise), flat(r.sdedit.x_start), 1e-5, 'x_start');
+      expectClose(q_sample(diff, blend_joins(start_clean(x0, known), start_mask(known), L, r.join_width), t0, noise), flat(r.sdedit.x_start), 1e-5, 'x_start');
       const z = await sample(await tiny(), diff, C, { batch: B, frames: L, steps: r.steps, mode: 'ddim', seed: r.seed, startStep: t0, startX0: x0, known, joinWidth: r.join_width });
       expectClose(z, flat(r.sdedit.final), 1e-4, 'sdedit final');
     });

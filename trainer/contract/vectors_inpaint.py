@@ -19,7 +19,7 @@ import numpy as np
 from ..errors import UserError
 from ..learn import rng
 from ..learn.diffusion import Diffusion
-from ..learn.inpaint import inpaint_x0, keep_mask, merge, start_clean
+from ..learn.inpaint import context_guide, inpaint_x0, keep_mask, merge, start_clean
 from ..learn.inpaint_joins import blend_joins, join_width
 from ..learn.inpaint_parts import joint_channels, meeting_channels
 from ..learn.inpaint_path import circle_points, clip_travel, line_points, path_root
@@ -55,6 +55,8 @@ def run_mask(clip: np.ndarray, frames: int, spec, skeleton: dict) -> tuple[np.nd
 
 
 JOIN_WIDTH = 6
+CONTEXT_WIDTH = 3  # the keep cases' context_guide width
+RUN_CONTEXT = 1  # the runs' context_guide width
 
 
 def _joins(r) -> dict:
@@ -82,10 +84,13 @@ def _keep_cases(clip, spec, skeleton, r) -> list[dict]:
     for pieces, frames, names in KEEP_CASES:
         ch = None if names is None else joint_channels(spec, skeleton, names)
         x_known, mask = keep_mask(clip, pieces, FT, frames, ch)
+        x_ctx, ctx = context_guide(clip, pieces, FT, frames, CONTEXT_WIDTH)
         out.append({"pieces": [list(p) for p in pieces], "frames": frames, "joints": names,
                     "fixed_frames": [int(i) for i in np.flatnonzero(mask.max(axis=0) > 0)],
                     "fixed_channels": [int(c) for c in np.flatnonzero(mask.max(axis=1) > 0)],
-                    "mask": mask.astype(int).tolist(), "x_known": r(x_known)})
+                    "mask": mask.astype(int).tolist(), "x_known": r(x_known),
+                    "context": {"width": CONTEXT_WIDTH, "frames": [int(i) for i in np.flatnonzero(ctx.max(axis=0) > 0)],
+                                "x_guide": r(x_ctx)}})
     return out
 
 
@@ -137,14 +142,16 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
     from ..learn.inpaint import Inpaint, keep_guide
 
     pieces = [(10 * FT, 12 * FT, 2 * FT), (40 * FT, 41 * FT, 14 * FT)] + SPINE_PIECE[0]
-    x_guide, guide = keep_guide(clip, pieces, FT, frames)  # as build_request: every kept piece guides its frames
+    # as build_request: every kept piece guides its neighbourhood with the source's frames there (here within
+    # RUN_CONTEXT frames, so that the clip window still starts frame 0 and the start's blend meets it), and its own frames
+    x_guide, guide = merge(context_guide(clip, pieces, FT, frames, RUN_CONTEXT), keep_guide(clip, pieces, FT, frames))
     req = Inpaint(xk_b, m_b, None, np.repeat(x_guide[None], batch, 0), np.repeat(guide[None], batch, 0),
                   join_width(manifest))  # the joins of every replaced x0 blended, as sample_features sets it
     noise_fn = lambda k: rng.batch_noise(seed, k, batch, C, frames)  # noqa: E731
     ddim = diff.ddim_sample(ref, noise_fn, steps=steps, eta=0.0, inpaint=req)
     dpm = dpmpp2m_sample(diff, ref, noise_fn, steps, inpaint=req)
     t0 = variety_step(0.5, diff.T)
-    clean = req.blend(start_clean(start_windows(clip, seed, batch, frames), req))
+    clean = req.blend_start(start_clean(start_windows(clip, seed, batch, frames), req))
     x_start = diff.q_sample(clean, np.full(batch, t0), noise_fn(0))
     sdedit = diff.ddim_sample(ref, noise_fn, steps=steps, eta=0.0, x_start=x_start, t_start=t0, inpaint=req)
     parts = [{"joints": n, "channels": joint_channels(spec, skeleton, n).tolist(),
@@ -159,8 +166,9 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
                   "then yaw_rate rows, normalized; values: the same denormalized, file units and radians per frame; a circle's points are from its definition, the rounded ones here are for reading), mask_channels, start; inpaint_x0: x0, x_known, mask, out (2 x 3 x 4); "
                   "runs: seed 7, B = 2, 16 frames, the mask below on every sample, join_width = join_width(the tiny manifest) (every replaced x0 and the SDEdit start's clean motion blended): ddim (5 steps, eta 0), dpmpp2m "
                   "(5 calls), sdedit (variety 0.5 -> t0, 5 DDIM steps from q_sample(start_clean(clip windows, the request "
-                  "with its guide), t0, draw 0)); guide: keep_guide(clip, the whole pieces and the Spine piece) -> x_guide "
-                  "and guide (C x frames; only the SDEdit start reads them); final: the returned normalized motion (B x C x L)"),
+                  "with its guide) blended against start_mask (the mask and the guide), t0, draw 0)); guide: merge(context_guide(clip, "
+                  "the whole pieces and the Spine piece, context_width), keep_guide(clip, the same pieces)) -> x_guide and guide (C x frames; only "
+                  "the SDEdit start reads them); runs.context_width: that width; keep[].context: context_guide(clip, pieces, frames, width) -> the guided output frames and x_guide; final: the returned normalized motion (B x C x L)"),
         "frame_time": FT,
         "keep": _keep_cases(clip, spec, skeleton, r),
         "refused": _refused(clip),
@@ -170,7 +178,7 @@ def inpaint_vectors(diff: Diffusion, ref, clip: np.ndarray, manifest: dict, spec
         "inpaint_x0": {"x0": r(x0s), "x_known": r(known), "mask": m.astype(int).tolist(),
                        "out": r(inpaint_x0(x0s, known, m))},
         "runs": {"seed": seed, "batch": batch, "frames": frames, "channels": C, "steps": steps,
-                 "join_width": join_width(manifest),
+                 "join_width": join_width(manifest), "context_width": RUN_CONTEXT,
                  "mask_pieces": {"whole": [[10 * FT, 12 * FT, 2 * FT], [40 * FT, 41 * FT, 14 * FT]],
                                  "joints": {"pieces": [list(p) for p in SPINE_PIECE[0]], "names": SPINE_PIECE[1]}},
                  "x_known": r(x_known), "mask": mask.astype(int).tolist(),

@@ -44,18 +44,20 @@ LIMITS = [
     "their source\").", ""]
 
 LOOP_SEEDS = [
-    "The same with this page's command at `--seed 1` and `--seed 2` (2026-12-20, this machine, the five models with "
-    "joins; the in-betweens, extensions and keyframes), after sampling only / also inside: seed 1: 14 / 17 of 20 "
-    "edits within the jitter goal, 283 / 290 of 300 joins and 228 / 287 of 300 next steps within p95 (worst jitter "
-    "ratio 1.47 / 1.27); seed 2: 16 / 18 of 20, 289 / 295 of 300, 232 / 287 of 300 (worst 1.40 / 1.23). Over the "
-    "three seeds the blend inside turns six misses into passes and one pass into a miss: the chicken's keyframes at "
+    "The same with this page's command at `--seed 1` and `--seed 2` (2026-12-21, this machine, the five models with "
+    "joins; the in-betweens, extensions and keyframes), after sampling only / also inside: seed 1: 15 / 18 of 20 "
+    "edits within the jitter goal, 288 / 295 of 300 joins and 273 / 293 of 300 next steps within p95 (worst jitter "
+    "ratio 1.34 / 1.26); seed 2: 16 / 20 of 20, 288 / 294 of 300, 277 / 295 of 300 (worst 1.23 / 1.19). Before the "
+    "starts had their context (\"Kept pieces start from their context\" below; 2026-12-20): seed 1: 14 / 17 of 20, "
+    "283 / 290 of 300, 228 / 287 of 300 (worst 1.47 / 1.27); seed 2: 16 / 18 of 20, 289 / 295 of 300, 232 / 287 of "
+    "300 (worst 1.40 / 1.23); over those three seeds the blend inside turned six misses into passes and one pass into a miss: the chicken's keyframes at "
     "seed 0 (1.14 -> 1.28; at seeds 1 and 2 1.20 -> 1.27 and 1.11 -> 1.18): next to a pinned single pose the blend "
     "takes the pose's velocity from its generated neighbours, which are still noisy while the sampler is far from "
     "its end. The next step after a join, which the blend after sampling could not reach (\"What limits the joins\" "
     "(2)), is within p95 on 287-290 of 300 instead of 228-232.", "",
     "Tried for that miss (2026-12-21, this machine, this page's command on the five models with joins, one-off "
     "changes of trainer/learn/inpaint_joins.py, not kept; numbers with the blend inside, against the rule's at the "
-    "same seed): (a) one-frame runs not blended inside the sampler (only after it): at seeds 0 / 1 19 / 16 of 20 "
+    "same seed, both before the starts had their context): (a) one-frame runs not blended inside the sampler (only after it): at seeds 0 / 1 19 / 16 of 20 "
     "edits within the jitter goal (the rule: 18 / 17), the chicken's keyframes 1.14 / 1.20 (1.28 / 1.27) but "
     "08_01_trimmed's 1.20 / 1.25 (1.10 / 1.09) and the crab's 1.18 / 1.16 (1.12 / 1.04), next steps within p95 "
     "265 / 260 of 300 (290 / 287): the miss moves to another clip and the keyframes' next steps are lost. (b) the "
@@ -64,6 +66,24 @@ LOOP_SEEDS = [
     "keyframes 1.32 / 1.32 / 1.20 (1.28 / 1.27 / 1.18), joins within p95 290 / 290 / 290 of 300 (295 / 290 / 295): "
     "the pose's own velocity is not what the network's frames around it move with, so the offsets grow. Neither is "
     "the rule.", ""]
+
+CONTEXT = [
+    "## Kept pieces start from their context", "",
+    "An SDEdit start used to put each kept piece into the clip window at the sample's own random offset: around "
+    "every in-between piece and keyframe the start stepped from the window to the piece (blended on the window's "
+    "side only over the piece's own joins). Now every kept piece guides the start on the W = join_width output "
+    "frames around it with the source frames its own timing puts there (shared/DIFFUSION.md \"Start\", "
+    "`context_guide`), and the start is blended where that guided stretch meets the clip window (`start_mask`), so "
+    "the start continues each piece as its source did; sampling is unchanged. Measured with this page's command on "
+    "the five models with joins (2026-12-21, this machine, seeds 0 / 1 / 2, 5 samples; before: the same command at "
+    "commit 6035178), with the blend inside the sampler: edits within the jitter goal 18 / 17 / 18 -> 19 / 18 / 20 "
+    "of 20 (seven misses over the three seeds -> three), joins within the clip's p95 295 / 290 / 295 -> 294 / 295 / "
+    "294 of 300, the step right after a join 290 / 287 / 287 -> 294 / 293 / 295 of 300; 08_01_trimmed's in-between "
+    "(1.20 at seed 0) and the kick's (1.21 at seed 1) now pass. Not fixed: the chicken's keyframes (1.28 / 1.27 / 1.18 "
+    "-> 1.29 / 1.26 / 1.14: still a miss at seeds 0 and 1) and the kick's in-between at variety 1 (1.20 at seed 1: "
+    "from pure noise there is no start to guide). A first version without the blend against the guide (a step where "
+    "the guided stretch met the window) made the chicken's keyframes worse (1.40 / 1.33 / 1.23; a one-off run, not "
+    "kept). Body parts are unchanged (a piece of the whole clip has no source frames around it), and so are paths.", ""]
 
 BODY_PARTS = [
     "## Body parts start from their source", "",
@@ -350,7 +370,7 @@ def render(setup: dict, results: list[dict]) -> str:
             L.append(f"| {r['clip']} | {e['name']} | {e['path_length']:.3g} | {e['path_distance']:.2e} | "
                      f"{_f(e['skate'])} | {_f(e['skate_locked'])} | {_f(e['plain_skate'])} | "
                      f"{_f(e['plain_skate_locked'])} | {'yes' if ok else '**no**'} |")
-    L += ["", "![paths](editing/paths.png)", "", *TURNING, *BODY_PARTS, *LIMITS, "## Network calls", "",
+    L += ["", "![paths](editing/paths.png)", "", *TURNING, *CONTEXT, *BODY_PARTS, *LIMITS, "## Network calls", "",
           "| clip | edit | calls | unconditioned calls |", "|---|---|---|---|"]
     same = True
     for r in results:

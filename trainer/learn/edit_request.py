@@ -16,7 +16,8 @@ import numpy as np
 from ..errors import UserError
 from ..motion.features import FeatureSpec, encode
 from ..motion.motion import Skeleton
-from .inpaint import Inpaint, describe, keep_guide, keep_mask, merge, own_guide, pieces_length
+from .inpaint import Inpaint, context_guide, describe, keep_guide, keep_mask, merge, own_guide, pieces_length
+from .inpaint_joins import join_width
 from .inpaint_parts import combine_parts, joint_channels
 from .inpaint_path import circle_points, clean_points, clip_travel, line_points, path_root
 
@@ -160,8 +161,13 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
     start = guide = None
     if pieces:
         x_known, mask = keep_mask(src, pieces, ft, frames, channels)
-        if channels is not None:  # a piece of every channel fixes its frames whole: nothing left to guide
-            guide = keep_guide(src, pieces, ft, frames)
+        # an SDEdit start continues each piece as the source did, and a piece of some joints guides the
+        # rest of its frames too (a piece of every channel fixes its frames whole)
+        guide = context_guide(src, pieces, ft, frames, join_width(manifest))
+        if channels is not None:
+            guide = merge(guide, keep_guide(src, pieces, ft, frames))
+        if not guide[1].any():
+            guide = None
         start = src_start if at_clip_start else None
     keep_only = mask.copy()
     if path is not None:

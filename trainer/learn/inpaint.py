@@ -26,7 +26,7 @@ class Inpaint:
     feature space; mask values 0 (generate) or 1 (fixed). start: the start state
     {"position": (3,), "yaw": radians} the motions are decoded from (a path's), or None. x_guide,
     guide: (B, C, L) or None, the values an SDEdit start begins from where guide is 1 and the mask 0
-    (start_clean; keep_guide). width: the join width W (inpaint_joins.join_width) over which apply
+    (start_clean; context_guide, keep_guide). width: the join width W (inpaint_joins.join_width) over which apply
     blends the joins of every replaced x0; None: sample_features sets the manifest's, 0: no blend."""
 
     x_known: np.ndarray
@@ -69,6 +69,14 @@ class Inpaint:
 
         return blend_joins(z, self.mask, self.width or 0)
 
+    def blend_start(self, z: np.ndarray) -> np.ndarray:
+        """An SDEdit start's clean motion z (B, C, L) (start_clean) with its joins blended over `width`
+        frames against the mask and the guide together (start_mask): where a guided stretch meets the
+        clip window, the window's side is blended toward it, as the generated side of a kept run is."""
+        from .inpaint_joins import blend_joins
+
+        return blend_joins(z, start_mask(self), self.width or 0)
+
     def fixed_frames(self) -> np.ndarray:
         """(B, L) bool: frames where any channel is fixed."""
         return self.mask.max(axis=1) > 0
@@ -89,6 +97,12 @@ def start_clean(x_clip: np.ndarray, inpaint: Inpaint | None) -> np.ndarray:
     if inpaint.guide is not None:
         x_clip = np.where(inpaint.guide > 0.5, inpaint.x_guide, np.asarray(x_clip, dtype=np.float64))
     return inpaint_x0(x_clip, inpaint.x_known, inpaint.mask)
+
+
+def start_mask(inpaint: Inpaint) -> np.ndarray:
+    """(B, C, L): what an SDEdit start holds to (x_known or x_guide) and blends the clip window
+    against: the mask, and the guide where the request has one."""
+    return inpaint.mask if inpaint.guide is None else np.maximum(inpaint.mask, inpaint.guide)
 
 
 def frame_of(seconds: float, frame_time: float) -> int:
@@ -158,6 +172,32 @@ def keep_guide(source: np.ndarray, pieces, frame_time: float, frames: int) -> tu
     start begins the generated rest at the same moment of the source as the part kept beside it.
     Pieces as keep_mask (and refused as it refuses them)."""
     return keep_mask(source, pieces, frame_time, frames)
+
+
+def context_guide(source: np.ndarray, pieces, frame_time: float, frames: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """x_guide and guide (C, L = frames) around kept pieces: each output frame f that no piece maps and
+    that lies within `width` frames of a piece takes the source frame the piece's own timing puts there
+    (before a piece of source frames a..b at output o: source a - d with d = o - f; after it: b + d with
+    d = f - (o + b - a)), on every channel, where the source has that frame; the nearest piece wins, the
+    earlier one on a tie. An SDEdit start then continues each piece as its source did instead of
+    meeting it from another moment of the clip (shared/DIFFUSION.md "Start"). width: join_width.
+    Pieces as keep_mask (and refused as it refuses them)."""
+    source = np.asarray(source, dtype=np.float64)
+    C, S = source.shape
+    x_guide, guide = np.zeros((C, frames)), np.zeros((C, frames))
+    runs = sorted(check_pieces(pieces, frame_time, S, frames), key=lambda p: p[2])
+    mapped = np.zeros(frames, dtype=bool)
+    for a, b, o in runs:
+        mapped[o:o + b - a + 1] = True
+    for f in np.flatnonzero(~mapped):
+        best = None  # (distance, source frame)
+        for a, b, o in runs:
+            d, s = (o - f, a - (o - f)) if f < o else (f - (o + b - a), b + f - (o + b - a))
+            if d <= width and 0 <= s < S and (best is None or d < best[0]):
+                best = (d, s)
+        if best is not None:
+            x_guide[:, f], guide[:, f] = source[:, best[1]], 1.0
+    return x_guide, guide
 
 
 def own_guide(x_known: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

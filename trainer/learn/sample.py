@@ -89,7 +89,7 @@ def sample_features(manifest: dict, net, n: int, frames: int, steps: int = 50, s
             raise UserError("--variety below 1 starts from the training clip's features (manifest clip.features, "
                             "clip.f32), which this model folder lacks")
         clean = start_clean(start_windows(clip, seed, n, frames), inpaint)
-        x_start = diff.q_sample(clean if inpaint is None else inpaint.blend(clean), np.full(n, t0),
+        x_start = diff.q_sample(clean if inpaint is None else inpaint.blend_start(clean), np.full(n, t0),
                                 noise_fn(0))
     if mode == "dpmpp2m":  # trainer/learn/solvers.py; deterministic, eta does not apply
         return dpmpp2m_sample(diff, net, noise_fn, steps, x_start=x_start, t_start=t0, callback=callback,

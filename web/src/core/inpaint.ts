@@ -18,7 +18,7 @@ import type { FeatureSlice, Manifest } from './manifest';
 
 /** Known values and mask, the same shape: (C, L) for one motion or (B, C, L) for a batch. x_guide
  *  and guide (optional, together, the same shape): the values an SDEdit start begins from where
- *  guide is 1 and the mask 0 (start_clean; keep_guide). */
+ *  guide is 1 and the mask 0 (start_clean; context_guide, keep_guide). */
 export interface Known {
   x_known: Float32Array;
   mask: Float32Array;
@@ -68,6 +68,16 @@ export function start_clean(x_clip: Float32Array, known: Known): Float32Array {
 }
 
 /** Two requests of one shape as one; where both fix a value, the second's wins (and so does its guide). */
+/** (B, C, L): what an SDEdit start holds to (x_known or x_guide) and blends the clip window
+ *  against (blend_joins): the mask, and the guide where the request has one (inpaint.py start_mask). */
+export function start_mask(known: Known): Float32Array {
+  const { mask, guide } = known;
+  if (!guide) return mask;
+  const out = new Float32Array(mask.length);
+  for (let i = 0; i < out.length; i++) out[i] = Math.max(mask[i], guide[i]);
+  return out;
+}
+
 export function merge(first: Known, second: Known): Known {
   const n = first.mask.length;
   if (second.mask.length !== n) throw new Error(`merge: requests of ${n} and ${second.mask.length} values, expected one shape`);
@@ -189,6 +199,39 @@ export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: 
 export function keep_guide(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number): { x_guide: Float32Array; guide: Float32Array } {
   const all = keep_mask(m, source, pieces, frames);
   return { x_guide: all.x_known, guide: all.mask };
+}
+
+/**
+ * x_guide and guide (C, L = frames) around kept pieces (inpaint.py context_guide): each output frame
+ * that no piece maps and that lies within `width` frames of a piece takes the source frame the
+ * piece's own timing puts there (before a piece of source frames a..b at output o: a - d with
+ * d = o - f; after it: b + d with d = f - (o + b - a)), on every channel, where the source has that
+ * frame; the nearest piece wins, the earlier one on a tie. An SDEdit start then continues each piece
+ * as its source did. width: join_width. Pieces as keep_mask (and refused as it refuses them).
+ */
+export function context_guide(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number,
+  width: number): { x_guide: Float32Array; guide: Float32Array } {
+  keep_mask(m, source, pieces, frames); // the same checks, the same messages
+  const C = m.features.num_channels, ft = m.frame_time, L = frames, S = source.length / C;
+  const runs = pieces.map((p) => {
+    const a = frame_of(p.src_start, ft), b = frame_of(p.src_end, ft);
+    return { a, b, o: frame_of(p.out_start, ft) };
+  }).sort((x, y) => x.o - y.o);
+  const x_guide = new Float32Array(C * L), guide = new Float32Array(C * L);
+  for (let f = 0; f < L; f++) {
+    if (runs.some(({ a, b, o }) => f >= o && f <= o + b - a)) continue;
+    let best = -1, bestD = Infinity;
+    for (const { a, b, o } of runs) {
+      const e = o + b - a, d = f < o ? o - f : f - e, s = f < o ? a - d : b + d;
+      if (d <= width && s >= 0 && s < S && d < bestD) { bestD = d; best = s; }
+    }
+    if (best < 0) continue;
+    for (let c = 0; c < C; c++) {
+      x_guide[c * L + f] = source[c * S + best];
+      guide[c * L + f] = 1;
+    }
+  }
+  return { x_guide, guide };
 }
 
 /** The request with a guide on every generated value, from its own x_known there (combine_parts

@@ -9,7 +9,7 @@
  */
 import { ddim_sigma, ddim_step, p_sample, q_sample, respaced_timesteps, type Diffusion } from './diffusion';
 import type { Manifest } from './manifest';
-import { inpaint_x0, start_clean, type Known } from './inpaint';
+import { inpaint_x0, start_clean, start_mask, type Known } from './inpaint';
 import { blend_joins } from './joins';
 import { fillNoise, sampleSeed } from './rng';
 import { dpmpp2m_step, solver_timesteps } from './solver';
@@ -49,9 +49,9 @@ export interface SampleOptions {
    *  guide, else startX0). The network calls are the same as without it. */
   known?: Known;
   /** With `known`: the join width W (joins.ts join_width, manifest model.receptive_field - 1); every
-   *  replaced x0, and an SDEdit start's clean motion, gets its joins blended over W frames
-   *  (blend_joins) before the step uses it, so that the next call sees a motion that continues its
-   *  kept runs. 0 or absent: not blended. */
+   *  replaced x0 gets its joins blended over W frames (blend_joins) before the step uses it, so that
+   *  the next call sees a motion that continues its kept runs, and an SDEdit start's clean motion
+   *  against the mask and the guide together (start_mask). 0 or absent: not blended. */
   joinWidth?: number;
   /** Called after every step with (steps done, steps in all). */
   onStep?: (done: number, total: number) => void;
@@ -115,7 +115,7 @@ export async function sample(net: Net, diff: Diffusion, C: number, opts: SampleO
     if (!opts.startX0 || opts.startX0.length !== n) {
       throw new Error(`startX0 has ${opts.startX0?.length ?? 0} values, expected B * C * L = ${n} for an SDEdit start`);
     }
-    q_sample(diff, known ? blend_joins(start_clean(opts.startX0, known), known.mask, L, W) : opts.startX0, ts[0], noise, x);
+    q_sample(diff, known ? blend_joins(start_clean(opts.startX0, known), start_mask(known), L, W) : opts.startX0, ts[0], noise, x);
   } else {
     x.set(noise);
   }

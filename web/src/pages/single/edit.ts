@@ -8,7 +8,7 @@
  * sentence naming it (a ModelFileError, shown in the page's error panel).
  */
 import {
-  circle_points, clip_travel, combine_parts, frame_of, joint_channels, keep_guide, keep_mask, line_points, merge, own_guide, path_root,
+  circle_points, clip_travel, combine_parts, context_guide, frame_of, join_width, joint_channels, keep_guide, keep_mask, line_points, merge, own_guide, path_root,
 } from '../../core/index';
 import type { Known, Manifest, Piece } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
@@ -97,12 +97,18 @@ function pieceRanges(m: Pick<Manifest, 'frame_time'>, pieces: Piece[]): [number,
   });
 }
 
+/** A guide (x_guide, guide), or nothing when it guides no value. */
+function guided(g: { x_guide: Float32Array; guide: Float32Array }): { x_guide?: Float32Array; guide?: Float32Array } {
+  return g.guide.some((v) => v > 0.5) ? g : {};
+}
+
 /** Kept pieces of one source as a request; the output must hold at least min_frames. */
 function keepRequest(m: Manifest, kind: EditKind, src: EditSource, pieces: Piece[], frames: number, summary: string): EditRequest {
   if (frames < m.model.min_frames) fail(`the edit is ${frames} frames long, this model needs at least ${m.model.min_frames}: make it longer`);
   let known: Known;
   try {
-    known = keep_mask(m, src.features, pieces, frames); // every channel fixed on the kept frames: nothing to guide
+    // every channel fixed on the kept frames; an SDEdit start continues each piece as its source did
+    known = { ...keep_mask(m, src.features, pieces, frames), ...guided(context_guide(m, src.features, pieces, frames, join_width(m))) };
   } catch (e) {
     return fail(`${src.label}: ${(e as Error).message}`);
   }
