@@ -41,7 +41,15 @@ LIMITS = [
     "in-between 6 -> 10 of 10, chicken extension 6 -> 10 of 10) but raises the jitter (walk in-between 1.70 -> 1.85, "
     "chicken in-between 1.19 -> 1.25), so the position blend is the rule. Since then the blend also runs inside the sampler (\"The blend inside the sampler\" above), which is what brings the next step within p95. (3) Body parts and paths fix channels on every "
     "frame: they have no join in time and the blend does not change them (for body parts see \"Body parts start from "
-    "their source\").", ""]
+    "their source\"). (4) The chicken's keyframes, the one edit that misses at seed 0: where its accelerations are "
+    "is measured by a one-off script (2026-12-21, this machine, the same request, model and samples as this page, "
+    "seeds 0 / 1; mean joint acceleration per frame over the clip's mean, by distance to the nearest keyframe; the "
+    "keyframes are at output 50, 100, 150, W = 12): 1-3 frames away 1.38 / 1.34 against 0.93 / 0.85 for the "
+    "unconditioned samples, 4-12 frames 1.26 / 1.18 against 0.88 / 1.21, 13-25 frames (halfway between two "
+    "keyframes, beyond the blend) 1.38 / 1.70 against 1.02 / 1.05, and before the first and after the last "
+    "keyframe 1.02 / 1.42 against 1.02 / 1.41. The extra motion is between the pinned poses, not at the joins: the "
+    "three poses come from 3/4, 1/4 and 1/2 of the clip and 50 frames apart, and the network moves faster than the "
+    "clip to go from one to the next; a blend at the joins cannot remove that.", ""]
 
 LOOP_SEEDS = [
     "The same with this page's command at `--seed 1` and `--seed 2` (2026-12-21, this machine, the five models with "
