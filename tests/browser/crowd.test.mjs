@@ -214,6 +214,12 @@ export const tests = [
       const placed = await page.evaluate(() => window.__crowd.placements());
       await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 0 });
       assert.deepEqual(await page.evaluate(() => window.__crowd.placements()), placed);
+      // Agents of several lengths come in several batches, which the two workers may finish in either
+      // order: they are placed in index order all the same.
+      await generateCrowd(page, { count: 6, min: 2, max: 3, steps: 2, seed: 9 });
+      const mixed = await page.evaluate(() => window.__crowd.placements());
+      await generateCrowd(page, { count: 6, min: 2, max: 3, steps: 2, seed: 9 });
+      assert.deepEqual(await page.evaluate(() => window.__crowd.placements()), mixed);
       const near = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 90 });
       assert.equal(near.closeness, 0.9);
       // t0 = 10 + 989 * 0.1 = 109: DDIM (and a distilled student at its own 8 steps) runs the start

@@ -49,6 +49,10 @@ export class CrowdPage {
   private rig: Rig | null = null;
   /** "Lock feet": each agent's motion locked once, against the training clip (shared/FOOTLOCK.md). */
   private feet: FootLocker | null = null;
+  /** New agents that arrived before a lower index did, and the next index to place: agents are placed
+   *  in index order, whatever order the workers finish in, so a seed gives the same crowd. */
+  private waiting = new Map<number, { spec: AgentSpec; raw: PoseData }>();
+  private nextToPlace = 0;
   private queueModel: QueueModel | null = null;
   private queue: GenerationQueue | null = null;
   private renderer: CrowdRenderer | null = null;
@@ -285,6 +289,8 @@ export class CrowdPage {
     this.renderer.clear();
     this.agents = new Array(s.count).fill(null);
     this.placer = new Placer(s.seed, s.count);
+    this.waiting.clear();
+    this.nextToPlace = 0;
     this.visibility.showAll();
     this.panel.showHidden();
     this.updateDuration();
@@ -315,11 +321,29 @@ export class CrowdPage {
     $('progress-text').textContent = `${this.state.shown}/${this.agents.length} agents, ${formatSeconds(left)} left`;
   }
 
-  /** A motion arrived: place the agent (its old spot first, after a regeneration) and show it. */
+  /** A motion arrived: place the agent and show it; a regeneration at its old spot first, a new agent
+   *  once every lower index is placed (Placer places in index order: two workers may finish out of it). */
   private arrive(spec: AgentSpec, raw: PoseData): void {
     const t0 = performance.now();
-    this.place(spec, raw);
+    if (this.agents[spec.index]) {
+      this.place(spec, raw);
+    } else {
+      this.waiting.set(spec.index, { spec, raw });
+      for (let w = this.waiting.get(this.nextToPlace); w; w = this.waiting.get(this.nextToPlace)) {
+        this.waiting.delete(this.nextToPlace++);
+        this.place(w.spec, w.raw);
+      }
+    }
     this.run.arrived(performance.now() - t0);
+  }
+
+  /** The run ended (done, cancelled or failed): the agents still waiting for a lower index are placed, in index order. */
+  private placeWaiting(): void {
+    for (const i of [...this.waiting.keys()].sort((a, b) => a - b)) {
+      const w = this.waiting.get(i)!;
+      this.waiting.delete(i);
+      this.place(w.spec, w.raw);
+    }
   }
 
   /** An agent's motion arrived: lock its feet, place it, show it. */
@@ -348,6 +372,7 @@ export class CrowdPage {
   }
 
   private idle(err: unknown): void {
+    this.placeWaiting();
     const s = this.runSettings;
     if (err && !(err instanceof Cancelled)) this.fail('Generation failed', err);
     if (s && !err && !this.cancelled && this.state.shown === this.agents.length) {
