@@ -192,7 +192,8 @@ def context_guide(source: np.ndarray, pieces, frame_time: float, frames: int, wi
     for f in np.flatnonzero(~mapped):
         best = None  # (distance, source frame)
         for a, b, o in runs:
-            d, s = (o - f, a - (o - f)) if f < o else (f - (o + b - a), b + f - (o + b - a))
+            d = o - f if f < o else f - (o + b - a)  # frames from the piece's nearer end
+            s = a - d if f < o else b + d
             if d <= width and 0 <= s < S and (best is None or d < best[0]):
                 best = (d, s)
         if best is not None:

@@ -67,7 +67,6 @@ export function start_clean(x_clip: Float32Array, known: Known): Float32Array {
   return out;
 }
 
-/** Two requests of one shape as one; where both fix a value, the second's wins (and so does its guide). */
 /** (B, C, L): what an SDEdit start holds to (x_known or x_guide) and blends the clip window
  *  against (blend_joins): the mask, and the guide where the request has one (inpaint.py start_mask). */
 export function start_mask(known: Known): Float32Array {
@@ -78,6 +77,7 @@ export function start_mask(known: Known): Float32Array {
   return out;
 }
 
+/** Two requests of one shape as one; where both fix a value, the second's wins (and so does its guide). */
 export function merge(first: Known, second: Known): Known {
   const n = first.mask.length;
   if (second.mask.length !== n) throw new Error(`merge: requests of ${n} and ${second.mask.length} values, expected one shape`);
@@ -149,21 +149,13 @@ export function joint_channels(m: Pick<Manifest, 'skeleton' | 'features'>, names
 }
 
 /**
- * The request of kept pieces of a source (normalized features (C, S) on the model's layout): each
- * piece copies source frames a = round(src_start / ft) .. b = round(src_end / ft) to output frames
- * o = round(out_start / ft) .. o + b - a of an output of L frames. `channels` (C, 1 = fixed, from
- * joint_channels): the channels a piece fixes (default: all).
+ * The pieces as frames [a, b, o] (source frames a..b to output frames o..o + b - a), in the given
+ * order, or an Error naming the piece when one lies outside the source (S frames), does not fit the
+ * output's L frames, or overlaps another in the output (inpaint.py check_pieces).
  */
-export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number,
-  channels: Uint8Array | null = null): Known {
-  const C = m.features.num_channels, ft = m.frame_time, L = frames;
-  if (!(Number.isInteger(L) && L >= 1)) throw new Error(`the output length is ${L} frames, expected a whole number >= 1`);
-  if (source.length % C !== 0 || source.length === 0) throw new Error(`the source has ${source.length} values, not a whole number of frames of ${C} channels`);
-  if (channels && channels.length !== C) throw new Error(`the joint channels have ${channels.length} entries, the model has ${C} channels`);
+export function check_pieces(ft: number, S: number, pieces: Piece[], L: number): [number, number, number][] {
   if (!pieces.length) throw new Error('no piece to keep');
-  const S = source.length / C;
-  const x_known = new Float32Array(C * L), mask = new Float32Array(C * L);
-  const used: [number, number, number][] = [];
+  const out: [number, number, number][] = [];
   const sec = (t: number) => `${Number(t.toFixed(3))} s`;
   pieces.forEach((p, k) => {
     const name = `piece ${k + 1} (${sec(p.src_start)} to ${sec(p.src_end)} at ${sec(p.out_start)})`;
@@ -175,10 +167,39 @@ export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: 
     if (o < 0 || o + b - a >= L) {
       throw new Error(`${name}: output frames ${o} to ${o + b - a}, the output has frames 0 to ${L - 1} (${sec((L - 1) * ft)}): too short for the piece`);
     }
-    for (const [q, lo, hi] of used) {
-      if (o <= hi && o + b - a >= lo) throw new Error(`${name} overlaps piece ${q} in the output (frames ${Math.max(o, lo)} to ${Math.min(o + b - a, hi)})`);
-    }
-    used.push([k + 1, o, o + b - a]);
+    out.forEach(([a2, b2, o2], q) => {
+      const hi = o2 + b2 - a2;
+      if (o <= hi && o + b - a >= o2) throw new Error(`${name} overlaps piece ${q + 1} in the output (frames ${Math.max(o, o2)} to ${Math.min(o + b - a, hi)})`);
+    });
+    out.push([a, b, o]);
+  });
+  return out;
+}
+
+/** The source's frame count S of normalized features (C, S), checked to be a whole number of frames. */
+function sourceFrames(C: number, source: Float32Array): number {
+  if (source.length % C !== 0 || source.length === 0) throw new Error(`the source has ${source.length} values, not a whole number of frames of ${C} channels`);
+  return source.length / C;
+}
+
+/** The output length L, checked to be a whole number of frames. */
+function outputFrames(L: number): number {
+  if (!(Number.isInteger(L) && L >= 1)) throw new Error(`the output length is ${L} frames, expected a whole number >= 1`);
+  return L;
+}
+
+/**
+ * The request of kept pieces of a source (normalized features (C, S) on the model's layout): each
+ * piece copies source frames a = round(src_start / ft) .. b = round(src_end / ft) to output frames
+ * o = round(out_start / ft) .. o + b - a of an output of L frames. `channels` (C, 1 = fixed, from
+ * joint_channels): the channels a piece fixes (default: all).
+ */
+export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number,
+  channels: Uint8Array | null = null): Known {
+  const C = m.features.num_channels, L = outputFrames(frames), S = sourceFrames(C, source);
+  if (channels && channels.length !== C) throw new Error(`the joint channels have ${channels.length} entries, the model has ${C} channels`);
+  const x_known = new Float32Array(C * L), mask = new Float32Array(C * L);
+  for (const [a, b, o] of check_pieces(m.frame_time, S, pieces, L)) {
     for (let c = 0; c < C; c++) {
       if (channels && !channels[c]) continue;
       for (let i = a; i <= b; i++) {
@@ -186,7 +207,7 @@ export function keep_mask(m: Pick<Manifest, 'features' | 'frame_time'>, source: 
         mask[c * L + o + i - a] = 1;
       }
     }
-  });
+  }
   return { x_known, mask };
 }
 
@@ -211,12 +232,8 @@ export function keep_guide(m: Pick<Manifest, 'features' | 'frame_time'>, source:
  */
 export function context_guide(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number,
   width: number): { x_guide: Float32Array; guide: Float32Array } {
-  keep_mask(m, source, pieces, frames); // the same checks, the same messages
-  const C = m.features.num_channels, ft = m.frame_time, L = frames, S = source.length / C;
-  const runs = pieces.map((p) => {
-    const a = frame_of(p.src_start, ft), b = frame_of(p.src_end, ft);
-    return { a, b, o: frame_of(p.out_start, ft) };
-  }).sort((x, y) => x.o - y.o);
+  const C = m.features.num_channels, L = outputFrames(frames), S = sourceFrames(C, source);
+  const runs = check_pieces(m.frame_time, S, pieces, L).map(([a, b, o]) => ({ a, b, o })).sort((x, y) => x.o - y.o);
   const x_guide = new Float32Array(C * L), guide = new Float32Array(C * L);
   for (let f = 0; f < L; f++) {
     if (runs.some(({ a, b, o }) => f >= o && f <= o + b - a)) continue;

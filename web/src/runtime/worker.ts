@@ -129,12 +129,15 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   }
   const decodeMs = performance.now() - t1;
   // "Lock feet": locked here, beside the other workers' sampling, rather than on the page's thread.
-  const t3 = performance.now();
-  for (const q of p.feet ? poses : []) {
-    const l = lockWithFeet(m.skeleton, q, m.frame_time, p.feet!);
-    q.locked = { rots: l.pose.rots, report: l.report };
+  let lockMs = 0;
+  if (p.feet) {
+    const t3 = performance.now();
+    for (const q of poses) {
+      const l = lockWithFeet(m.skeleton, q, m.frame_time, p.feet);
+      q.locked = { rots: l.pose.rots, report: l.report };
+    }
+    lockMs = performance.now() - t3;
   }
-  const lockMs = p.feet ? performance.now() - t3 : 0;
   post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, lockMs, netCalls: stats.calls } },
     [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer, q.features!.buffer, ...(q.locked ? [q.locked.rots.buffer] : [])]))] as ArrayBuffer[]);
 }
