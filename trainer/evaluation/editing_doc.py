@@ -138,6 +138,14 @@ def _unblended(e: dict) -> dict:
     return next(w for w in e["widths"] if w["width"] == 0)
 
 
+def _measured(m: dict, plain_jitter: float, p95: float) -> tuple[float, int, int, int, int]:
+    """One measurement of an edit with joins (its joins, next steps and generated jitter, as sampled or
+    re-blended): (jitter ratio over the unconditioned samples', joins within p95, joins, next steps
+    within p95, next steps)."""
+    j, x = np.array(m["joins"]), np.array(m["next_steps"])
+    return m["jitter_generated"] / plain_jitter, int((j <= p95).sum()), len(j), int((x <= p95).sum()), len(x)
+
+
 def width_table(results: list[dict]) -> list[str]:
     """Joins within p95 and jitter ratios of the edits with joins, the same samples blended at each width."""
     L = ["## Join blend width", "",
@@ -171,11 +179,9 @@ def width_table(results: list[dict]) -> list[str]:
         for r in results:
             for e in r["edits"]:
                 if e.get("widths"):
-                    j = np.array(e["widths"][i]["joins"])
-                    ok, n = ok + int((j <= r["p95_change"]).sum()), n + len(j)
-                    x = np.array(e["widths"][i]["next_steps"])
-                    nok, nn = nok + int((x <= r["p95_change"]).sum()), nn + len(x)
-                    met, cnt = met + (e["widths"][i]["jitter_generated"] / e["plain_jitter"] <= GOAL_JITTER), cnt + 1
+                    jit, j_ok, j_n, x_ok, x_n = _measured(e["widths"][i], e["plain_jitter"], r["p95_change"])
+                    ok, n, nok, nn = ok + j_ok, n + j_n, nok + x_ok, nn + x_n
+                    met, cnt = met + (jit <= GOAL_JITTER), cnt + 1
                     rule = e["widths"][i]["rule"]
         totals.append(f"{rule}: {ok} of {n} joins and {nok} of {nn} next steps within p95, {met} of {cnt} edits "
                       "within the jitter goal")
@@ -194,24 +200,21 @@ def loop_table(results: list[dict]) -> list[str]:
          "| clip | edit | jitter, after sampling only | jitter, also inside | joins, after only | joins, also inside | next steps, after only | next steps, also inside |",
          "|---|---|---|---|---|---|---|---|"]
     tot = np.zeros(6, dtype=int)
-    n = 0
+    n = joins = nexts = 0
     for r in results:
         p = r["p95_change"]
         for e in r["edits"]:
             off = e.get("no_loop_blend")
             if not off:
                 continue
-            a, b = off["jitter_generated"] / e["plain_jitter"], e["jitter_generated"] / e["plain_jitter"]
-            ja, jb = np.array(off["joins"]), np.array(e["joins"])
-            na, nb = np.array(off["next_steps"]), np.array(e["next_steps"])
-            cnt = [a <= GOAL_JITTER, b <= GOAL_JITTER, (ja <= p).sum(), (jb <= p).sum(), (na <= p).sum(), (nb <= p).sum()]
-            tot += np.array(cnt, dtype=int)
+            a, ja_ok, ja_n, na_ok, na_n = _measured(off, e["plain_jitter"], p)
+            b, jb_ok, jb_n, nb_ok, nb_n = _measured(e, e["plain_jitter"], p)
+            tot += np.array([a <= GOAL_JITTER, b <= GOAL_JITTER, ja_ok, jb_ok, na_ok, nb_ok], dtype=int)
             n += 1
+            joins, nexts = joins + jb_n, nexts + nb_n
             cell = lambda x: f"{x:.3g}" if x <= GOAL_JITTER else f"**{x:.3g}**"  # noqa: E731
-            L.append(f"| {r['clip']} | {e['name']} | {cell(a)} | {cell(b)} | {cnt[2]} of {len(ja)} | {cnt[3]} of {len(jb)} | "
-                     f"{cnt[4]} of {len(na)} | {cnt[5]} of {len(nb)} |")
-    joins = sum(len(e["joins"]) for r in results for e in r["edits"] if e.get("no_loop_blend"))
-    nexts = sum(len(e["next_steps"]) for r in results for e in r["edits"] if e.get("no_loop_blend"))
+            L.append(f"| {r['clip']} | {e['name']} | {cell(a)} | {cell(b)} | {ja_ok} of {ja_n} | {jb_ok} of {jb_n} | "
+                     f"{na_ok} of {na_n} | {nb_ok} of {nb_n} |")
     L += ["", f"In all, after sampling only / also inside: {tot[0]} / {tot[1]} of {n} edits within the jitter goal, "
           f"{tot[2]} / {tot[3]} of {joins} joins and {tot[4]} / {tot[5]} of {nexts} next steps within p95.", "",
           *LOOP_SEEDS]
