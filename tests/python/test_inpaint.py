@@ -302,6 +302,18 @@ def test_context_guide_continues_each_piece_as_its_source_did():
     assert not context_guide(clip, [(0.0, 7 * FT, 0.0)], FT, 8, 3)[1].any()
 
 
+def test_context_guide_without_a_width_guides_every_frame_the_source_has():
+    """What a request uses: two keyframes (source 10 at output 2, source 15 at output 11), 14 frames; the
+    gap between them goes from the first one's continuation to the second one's halfway."""
+    clip = np.arange(2 * 20, dtype=np.float64).reshape(2, 20)
+    x_guide, guide = context_guide(clip, [(10 * FT, 10 * FT, 2 * FT), (15 * FT, 15 * FT, 11 * FT)], FT, 14)
+    on = np.flatnonzero(guide[0] > 0)
+    assert on.tolist() == [0, 1, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13]
+    assert x_guide[0, on].tolist() == [8, 9, 11, 12, 13, 14, 11, 12, 13, 14, 16, 17]
+    assert np.array_equal(context_guide(clip, [(10 * FT, 10 * FT, 2 * FT), (15 * FT, 15 * FT, 11 * FT)], FT, 14, 3)[1][0] > 0,
+                          np.isin(np.arange(14), [0, 1, 3, 4, 5, 8, 9, 10, 12, 13]))  # a width leaves the middle out
+
+
 def test_an_sdedit_start_blends_the_clip_window_against_the_guide_too():
     """start_mask: the mask and the guide; blend_start blends the clip window's side where a guided
     stretch meets it, so the start continues the guide instead of stepping away from it."""
@@ -326,16 +338,16 @@ def test_a_body_part_starts_the_rest_from_the_same_moment_of_its_source(tiny):
     another moment of the clip made the rest fight the part); --combine-with guides the meeting
     joints from the values combine_parts holds there."""
     manifest, _, clip = tiny
-    req = build_request(manifest, clip, 40, ["0.2:0.8@0.2"], joints="Neck:1")  # source 6..24 at output 6..24
+    S = clip.shape[1]
+    req = build_request(manifest, clip, S + 12, ["0.2:0.8@0.2"], joints="Neck:1")  # source 6..24 at output 6..24
     x_guide, guide = req.guide
-    W = join_width(manifest)
-    frames = np.flatnonzero(guide.max(axis=0) > 0)  # the piece's frames and its context (within W, as the source has them)
-    assert frames.tolist() == list(range(max(0, 6 - W), min(40, 25 + W))) and guide[:, frames].min() == 1  # every channel
+    frames = np.flatnonzero(guide.max(axis=0) > 0)  # the piece's frames and its context (as far as the source goes)
+    assert frames.tolist() == list(range(S)) and guide[:, frames].min() == 1  # every channel
     assert req.mask[:, 6:25].min() == 0  # which the mask does not all fix
     np.testing.assert_array_equal(x_guide[:, frames], clip[:, frames])  # the piece keeps the source's timing here
     start = start_clean(np.zeros((2,) + req.mask.shape), req.inpaint(2))
     np.testing.assert_array_equal(start[:, :, frames], np.repeat(clip[None, :, frames], 2, 0))
-    assert not start[:, :, frames[-1] + 1:].any()  # frames no piece reaches start from the clip windows (zeros here)
+    assert not start[:, :, S:].any()  # frames beyond the source start from the clip windows (zeros here)
     x_known, mask = combine_parts(clip[:, :16], clip[:, 20:36], FeatureSpec.from_json(manifest["features"]),
                                   manifest["skeleton"], ["Neck:1"])
     xg, gd = own_guide(x_known, mask)

@@ -139,6 +139,15 @@ describe('masks of a request (keep_mask, joint_channels, combine_parts)', () => 
     expect(on.map((f) => g.x_guide[14 + f])).toEqual([28, 29, 31, 32, 21, 25, 26]);
     expect(context_guide(mm, src, [{ src_start: 0, src_end: 2 * ft, out_start: 2 * ft }], 5, 3).guide.some((v) => v > 0)).toBe(false); // before source 0: none
     expect(() => context_guide(mm, src, [{ src_start: 0, src_end: 30 * ft, out_start: 0 }], 40, 3)).toThrow(/source has frames 0 to 19/);
+    // no width (what a request uses): two keyframes, source 10 at output 2 and 15 at output 11; the gap goes
+    // from the first one's continuation to the second one's halfway
+    const two = [{ src_start: 10 * ft, src_end: 10 * ft, out_start: 2 * ft }, { src_start: 15 * ft, src_end: 15 * ft, out_start: 11 * ft }];
+    const w = context_guide(mm, src, two, 14);
+    const all = Array.from({ length: 14 }, (_, f) => f).filter((f) => w.guide[f] > 0.5);
+    expect(all).toEqual([0, 1, 3, 4, 5, 6, 7, 8, 9, 10, 12, 13]);
+    expect(all.map((f) => w.x_guide[f])).toEqual([8, 9, 11, 12, 13, 14, 11, 12, 13, 14, 16, 17]);
+    const w3 = context_guide(mm, src, two, 14, 3);
+    expect(Array.from({ length: 14 }, (_, f) => f).filter((f) => w3.guide[f] > 0.5)).toEqual([0, 1, 3, 4, 5, 8, 9, 10, 12, 13]);
     const k = { x_known: new Float32Array(4), mask: Float32Array.from([1, 0, 0, 0]), x_guide: new Float32Array(4), guide: Float32Array.from([0, 1, 0, 1]) };
     expect(Array.from(start_mask(k))).toEqual([1, 1, 0, 1]);
     expect(start_mask({ x_known: k.x_known, mask: k.mask })).toBe(k.mask);

@@ -41,7 +41,7 @@ LIMITS = [
     "in-between 6 -> 10 of 10, chicken extension 6 -> 10 of 10) but raises the jitter (walk in-between 1.70 -> 1.85, "
     "chicken in-between 1.19 -> 1.25), so the position blend is the rule. Since then the blend also runs inside the sampler (\"The blend inside the sampler\" above), which is what brings the next step within p95. (3) Body parts and paths fix channels on every "
     "frame: they have no join in time and the blend does not change them (for body parts see \"Body parts start from "
-    "their source\"). (4) The chicken's keyframes, the one edit that misses at seed 0: where its accelerations are "
+    "their source\"). (4) The chicken's keyframes, the one edit that missed at seed 0 while the start's context reached only W frames from each piece (\"Kept pieces start from their context\" below has what fixed it): where its accelerations were "
     "is measured by a one-off script (2026-12-21, this machine, the same request, model and samples as this page, "
     "seeds 0 / 1; mean joint acceleration per frame over the clip's mean, by distance to the nearest keyframe; the "
     "keyframes are at output 50, 100, 150, W = 12): 1-3 frames away 1.38 / 1.34 against 0.93 / 0.85 for the "
@@ -49,7 +49,10 @@ LIMITS = [
     "keyframes, beyond the blend) 1.38 / 1.70 against 1.02 / 1.05, and before the first and after the last "
     "keyframe 1.02 / 1.42 against 1.02 / 1.41. The extra motion is between the pinned poses, not at the joins: the "
     "three poses come from 3/4, 1/4 and 1/2 of the clip and 50 frames apart, and the network moves faster than the "
-    "clip to go from one to the next; a blend at the joins cannot remove that.", ""]
+    "clip to go from one to the next; a blend at the joins cannot remove that. What those frames started from was "
+    "the clip window at the sample's own offset, between two guided stretches of W frames: the start went from the "
+    "first pose's continuation to another moment of the clip and on to the second pose's lead-in, two steps in 26 "
+    "frames, and the network, with a receptive field of 13 frames, hurried through both.", ""]
 
 LOOP_SEEDS = [
     "The same with this page's command at `--seed 1` and `--seed 2` (2026-12-21, this machine, the five models with "
@@ -79,19 +82,44 @@ CONTEXT = [
     "## Kept pieces start from their context", "",
     "An SDEdit start used to put each kept piece into the clip window at the sample's own random offset: around "
     "every in-between piece and keyframe the start stepped from the window to the piece (blended on the window's "
-    "side only over the piece's own joins). Now every kept piece guides the start on the W = join_width output "
-    "frames around it with the source frames its own timing puts there (shared/DIFFUSION.md \"Start\", "
-    "`context_guide`), and the start is blended where that guided stretch meets the clip window (`start_mask`), so "
-    "the start continues each piece as its source did; sampling is unchanged. Measured with this page's command on "
-    "the five models with joins (2026-12-21, this machine, seeds 0 / 1 / 2, 5 samples; before: the same command at "
-    "commit 6035178), with the blend inside the sampler: edits within the jitter goal 18 / 17 / 18 -> 19 / 18 / 20 "
-    "of 20 (seven misses over the three seeds -> three), joins within the clip's p95 295 / 290 / 295 -> 294 / 295 / "
-    "294 of 300, the step right after a join 290 / 287 / 287 -> 294 / 293 / 295 of 300; 08_01_trimmed's in-between "
-    "(1.20 at seed 0) and the kick's (1.21 at seed 1) now pass. Not fixed: the chicken's keyframes (1.28 / 1.27 / 1.18 "
-    "-> 1.29 / 1.26 / 1.14: still a miss at seeds 0 and 1) and the kick's in-between at variety 1 (1.20 at seed 1: "
-    "from pure noise there is no start to guide). A first version without the blend against the guide (a step where "
-    "the guided stretch met the window) made the chicken's keyframes worse (1.40 / 1.33 / 1.23; a one-off run, not "
-    "kept). Body parts are unchanged (a piece of the whole clip has no source frames around it), and so are paths.", ""]
+    "side only over the piece's own joins). Now every kept piece guides the start with the source frames its own "
+    "timing puts around it (shared/DIFFUSION.md \"Start\", `context_guide`): every output frame no piece maps "
+    "takes the nearest piece's continuation, as far as the source has frames, so between two pieces the start goes "
+    "from the first one's continuation to the second one's lead-in halfway, and only frames beyond the source's "
+    "ends (an extension's) start from the clip window, blended where they meet the guided stretch (`start_mask`). "
+    "Sampling is unchanged (no extra network call).", "",
+    "It came in two steps, each measured with this page's command on the five models with joins (this machine, "
+    "seeds 0 / 1 / 2, 5 samples, the blend inside the sampler; the rows' commits are main's before and after each "
+    "step; the 2 W row is a one-off run of the same command with the width doubled, not kept). Edits: the 20 "
+    "in-betweens, extensions and keyframes (with the in-between from pure noise) within the jitter goal; joins and "
+    "next steps within the clip's p95, of 300; worst: the largest jitter ratio over those edits.", "",
+    "| the start's context | edits within the goal | joins within p95 | next steps within p95 | worst jitter ratio | the chicken's keyframes |",
+    "|---|---|---|---|---|---|",
+    "| none (commit 6035178, 2026-12-21) | 18 / 17 / 18 | 295 / 290 / 295 | 290 / 287 / 287 | 1.28 / 1.27 / 1.23 | 1.28 / 1.27 / 1.18 |",
+    "| W = join_width frames from each piece (commit df0154d) | 19 / 18 / 20 | 294 / 295 / 294 | 294 / 293 / 295 | 1.29 / 1.26 / 1.19 | 1.29 / 1.26 / 1.14 |",
+    "| 2 W frames (one-off) | 19 / 19 / 19 | 294 / 295 / 294 | 294 / 294 / 295 | 1.22 / 1.20 / 1.26 | 1.11 / 1.09 / 0.96 |",
+    "| every frame the source has (the rule) | **20 / 19 / 20** | 294 / 295 / 294 | 294 / 294 / 295 | 1.15 / 1.20 / 1.19 | 1.00 / 0.91 / 0.93 |",
+    "",
+    "At W the chicken's keyframes missed at seeds 0 and 1 (\"What limits the joins\" (4)); at 2 W the guided "
+    "stretches of its keyframes meet (its gaps are 49 frames) but its first and last 25 frames still start from "
+    "the window, and the misses move to the kick's keyframes (1.22, seed 0) and the chicken's in-between (1.26, "
+    "seed 2). With the whole gap guided no edit from an SDEdit start misses at any of the three seeds; the one miss "
+    "left is the kick's in-between from pure noise at seed 1 (1.2003: no start to guide). The same keyframes at "
+    "other varieties (a one-off script, the same request and model, seeds 0 / 1 / 2, generated frames' jitter over "
+    "unconditioned samples' at the same variety): at variety 0.5 1.39 / 1.46 / 1.28 at W against 1.01 / 1.00 / 0.98 "
+    "with the whole gap, at 0.8 1.39 / 1.44 / 1.26 against 0.97 / 0.97 / 0.95; at the model's 0.95 more steps did "
+    "not help at W (DDIM 50 steps 1.25 / 1.21 / 1.16, DPM-Solver++ 30 steps 1.26 / 1.22 / 1.15, against 15 steps' "
+    "1.29 / 1.26 / 1.14).", "",
+    "The price is in the in-betweens: their two pieces keep the clip's own timing (the first and last second at "
+    "their own times), so the whole gap now starts from the clip's own middle, and at the default variety the "
+    "generated middle stays nearer it. In-between coverage / global diversity at seed 0, W -> the rule "
+    "(unconditioned samples of the same length in brackets): Crab-dance-long 0.53 / 0.0163 -> 0.82 / 0.0112 (0.88 / "
+    "0.0125), Chicken_IdlePecking 0.64 / 0.0139 -> 0.99 / 0.0075 (0.87 / 0.0152), 08_01_trimmed 0.69 / 0.0136 -> "
+    "0.94 / 0.0083 (0.64 / 0.0462), dataset-1_kick_normal_001 0.97 / 0.0203 -> 0.98 / 0.0174 (0.98 / 0.0220), "
+    "spider 0.86 / 0.0113 -> 0.93 / 0.0100 (0.91 / 0.0131); at seeds 1 and 2 the global diversity is lower on 9 of the 10 in-betweens too (the spider's at seed 2 is 0.0102 -> 0.0103). A user who wants a middle "
+    "further from the source raises the variety (at 1 the start is pure noise: the \"variety 1\" rows). Body parts "
+    "are unchanged (a piece of the whole clip has no source frames around it), and so are paths and extensions "
+    "(the source has no frames before or after itself).", ""]
 
 BODY_PARTS = [
     "## Body parts start from their source", "",

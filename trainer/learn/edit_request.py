@@ -17,7 +17,6 @@ from ..errors import UserError
 from ..motion.features import FeatureSpec, encode
 from ..motion.motion import Skeleton
 from .inpaint import Inpaint, context_guide, describe, keep_guide, keep_mask, merge, own_guide, pieces_length
-from .inpaint_joins import join_width
 from .inpaint_parts import combine_parts, joint_channels
 from .inpaint_path import circle_points, clean_points, clip_travel, line_points, path_root
 
@@ -163,7 +162,7 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
         x_known, mask = keep_mask(src, pieces, ft, frames, channels)
         # an SDEdit start continues each piece as the source did, and a piece of some joints guides the
         # rest of its frames too (a piece of every channel fixes its frames whole)
-        guide = context_guide(src, pieces, ft, frames, join_width(manifest))
+        guide = context_guide(src, pieces, ft, frames)
         if channels is not None:
             guide = merge(guide, keep_guide(src, pieces, ft, frames))
         if not guide[1].any():

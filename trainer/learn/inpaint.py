@@ -174,14 +174,16 @@ def keep_guide(source: np.ndarray, pieces, frame_time: float, frames: int) -> tu
     return keep_mask(source, pieces, frame_time, frames)
 
 
-def context_guide(source: np.ndarray, pieces, frame_time: float, frames: int, width: int) -> tuple[np.ndarray, np.ndarray]:
-    """x_guide and guide (C, L = frames) around kept pieces: each output frame f that no piece maps and
-    that lies within `width` frames of a piece takes the source frame the piece's own timing puts there
-    (before a piece of source frames a..b at output o: source a - d with d = o - f; after it: b + d with
-    d = f - (o + b - a)), on every channel, where the source has that frame; the nearest piece wins, the
-    earlier one on a tie. An SDEdit start then continues each piece as its source did instead of
-    meeting it from another moment of the clip (shared/DIFFUSION.md "Start"). width: join_width.
-    Pieces as keep_mask (and refused as it refuses them)."""
+def context_guide(source: np.ndarray, pieces, frame_time: float, frames: int,
+                  width: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """x_guide and guide (C, L = frames) around kept pieces: each output frame f that no piece maps (and
+    that lies within `width` frames of a piece, when a width is given) takes the source frame the
+    nearest piece's own timing puts there (before a piece of source frames a..b at output o: source
+    a - d with d = o - f; after it: b + d with d = f - (o + b - a)), on every channel, where the source
+    has that frame; the earlier piece wins a tie. An SDEdit start then continues each piece as its
+    source did instead of meeting it from another moment of the clip, and between two pieces it goes
+    from one's continuation to the other's halfway (shared/DIFFUSION.md "Start"). width: frames,
+    None (what a request uses) for no bound. Pieces as keep_mask (and refused as it refuses them)."""
     source = np.asarray(source, dtype=np.float64)
     C, S = source.shape
     x_guide, guide = np.zeros((C, frames)), np.zeros((C, frames))
@@ -194,7 +196,7 @@ def context_guide(source: np.ndarray, pieces, frame_time: float, frames: int, wi
         for a, b, o in runs:
             d = o - f if f < o else f - (o + b - a)  # frames from the piece's nearer end
             s = a - d if f < o else b + d
-            if d <= width and 0 <= s < S and (best is None or d < best[0]):
+            if (width is None or d <= width) and 0 <= s < S and (best is None or d < best[0]):
                 best = (d, s)
         if best is not None:
             x_guide[:, f], guide[:, f] = source[:, best[1]], 1.0

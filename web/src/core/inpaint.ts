@@ -224,14 +224,16 @@ export function keep_guide(m: Pick<Manifest, 'features' | 'frame_time'>, source:
 
 /**
  * x_guide and guide (C, L = frames) around kept pieces (inpaint.py context_guide): each output frame
- * that no piece maps and that lies within `width` frames of a piece takes the source frame the
- * piece's own timing puts there (before a piece of source frames a..b at output o: a - d with
- * d = o - f; after it: b + d with d = f - (o + b - a)), on every channel, where the source has that
- * frame; the nearest piece wins, the earlier one on a tie. An SDEdit start then continues each piece
- * as its source did. width: join_width. Pieces as keep_mask (and refused as it refuses them).
+ * that no piece maps (and that lies within `width` frames of a piece, when a width is given) takes the
+ * source frame the nearest piece's own timing puts there (before a piece of source frames a..b at
+ * output o: a - d with d = o - f; after it: b + d with d = f - (o + b - a)), on every channel, where
+ * the source has that frame; the earlier piece wins a tie. An SDEdit start then continues each piece
+ * as its source did, and between two pieces goes from one's continuation to the other's halfway.
+ * width: frames, Infinity (what a request uses) for no bound. Pieces as keep_mask (and refused as it
+ * refuses them).
  */
 export function context_guide(m: Pick<Manifest, 'features' | 'frame_time'>, source: Float32Array, pieces: Piece[], frames: number,
-  width: number): { x_guide: Float32Array; guide: Float32Array } {
+  width = Infinity): { x_guide: Float32Array; guide: Float32Array } {
   const C = m.features.num_channels, L = outputFrames(frames), S = sourceFrames(C, source);
   const runs = check_pieces(m.frame_time, S, pieces, L).map(([a, b, o]) => ({ a, b, o })).sort((x, y) => x.o - y.o);
   const x_guide = new Float32Array(C * L), guide = new Float32Array(C * L);

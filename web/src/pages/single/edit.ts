@@ -8,7 +8,7 @@
  * sentence naming it (a ModelFileError, shown in the page's error panel).
  */
 import {
-  circle_points, clip_travel, combine_parts, context_guide, frame_of, join_width, joint_channels, keep_guide, keep_mask, line_points, merge, own_guide, path_root,
+  circle_points, clip_travel, combine_parts, context_guide, frame_of, joint_channels, keep_guide, keep_mask, line_points, merge, own_guide, path_root,
 } from '../../core/index';
 import type { Known, Manifest, Piece } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
@@ -108,7 +108,7 @@ function keepRequest(m: Manifest, kind: EditKind, src: EditSource, pieces: Piece
   let known: Known;
   try {
     // every channel fixed on the kept frames; an SDEdit start continues each piece as its source did
-    known = { ...keep_mask(m, src.features, pieces, frames), ...guided(context_guide(m, src.features, pieces, frames, join_width(m))) };
+    known = { ...keep_mask(m, src.features, pieces, frames), ...guided(context_guide(m, src.features, pieces, frames)) };
   } catch (e) {
     return fail(`${src.label}: ${(e as Error).message}`);
   }
