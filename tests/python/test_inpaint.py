@@ -18,7 +18,7 @@ from trainer.learn.inpaint import (Inpaint, check_pieces, context_guide, inpaint
                                    start_clean, start_mask)
 from trainer.learn.inpaint_joins import join_width
 from trainer.learn.inpaint_parts import combine_parts, joint_channels, meeting_channels
-from trainer.learn.inpaint_path import circle_points, clip_travel, path_root
+from trainer.learn.inpaint_path import WALKS, circle_points, clip_travel, path_note, path_root, walk_share
 from trainer.learn.manifest import load_model_dir
 from trainer.learn.sample import OnnxNet, clip_features, restore_locked, sample_features, sample_motions
 from trainer.learn.solvers import dpmpp2m_sample
@@ -352,6 +352,28 @@ def test_a_body_part_starts_the_rest_from_the_same_moment_of_its_source(tiny):
                                   manifest["skeleton"], ["Neck:1"])
     xg, gd = own_guide(x_known, mask)
     assert np.array_equal(gd, 1.0 - mask) and np.array_equal(xg, x_known)
+
+
+def test_a_path_on_a_clip_whose_root_does_not_walk_says_its_feet_slide(tiny):
+    """walk_share: how much of its track the root covers one way (the heading frame's); below WALKS a
+    path request's line says the body is carried along the path (docs/editing.md: the chicken's feet
+    slide 2.7-4.5 x its clip's)."""
+    manifest, _, clip = tiny
+    feats, norm = manifest["features"], manifest["normalization"]
+    o = next(s for s in feats["slices"] if s["kind"] == "root_velocity")["offset"]
+    mean, std = np.asarray(norm["mean"])[:, None], np.asarray(norm["std"])[:, None]
+    F = clip.shape[1]
+    walk, sway = clip * std + mean, clip * std + mean
+    walk[o:o + 2], sway[o:o + 2] = 0.0, 0.0
+    walk[o + 1] = 0.05  # forward every frame
+    sway[o + 1] = np.where(np.arange(F) % 2, -0.05, 0.05)  # forward and back
+    n = F - 1
+    assert walk_share(walk, feats) == pytest.approx(1.0) and walk_share(sway, feats) == pytest.approx((n % 2) / n)
+    assert walk_share(np.zeros_like(walk), feats) == 0.0
+    assert path_note(WALKS) == "" and "does not walk (its steps lead one way on 30% of its track)" in path_note(0.3)
+    lines = [build_request(manifest, (x - mean) / std, F, path="line").line for x in (walk, sway)]
+    assert "does not walk" not in lines[0]
+    assert lines[1].endswith(path_note((n % 2) / n)) and "feet slide" in lines[1]
 
 
 def test_request_defaults_length_to_fit_pieces_and_reads_a_source_bvh(tiny, model_dir, tmp_path):

@@ -3,8 +3,8 @@ import { resolve } from 'node:path';
 import * as ort from 'onnxruntime-web';
 import { describe, expect, it } from 'vitest';
 import {
-  circle_points, clean_points, clip_travel, combine_parts, context_guide, decode, denormalize, inpaint_x0, joint_channels, keep_guide, keep_mask, line_points, loopNet,
-  clipOffset, clipWindow, fillNoise, makeDiffusion, meeting_joints, merge, ortNet, parseManifest, path_length, path_root, q_sample,
+  WALKS, circle_points, clean_points, clip_travel, combine_parts, context_guide, decode, denormalize, inpaint_x0, joint_channels, keep_guide, keep_mask, line_points, loopNet,
+  clipOffset, clipWindow, fillNoise, makeDiffusion, meeting_joints, merge, ortNet, parseManifest, path_length, path_note, path_root, q_sample, walk_share,
   own_guide, restore_fixed_rotations, sample, sampleSeed, start_clean, start_mask, tile_known, varietyStep, features_with_rotations,
   type Known, type LocalPose, type Net, type SamplerMode,
 } from '../../web/src/core';
@@ -227,6 +227,19 @@ describe('path_root', () => {
     const side = clip_travel(m, clip);
     expect(side.perFrame).toBeCloseTo(0.05, 6);
     expect(side.phi).toBeCloseTo(Math.PI / 2, 6);
+  });
+
+  it('walk_share: a clip walking has 1, one stepping back and forth about none; path_note says its feet slide', () => {
+    const F = 21, vel = m.features.slices.find((s) => s.kind === 'root_velocity')!;
+    const clip = new Float32Array(C * F), { mean, std } = m.normalization;
+    for (let c = 0; c < C; c++) for (let i = 0; i < F; i++) clip[c * F + i] = -mean[c] / std[c]; // zero everywhere
+    for (let i = 0; i < F; i++) clip[(vel.offset + 1) * F + i] = (0.05 - mean[vel.offset + 1]) / std[vel.offset + 1];
+    expect(walk_share(m, clip)).toBeCloseTo(1, 5);
+    expect(path_note(walk_share(m, clip))).toBe('');
+    for (let i = 0; i < F; i++) clip[(vel.offset + 1) * F + i] = ((i % 2 ? -0.05 : 0.05) - mean[vel.offset + 1]) / std[vel.offset + 1];
+    expect(walk_share(m, clip)).toBeCloseTo(0, 5); // 20 steps, 10 forward and 10 back
+    expect(path_note(WALKS)).toBe('');
+    expect(path_note(0.3)).toBe('; the clip\'s root does not walk (its steps lead one way on 30% of its track), so on a path its body is carried along and its feet slide');
   });
 });
 

@@ -300,7 +300,10 @@ def summary(results: list[dict]) -> list[str]:
             f"- **Path following**: the root is on the asked path by construction (largest mean distance "
             f"{max(paths):.1e} of the path's length); whether the body walks it is the skate ratio. After foot "
             f"locking, on the clips that walk one way (travel share above 0.5): {'; '.join(walkers)}. On clips "
-            f"that do not travel one way, a path makes them walk where the clip does not: {'; '.join(stayers)}.",
+            f"that do not travel one way, a path makes them walk where the clip does not: {'; '.join(stayers)}; "
+            "where the clip's root does not walk at all (the chicken: its walk share, the same measure in the body's own "
+            "frame, is 0.002; the zombie, which turns as it walks, has 0.86), the command line and the page's Edit info "
+            "say that its body is carried along the path and its feet slide (shared/DIFFUSION.md \"Path\", `path_note`).",
             f"- **Network calls**: {'every edit costs exactly' if calls else 'NOT every edit costs'} the calls of an "
             "unconditioned variation of its length.", ""]
 

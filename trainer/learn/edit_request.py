@@ -18,7 +18,7 @@ from ..motion.features import FeatureSpec, encode
 from ..motion.motion import Skeleton
 from .inpaint import Inpaint, context_guide, describe, keep_guide, keep_mask, merge, own_guide, pieces_length
 from .inpaint_parts import combine_parts, joint_channels
-from .inpaint_path import circle_points, clean_points, clip_travel, line_points, path_root
+from .inpaint_path import circle_points, clean_points, clip_travel, line_points, path_note, path_root, walk_share
 
 
 @dataclass
@@ -176,6 +176,8 @@ def build_request(manifest: dict, clip_z: np.ndarray | None, frames: int | None,
         px, pm, start = path_request(manifest, path, speed, frames, travel)
         x_known, mask = merge((x_known, mask), (px, pm))
     line = describe(keep_only, spec, manifest["skeleton"]["names"], path)
+    if path is not None:  # a clip whose root does not walk glides along a path: say so
+        line += path_note(walk_share(_denormalized(manifest, travel), manifest["features"]))
     return EditRequest(x_known, mask, frames, start, line, guide)
 
 

@@ -18,6 +18,7 @@ from .smoothing import smooth_time
 
 CIRCLE_SEGMENTS = 128  # a circle is this many equal chords, closed
 STILL = 0.1  # a clip whose net travel is under this x its mean ground speed does not travel: phi = 0
+WALKS = 0.5  # a clip whose walk_share is below this does not walk: a path request says so
 TURN_SECONDS = 0.15  # the heading is the path's direction smoothed over this Gaussian sigma (seconds):
 # a polyline turns at its corners only, and a body whose heading jumps there jerks (docs/editing.md "Turning")
 
@@ -73,17 +74,43 @@ def points_at(points: np.ndarray, s: np.ndarray, closed: bool) -> np.ndarray:
     return points[k] + u[:, None] * (points[k + 1] - points[k])
 
 
+def _root_velocity(x: np.ndarray, features: dict) -> np.ndarray:
+    """(2, F-1) root_velocity of frames 0..F-2 of denormalized features (C, F) ((2, 1) zeros for one frame)."""
+    s = next(s for s in features["slices"] if s["kind"] == "root_velocity")
+    return np.asarray(x, dtype=np.float64)[s["offset"]:s["offset"] + 2, :-1] if x.shape[1] > 1 else np.zeros((2, 1))
+
+
 def clip_travel(x: np.ndarray, features: dict) -> tuple[float, float]:
     """(mean ground speed in file units per frame, phi) of a clip's denormalized features (C, F):
     the mean over frames 0..F-2 of |root_velocity|, and the mean travel direction in the heading
     frame, phi = atan2(mean side velocity, mean forward velocity), 0 when the mean velocity is
     under STILL x the mean speed (the clip does not travel)."""
-    s = next(s for s in features["slices"] if s["kind"] == "root_velocity")
-    v = np.asarray(x, dtype=np.float64)[s["offset"]:s["offset"] + 2, :-1] if x.shape[1] > 1 else np.zeros((2, 1))
+    v = _root_velocity(x, features)
     speed = float(np.linalg.norm(v, axis=0).mean())
     m = v.mean(axis=1)
     phi = float(math.atan2(m[0], m[1])) if np.linalg.norm(m) >= STILL * speed and speed > 0 else 0.0
     return speed, phi
+
+
+def walk_share(x: np.ndarray, features: dict) -> float:
+    """How much of its track a clip's root covers in one direction of the body's own frame: |mean
+    root_velocity| over the mean |root_velocity| (frames 0..F-2) of its denormalized features
+    (C, F), root_velocity being in the heading frame (the world's under root_encoding "world"). 1 for
+    a walk, also one that turns; near 0 for a clip that sways or steps about in place; 0 when the
+    root does not move."""
+    v = _root_velocity(x, features)
+    speed = float(np.linalg.norm(v, axis=0).mean())
+    return float(np.linalg.norm(v.mean(axis=1)) / speed) if speed > 0 else 0.0
+
+
+def path_note(share: float) -> str:
+    """What a path request adds to its line when the clip's root does not walk (walk_share below
+    WALKS): its body is carried along the path and its feet slide (docs/editing.md "Path
+    following"). "" otherwise."""
+    if share >= WALKS:
+        return ""
+    return (f"; the clip's root does not walk (its steps lead one way on {100 * share:.0f}% of its track), so on "
+            "a path its body is carried along and its feet slide")
 
 
 def wrap(x: np.ndarray) -> np.ndarray:

@@ -356,22 +356,20 @@ export function features_with_rotations(m: Pick<Manifest, 'features' | 'normaliz
 export const CIRCLE_SEGMENTS = 128;
 /** A clip whose net travel is under this x its mean ground speed does not travel: phi = 0. */
 export const STILL = 0.1;
+/** A clip whose walk_share is below this does not walk: a path request says so. */
+export const WALKS = 0.5;
 /** The heading is the path's direction smoothed over this Gaussian sigma (seconds): a polyline
  *  turns at its corners only, and a body whose heading jumps there jerks. */
 export const TURN_SECONDS = 0.15;
 
-/**
- * The clip's own travel from its normalized features (C, F): `perFrame`, the mean over frames
- * 0..F-2 of |root_velocity| (file units per frame; divide by frame_time for the default speed),
- * and `phi`, its mean travel direction in the heading frame, atan2(mean side, mean forward), 0
- * when the mean velocity is under STILL x the mean speed (the clip does not travel).
- */
-export function clip_travel(m: Pick<Manifest, 'features' | 'normalization'>, clip: Float32Array): { perFrame: number; phi: number } {
+/** The means over frames 0..F-2 of a clip's denormalized root_velocity (C, F normalized features):
+ *  its length `speed` and its components `side`, `forward` (file units per frame). */
+function rootVelocityMeans(m: Pick<Manifest, 'features' | 'normalization'>, clip: Float32Array): { speed: number; side: number; forward: number } {
   const C = m.features.num_channels, F = clip.length / C;
   if (!Number.isInteger(F) || F < 1) throw new Error(`the clip has ${clip.length} values, not a whole number of frames of ${C} channels`);
   const vel = m.features.slices.find((s) => s.kind === 'root_velocity');
   if (!vel) throw new Error('features/slices: has no root_velocity slice');
-  if (F < 2) return { perFrame: 0, phi: 0 };
+  if (F < 2) return { speed: 0, side: 0, forward: 0 };
   const { mean, std } = m.normalization, c0 = vel.offset, c1 = vel.offset + 1, n = F - 1;
   let sum = 0, ms = 0, mf = 0;
   for (let i = 0; i < n; i++) {
@@ -380,10 +378,38 @@ export function clip_travel(m: Pick<Manifest, 'features' | 'normalization'>, cli
     ms += vs;
     mf += vf;
   }
-  const perFrame = sum / n;
-  ms /= n;
-  mf /= n;
-  return { perFrame, phi: perFrame > 0 && Math.hypot(ms, mf) >= STILL * perFrame ? Math.atan2(ms, mf) : 0 };
+  return { speed: sum / n, side: ms / n, forward: mf / n };
+}
+
+/**
+ * The clip's own travel from its normalized features (C, F): `perFrame`, the mean over frames
+ * 0..F-2 of |root_velocity| (file units per frame; divide by frame_time for the default speed),
+ * and `phi`, its mean travel direction in the heading frame, atan2(mean side, mean forward), 0
+ * when the mean velocity is under STILL x the mean speed (the clip does not travel).
+ */
+export function clip_travel(m: Pick<Manifest, 'features' | 'normalization'>, clip: Float32Array): { perFrame: number; phi: number } {
+  const { speed, side, forward } = rootVelocityMeans(m, clip);
+  return { perFrame: speed, phi: speed > 0 && Math.hypot(side, forward) >= STILL * speed ? Math.atan2(side, forward) : 0 };
+}
+
+/**
+ * How much of its track a clip's root covers in one direction of the body's own frame
+ * (inpaint_path.py walk_share): |mean root_velocity| over the mean |root_velocity| (frames 0..F-2)
+ * of its normalized features (C, F), root_velocity being in the heading frame (the world's under
+ * root_encoding "world"). 1 for a walk, also one that turns; near 0 for a clip that sways or steps
+ * about in place; 0 when the root does not move.
+ */
+export function walk_share(m: Pick<Manifest, 'features' | 'normalization'>, clip: Float32Array): number {
+  const { speed, side, forward } = rootVelocityMeans(m, clip);
+  return speed > 0 ? Math.hypot(side, forward) / speed : 0;
+}
+
+/** What a path request adds to its summary when the clip's root does not walk (walk_share below
+ *  WALKS): its body is carried along the path and its feet slide (inpaint_path.py path_note). '' otherwise. */
+export function path_note(share: number): string {
+  if (share >= WALKS) return '';
+  return `; the clip's root does not walk (its steps lead one way on ${(100 * share).toFixed(0)}% of its track), so on ` +
+    'a path its body is carried along and its feet slide';
 }
 
 /** A straight path ahead: (0, 0) to (0, length). */

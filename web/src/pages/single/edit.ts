@@ -8,7 +8,8 @@
  * sentence naming it (a ModelFileError, shown in the page's error panel).
  */
 import {
-  circle_points, clip_travel, combine_parts, context_guide, frame_of, joint_channels, keep_guide, keep_mask, line_points, merge, own_guide, path_root,
+  circle_points, clip_travel, combine_parts, context_guide, frame_of, joint_channels, keep_guide, keep_mask, line_points, merge, own_guide, path_note, path_root,
+  walk_share,
 } from '../../core/index';
 import type { Known, Manifest, Piece } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
@@ -200,15 +201,16 @@ function pathRequest(m: Manifest, ctx: EditContext): EditRequest {
     return fail(`Path: ${(e as Error).message}`);
   }
   const walk: Known = { x_known: req.x_known, mask: req.mask };
+  const note = ctx.clip ? path_note(walk_share(m, ctx.clip)) : ''; // a clip whose root does not walk glides: say so
   const summary = `the root walks a ${shape === 'drawn' ? 'drawn path' : shape} at ${speed.toPrecision(3)} units/s`;
   const keys = $<HTMLInputElement>('path-keys').value.trim();
-  if (!keys) return { kind: 'path', frames: L, known: walk, start: req.start, ranges: [], joints: [], path: points, speed, summary };
+  if (!keys) return { kind: 'path', frames: L, known: walk, start: req.start, ranges: [], joints: [], path: points, speed, summary: summary + note };
   // Poses on the way: whole frames of the source pinned, the path's root channels winning where both fix one.
   const src = sourceAt(ctx, 'edit-source', 'Poses on the way'), pieces = parseKeys(keys);
   const posed = keepRequest(m, 'path', src, pieces, L, '');
   return {
     kind: 'path', frames: L, known: merge(posed.known, walk), start: req.start, ranges: posed.ranges, joints: [], path: points, speed,
-    summary: `${summary}, with ${pieces.length} pose${pieces.length > 1 ? 's' : ''} of ${src.label} pinned on the way`,
+    summary: `${summary}, with ${pieces.length} pose${pieces.length > 1 ? 's' : ''} of ${src.label} pinned on the way${note}`,
   };
 }
 
