@@ -9,11 +9,10 @@
  * with the toggle off and with it on, in turn (off first in odd rounds, on first in even ones), and
  * the same for 50 agents, after a warm-up crowd of 8. With the toggle off the page locks nothing.
  */
-import { spawnSync } from 'node:child_process';
-import { cpus, loadavg } from 'node:os';
+import { cpus } from 'node:os';
 import { join, resolve } from 'node:path';
-import { chromium } from 'playwright-core';
-import { CHROMIUM_ARGS_LIST, ROOT, serve } from '../tests/browser/server.mjs';
+import { ROOT } from '../tests/browser/server.mjs';
+import { load, median, startBrowser } from './bench-common.mjs';
 import { generate, openCrowd } from './crowd-page.mjs';
 import { writeSection } from './doc-section.mjs';
 
@@ -25,16 +24,8 @@ const rounds = Number(opt('--rounds', '3'));
 const SECONDS = 10;
 const log = (s) => process.stderr.write(`${s}\n`);
 const f2 = (ms) => (ms / 1000).toFixed(2);
-const load = () => loadavg().map((v) => v.toFixed(1)).join(' / ');
-const median = (a) => { const s = [...a].sort((x, y) => x - y), n = s.length; return n % 2 ? s[(n - 1) / 2] : (s[n / 2 - 1] + s[n / 2]) / 2; };
 
-if (!args.includes('--no-build')) {
-  const r = spawnSync('npx', ['vite', 'build', '--logLevel', 'warn'], { cwd: ROOT, stdio: 'inherit' });
-  if (r.status !== 0) throw new Error('vite build failed');
-}
-const server = await serve();
-const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: CHROMIUM_ARGS_LIST });
-const loadBefore = load();
+const { server, browser, loadBefore } = await startBrowser(args);
 const page = await openCrowd(browser, server, '', log);
 const info = await page.innerText('#model-info');
 await generate(page, 8, SECONDS, true); // warm-up: V8 tiers the WASM code (and the locking code) up

@@ -12,25 +12,10 @@ export const IK_ITERATIONS = 32;
 export const IK_TOLERANCE = 1e-6;
 const EPS = 1e-12;
 
-/**
- * |(x, y, z)|, the same number as Math.hypot(x, y, z) in V8 (its algorithm: scaled by the largest
- * magnitude, Kahan-summed squares) without the call into the engine's runtime that Math.hypot costs.
- */
+/** |(x, y, z)| as sqrt(x^2 + y^2 + z^2): lengths in file units, far from overflow, so without
+ *  Math.hypot's scaling (a call into V8's runtime, and the locking's most frequent call). */
 export function norm3(x: number, y: number, z: number): number {
-  const ax = Math.abs(x), ay = Math.abs(y), az = Math.abs(z);
-  if (ax === Infinity || ay === Infinity || az === Infinity) return Infinity;
-  if (ax !== ax || ay !== ay || az !== az) return NaN;
-  let max = ax;
-  if (ay > max) max = ay;
-  if (az > max) max = az;
-  if (max === 0) return 0;
-  // Kahan summation of (x/max)^2, (y/max)^2, (z/max)^2 in that order, the compensation starting at 0
-  let n = ax / max, sum = n * n, summand: number, next: number;
-  n = ay / max; summand = n * n; next = sum + summand;
-  let comp = (next - sum) - summand;
-  sum = next;
-  n = az / max; summand = n * n - comp; next = sum + summand;
-  return Math.sqrt(next) * max;
+  return Math.sqrt(x * x + y * y + z * z);
 }
 
 function dist(a: ArrayLike<number>, i: number, b: ArrayLike<number>, j: number): number {
@@ -128,8 +113,9 @@ export function keepBend(Q: Float64Array, bend: ArrayLike<number>): void {
   const nb = norm3(b[0], b[1], b[2]), nr = norm3(r[0], r[1], r[2]);
   if (!(nb > 1e-6 * reach && nr > 1e-6 * reach && reach > EPS)) return;
   for (let i = 0; i < 3; i++) { b[i] = b[i] / nb; r[i] = r[i] / nr; } // unit bend now, unit reference
-  const angle = Math.atan2(dot(u, cross(b, r, KX)), dot(b, r));
-  const c = Math.cos(angle), s = Math.sin(angle), x = KX, v = KB;
+  // the angle from b to r about u: b and r are unit and across u, so b . r and u . (b x r) are its
+  // cosine and sine (ik.py takes atan2 of them and then cos and sin: the same up to rounding)
+  const c = dot(b, r), s = dot(u, cross(b, r, KX)), x = KX, v = KB;
   for (let k = 1; k < n - 1; k++) {
     v[0] = Q[k * 3] - Q[0]; v[1] = Q[k * 3 + 1] - Q[1]; v[2] = Q[k * 3 + 2] - Q[2];
     cross(u, v, x);

@@ -227,7 +227,9 @@ export class App {
       const wallMs = performance.now() - t0;
       const seconds = params.frames * model.manifest.frame_time;
       const mask = request?.known.mask ?? null;
+      const l0 = performance.now();
       const locks = poses.map((raw) => lock(model, raw, mask)), lockFeet = $<HTMLInputElement>('lock-feet').checked;
+      const pageLockMs = performance.now() - l0; // this page locks each variation as it arrives (shared/FOOTLOCK.md)
       this.lastEdit = request;
       this.state.edit = request && {
         kind: request.kind, frames: request.frames, ranges: request.ranges, path: request.path, speed: request.speed, summary: request.summary,
@@ -245,7 +247,7 @@ export class App {
         };
       });
       const { startX0: _sent, known: _known, ...shown } = params; // startX0 and known went to the worker (their buffers are detached)
-      this.state.lastTimings = { ...timings, params: shown, wallMs };
+      this.state.lastTimings = { ...timings, params: shown, wallMs, pageLockMs };
       $('gen-info').textContent =
         `${params.batch} variation${params.batch > 1 ? 's' : ''} of ${seconds.toFixed(1)} s, ${timings.netCalls} steps (${params.mode}) ` +
         `in ${(wallMs / 1000).toFixed(2)} s (${(timings.sampleMs / params.batch).toFixed(0)} ms of sampling per variation). ` +

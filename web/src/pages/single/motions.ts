@@ -45,7 +45,9 @@ export interface AppState {
   status: 'starting' | 'loading' | 'ready' | 'generating' | 'error';
   model: string | null;
   info: RuntimeInfo | null;
-  lastTimings: (GenerateTimings & { params: Omit<GenerateParams, 'startX0'>; wallMs: number }) | null;
+  /** The last run's timings: the worker's, wallMs (click to the motions arriving) and pageLockMs (this
+   *  page's locking of them afterwards, ms). */
+  lastTimings: (GenerateTimings & { params: Omit<GenerateParams, 'startX0'>; wallMs: number; pageLockMs: number }) | null;
   /** Steps done and in all of the running (or last) generation. */
   progress: { done: number; total: number };
   /** The last cancelled generation, as the worker saw it. */
