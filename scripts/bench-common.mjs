@@ -1,5 +1,5 @@
 /**
- * What the browser benchmark scripts share (bench-lock-crowd.mjs, bench-lock-single.mjs): the
+ * What the browser benchmark scripts share (bench-lock-crowd.mjs, bench-lock-single.mjs, bench-steps.mjs): the
  * production build unless --no-build, the test server and headless Chromium, the load average,
  * medians.
  */

@@ -12,11 +12,10 @@
  * crowd.html with its defaults (manifest sampling.sampler and sampling.steps). The 2 CPU cores
  * of this machine are shared with other work; the load average is reported.
  */
-import { spawnSync } from 'node:child_process';
-import { cpus, loadavg } from 'node:os';
+import { cpus } from 'node:os';
 import { join, resolve } from 'node:path';
-import { chromium } from 'playwright-core';
-import { CHROMIUM_ARGS_LIST, ROOT, serve } from '../tests/browser/server.mjs';
+import { ROOT } from '../tests/browser/server.mjs';
+import { load, startBrowser } from './bench-common.mjs';
 import { openCrowd as open, generate as generateCrowd } from './crowd-page.mjs';
 import { writeSection } from './doc-section.mjs';
 
@@ -27,18 +26,11 @@ const out = resolve(opt('--out', join(ROOT, 'docs', 'benchmarks.md')));
 const SECONDS = 10;
 const log = (s) => process.stderr.write(`${s}\n`);
 const f1 = (ms) => (ms / 1000).toFixed(1);
-const load = () => loadavg().map((v) => v.toFixed(1)).join(' / ');
 
-if (!args.includes('--no-build')) {
-  const r = spawnSync('npx', ['vite', 'build', '--logLevel', 'warn'], { cwd: ROOT, stdio: 'inherit' });
-  if (r.status !== 0) throw new Error('vite build failed');
-}
-const server = await serve();
-const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: CHROMIUM_ARGS_LIST });
+const { server, browser, loadBefore } = await startBrowser(args);
 const openCrowd = (query) => open(browser, server, query, log);
 const generate = (page, count) => generateCrowd(page, count, SECONDS);
 
-const loadBefore = load();
 const index = await (await fetch(`${server.url}models/index.json`)).json();
 const manifest = await (await fetch(`${server.url}models/${index.default}/manifest.json`)).json();
 const distilled = manifest.sampling?.sampler === 'distilled';
