@@ -45,3 +45,20 @@ def test_contact_drift_and_slide_sources_on_the_creature():
         src = slide_sources(ref, [walk], [locked], feet, leash)
         assert set(src["shares"]) == set(SOURCES) and np.isclose(sum(src["shares"].values()), 1.0)
         assert (src["shares"]["dragged"] > 0.1) == dragged and src["contacts"] == len(drift)
+
+
+def test_fast_on_ground_splits_the_standing_frames_by_speed():
+    """The stepping reference's standing frames are slow; the walk's feet slide while down, faster
+    than 4 c/s on some of its standing frames; the shares are shares, a motion against itself gives
+    the same numbers twice, and the lift is a height in c."""
+    from trainer.evaluation.footlock_eval import fast_on_ground
+
+    ref, walk = creature_motion(False), creature_motion(True)
+    same = fast_on_ground(ref, [ref], [ref], 1)
+    assert same["clip"] == same["samples"] == same["locked"] and same["lift_clip"] == same["lift_samples"] > 0
+    got = fast_on_ground(ref, [walk], [ref], 1)
+    for part in ("clip", "samples", "locked"):
+        assert 0.0 <= got[part]["fast_share"] <= 1.0 and got[part]["slow_speed"] >= 0.0
+    assert got["samples"]["slow_speed"] > got["clip"]["slow_speed"]  # the walk's feet slide while down
+    assert got["samples"]["fast_share"] > 0.1 > got["clip"]["fast_share"]  # and some of them fast
+    assert got["samples"]["fast_skate_share"] > got["samples"]["fast_share"]  # the fast ones carry more of the sum

@@ -85,6 +85,23 @@ def _sources_table(rows: list[dict], leash: str) -> list[str]:
     return out
 
 
+def _fast_table(rows: list[dict], leash: str) -> list[str]:
+    out = ["| clip | standing frames moving faster than 4 c/s: clip / samples / locked | share of the skate sum from them: "
+           "clip / samples / locked | mean speed of the other standing frames, clip / samples / locked (c/s) | "
+           "height the ground points reach, 90th percentile, clip / samples (c) | skate after |",
+           "|---|---|---|---|---|---|"]
+    for r in rows:
+        fa, a = r.get("fast"), r["after"].get(leash)
+        if not fa or a is None:
+            continue
+        parts = [fa[k] for k in ("clip", "samples", "locked")]
+        pct = lambda key: " / ".join("-" if p[key] is None else f"{100 * p[key]:.0f} %" for p in parts)  # noqa: E731
+        out.append(f"| {r['clip']} | {pct('fast_share')} | {pct('fast_skate_share')} | "
+                   + " / ".join(_f(p["slow_speed"]) for p in parts)
+                   + f" | {_f(fa['lift_clip'])} / {_f(fa['lift_samples'])} | {_f(a['skate_ratio'])} |")
+    return out
+
+
 def _corpus_table(rows: list[dict]) -> list[str]:
     out = ["| clip | joints | frames | fps | legs (joints each) | locking | skate, locked / clip | ms |", "|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -140,6 +157,15 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         "(the leash table below).",
         "",
         *_sources_table(rows, default),
+        "",
+        "What is still sliding, by speed: the skate metric's standing frames of the clip's ground points (within c / 4 of "
+        "their floor) that move faster than 4 c per second (the landing rule's speed: a foot sweeping past near the "
+        "ground, not one standing on it) against the others. Where the locked samples' fast frames are a larger share "
+        "than the clip's and carry most of the sum, what is left is mostly feet that pass low and fast rather than "
+        "feet that stand and slide: the lock holds a foot while it stands, and does not lift one that skims the "
+        "ground (a swing that does not rise as high as the clip's: the column before the last).",
+        "",
+        *_fast_table(rows, default),
         "",
         "## The leash: feet held against legs kept as generated",
         "",

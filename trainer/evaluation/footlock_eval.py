@@ -23,10 +23,11 @@ import numpy as np
 
 from ..io_utils import atomic_write_text
 from ..motion.bvh import read_bvh
-from ..motion.contacts import ENTER_HEIGHT, Feet, find_feet, planted_frames, point_joints
+from ..motion.contacts import ENTER_HEIGHT, ENTER_SPEED, Feet, find_feet, planted_frames, point_joints
 from ..motion.fk import motion_positions
 from ..motion.footlock import LEASH, blend_frames, foot_lock, hold_offsets
-from ..motion.metrics import score
+from ..motion.features import CONTACT_FRACTION
+from ..motion.metrics import SKATE_NEAR, metric_positions, score, standing_speeds
 from ..motion.motion import Motion
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -137,6 +138,33 @@ def slide_sources(clip: Motion, motions: list[Motion], locked: list[Motion], fee
             "beyond_leash": float(np.mean(np.array(drift) > leash)) if drift else None, "contacts": len(drift)}
 
 
+def fast_on_ground(clip: Motion, motions: list[Motion], locked: list[Motion], up: int) -> dict:
+    """Of the skate metric's standing (point, frame) pairs (its points within c / 4 of their floor,
+    metrics.standing_speeds at the metric's 30 fps), those moving faster than ENTER_SPEED c per second
+    (a foot sweeping past low, not one standing): their share of the pairs and of the skate sum, in
+    the clip, the samples and the locked samples; the mean speed of the other, slow pairs (c per
+    second: what the lock holds); and how high the points go, the 90th percentile of their height
+    above their floor over every frame (c), in the clip and the samples."""
+    pos_in = metric_positions(clip)
+    floor = pos_in[..., up].min(axis=0)
+    points = np.flatnonzero(floor - floor.min() <= SKATE_NEAR)
+    c, fast = CONTACT_FRACTION, ENTER_SPEED * CONTACT_FRACTION  # rest sizes, rest sizes per second
+
+    def split(ms: list[np.ndarray]) -> dict:
+        v = np.concatenate([standing_speeds(p, points, up, floor[points]) for p in ms])
+        f = v > fast
+        return {"fast_share": float(f.mean()) if v.size else None,
+                "fast_skate_share": float(v[f].sum() / v.sum()) if v.sum() > 0 else None,
+                "slow_speed": float(v[~f].mean() / c) if (~f).any() else None}
+
+    def lift(ms: list[np.ndarray]) -> float:
+        return float(np.percentile(np.concatenate([p[:, points, up] - floor[points] for p in ms]), 90) / c)
+
+    gen = [metric_positions(m) for m in motions]
+    return {"clip": split([pos_in]), "samples": split(gen), "locked": split([metric_positions(m) for m in locked]),
+            "lift_clip": lift([pos_in]), "lift_samples": lift(gen)}
+
+
 def low_frames_planted(clip: Motion, motions: list[Motion], up: int) -> float | None:
     """Of the frames where a foot's tip is within ENTER_HEIGHT c of its floor (the skate metric's
     rule for a planted point), the share the hysteresis plants, over the motions' tips; None
@@ -181,6 +209,7 @@ def measure(model_dir: Path, n: int, seed: int, leashes: list[float], cache: Pat
             feet, _ = find_feet(clip.skeleton, motion_positions(clip), up, clip.fps)
             row["sources"] = {**slide_sources(clip, samples, locked, feet, leash),
                               "reach_error": max(r.reach_error for _, r in out) / feet.threshold}
+            row["fast"] = fast_on_ground(clip, samples, locked, up)
     return row
 
 

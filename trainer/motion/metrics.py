@@ -282,19 +282,27 @@ SKATE_NEAR = CONTACT_FRACTION        # ground points: their lowest point comes w
 SKATE_HEIGHT = CONTACT_FRACTION / 4  # a ground point is planted within c / 4 of its own lowest height in the input
 
 
-def foot_skate(pos: np.ndarray, points: np.ndarray, up: int, floor, fps: float = METRIC_FPS,
-               height: float = SKATE_HEIGHT) -> tuple[float, int]:
-    """Foot sliding: the sum of the horizontal speeds (rest sizes per second) of `points` from frame
-    t to t + 1 over the (t, point) pairs where the point is within `height` of its `floor` at
-    frame t, and how many pairs. pos (F, K, 3) in rest sizes at `fps`; floor: a height in rest
-    sizes, one per point or one for all."""
+def standing_speeds(pos: np.ndarray, points: np.ndarray, up: int, floor, fps: float = METRIC_FPS,
+                    height: float = SKATE_HEIGHT) -> np.ndarray:
+    """The horizontal speeds (rest sizes per second) of `points` from frame t to t + 1 over the
+    (t, point) pairs where the point is within `height` of its `floor` at frame t: what foot_skate
+    sums. pos (F, K, 3) in rest sizes at `fps`; floor: a height in rest sizes, one per point or one
+    for all. Returns (pairs,)."""
     if pos.shape[0] < 2 or len(points) == 0:
-        return 0.0, 0
+        return np.zeros(0)
     p = pos[:, points]
     planar = [a for a in range(3) if a != up]
     on = p[:-1, :, up] - np.asarray(floor, dtype=np.float64) <= height  # (F-1, P)
     speed = np.linalg.norm(np.diff(p[..., planar], axis=0), axis=-1) * fps
-    return float(speed[on].sum()), int(on.sum())
+    return speed[on]
+
+
+def foot_skate(pos: np.ndarray, points: np.ndarray, up: int, floor, fps: float = METRIC_FPS,
+               height: float = SKATE_HEIGHT) -> tuple[float, int]:
+    """Foot sliding: the sum of standing_speeds (the horizontal speeds of `points` on the frames
+    each is within `height` of its `floor`) and how many (t, point) pairs they are."""
+    speeds = standing_speeds(pos, points, up, floor, fps, height)
+    return float(speeds.sum()), int(speeds.size)
 
 
 def skate_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray], up: int, fps: float = METRIC_FPS) -> float:
