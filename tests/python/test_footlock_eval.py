@@ -62,3 +62,18 @@ def test_fast_on_ground_splits_the_standing_frames_by_speed():
     assert got["samples"]["slow_speed"] > got["clip"]["slow_speed"]  # the walk's feet slide while down
     assert got["samples"]["fast_share"] > 0.1 > got["clip"]["fast_share"]  # and some of them fast
     assert got["samples"]["fast_skate_share"] > got["samples"]["fast_share"]  # the fast ones carry more of the sum
+
+
+def test_groups_counts_the_issues_two_groups_and_names_each_clips_miss():
+    from trainer.evaluation.footlock_doc import _groups
+
+    after = {**BEFORE, "skate_ratio": 1.1, "coverage": 0.49}
+    rows = [{"clip": "normal.bvh", "model": "runs/x/model", "legs": 2, "before": BEFORE,
+             "after": {"0.5": {**after, "skate_ratio": 1.7}}},
+            {"clip": "spider (bundled model)", "model": "web/public/models/spider", "legs": 8, "before": BEFORE,
+             "after": {"0.5": after}},
+            {"clip": "idle1.bvh", "model": "runs/y/model", "legs": 1, "before": BEFORE, "after": {"0.5": after}},
+            {"clip": "sinusoidal.bvh", "model": "runs/z/model", "legs": 0, "before": BEFORE, "after": {}}]
+    text = _groups(rows, "0.5", [{"clip": "ganimator/normal.bvh", "fps": 120.005}])
+    assert "meet all bars on 1 of 2: normal.bvh (2 feet, 120.005 fps: skate 1.70 > 1.2)" in text
+    assert "The other clips: 1 of 2: idle1.bvh (1 foot: met), sinusoidal.bvh (no feet: not locked)" in text

@@ -110,6 +110,31 @@ def _corpus_table(rows: list[dict]) -> list[str]:
     return out
 
 
+# The issue's "four evaluation clips" (the clips the first defaults were tuned on, docs/quality.md)
+FOUR = ("Crab-dance-long.bvh", "Chicken_IdlePecking.bvh", "normal.bvh", "dataset-1_kick_normal_001.bvh")
+
+
+def _groups(rows: list[dict], leash: str, corpus: list[dict]) -> str:
+    """One paragraph: the bars on the issue's two groups (the four evaluation clips and the bundled
+    model; the other clips), each clip with its feet and its file's frame rate."""
+    fps = {Path(c["clip"]).name: c["fps"] for c in corpus}
+
+    def said(r: dict) -> str:
+        a = r["after"].get(leash)
+        miss = "not locked" if a is None else "; ".join(misses(r["before"], a)) or "met"
+        rate = f", {fps[r['clip']]:g} fps" if r["clip"] in fps else ""
+        legs = r.get("legs") or 0
+        return f"{r['clip']} ({legs or 'no'} {'foot' if legs == 1 else 'feet'}{rate}: {miss})"
+
+    first = [r for r in rows if r["clip"] in FOUR or r["model"].startswith("web/")]
+    rest = [r for r in rows if r not in first]
+    count = lambda rs: sum(1 for r in rs if r["after"].get(leash) and not misses(r["before"], r["after"][leash]))  # noqa: E731
+    return (f"The issue's groups: the four evaluation clips and the bundled model meet all bars on {count(first)} of "
+            f"{len(first)}: " + ", ".join(said(r) for r in first) + f". The other clips: {count(rest)} of {len(rest)}: "
+            + ", ".join(said(r) for r in rest) + ". (Feet: the legs found; fps: the file's own rate, before the "
+            "trainer's 30.)")
+
+
 def write_doc(rows: list[dict], path: Path, info: dict) -> None:
     leashes = [str(l) for l in info["leashes"]]
     default = str(LEASH) if str(LEASH) in leashes else leashes[0]
@@ -142,6 +167,8 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         f"{' (' + ', '.join(met) + ')' if met else ''}.",
         "",
         *_main_table(rows, default),
+        "",
+        _groups(rows, default, info.get("corpus", [])),
         "",
         "## Why locked feet still slide",
         "",
