@@ -27,7 +27,7 @@ from ..motion.contacts import ENTER_HEIGHT, ENTER_SPEED, Feet, find_feet, plante
 from ..motion.fk import motion_positions
 from ..motion.footlock import LEASH, blend_frames, foot_lock, hold_offsets
 from ..motion.features import CONTACT_FRACTION
-from ..motion.metrics import SKATE_NEAR, metric_positions, score, standing_speeds
+from ..motion.metrics import ground_points, metric_positions, score, standing_speeds
 from ..motion.motion import Motion
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -146,19 +146,18 @@ def fast_on_ground(clip: Motion, motions: list[Motion], locked: list[Motion], up
     second: what the lock holds); and how high the points go, the 90th percentile of their height
     above their floor over every frame (c), in the clip and the samples."""
     pos_in = metric_positions(clip)
-    floor = pos_in[..., up].min(axis=0)
-    points = np.flatnonzero(floor - floor.min() <= SKATE_NEAR)
+    points, floor = ground_points(pos_in, up)
     c, fast = CONTACT_FRACTION, ENTER_SPEED * CONTACT_FRACTION  # rest sizes, rest sizes per second
 
     def split(ms: list[np.ndarray]) -> dict:
-        v = np.concatenate([standing_speeds(p, points, up, floor[points]) for p in ms])
+        v = np.concatenate([standing_speeds(p, points, up, floor) for p in ms])
         f = v > fast
         return {"fast_share": float(f.mean()) if v.size else None,
                 "fast_skate_share": float(v[f].sum() / v.sum()) if v.sum() > 0 else None,
                 "slow_speed": float(v[~f].mean() / c) if (~f).any() else None}
 
     def lift(ms: list[np.ndarray]) -> float:
-        return float(np.percentile(np.concatenate([p[:, points, up] - floor[points] for p in ms]), 90) / c)
+        return float(np.percentile(np.concatenate([p[:, points, up] - floor for p in ms]), 90) / c)
 
     gen = [metric_positions(m) for m in motions]
     return {"clip": split([pos_in]), "samples": split(gen), "locked": split([metric_positions(m) for m in locked]),

@@ -305,16 +305,23 @@ def foot_skate(pos: np.ndarray, points: np.ndarray, up: int, floor, fps: float =
     return float(speeds.sum()), int(speeds.size)
 
 
+def ground_points(pos_in: np.ndarray, up: int) -> tuple[np.ndarray, np.ndarray]:
+    """The skate metric's points of an input (F, K, 3) in rest sizes: (indices of the points whose
+    lowest height comes within SKATE_NEAR of the input's lowest point, their lowest heights)."""
+    floor = pos_in[..., up].min(axis=0)  # (K,)
+    points = np.flatnonzero(floor - floor.min() <= SKATE_NEAR)
+    return points, floor[points]
+
+
 def skate_ratio(pos_in: np.ndarray, pos_gen: list[np.ndarray], up: int, fps: float = METRIC_FPS) -> float:
     """Mean sliding speed of the generated motions' planted points over the input's (foot_skate),
     with the rule of trainer.motion.features' contact channels: the points are those whose lowest height
     in the input comes within SKATE_NEAR of the input's lowest point, and each is planted within
     SKATE_HEIGHT of its own lowest height in the input. Positions (F, K, 3) in rest sizes at `fps`
     (metric_positions). 1 = as planted as the clip; nan when the input's planted points never move."""
-    floor = pos_in[..., up].min(axis=0)  # (K,)
-    points = np.flatnonzero(floor - floor.min() <= SKATE_NEAR)
-    s_in, n_in = foot_skate(pos_in, points, up, floor[points], fps)
-    sums = [foot_skate(p, points, up, floor[points], fps) for p in pos_gen]
+    points, floor = ground_points(pos_in, up)
+    s_in, n_in = foot_skate(pos_in, points, up, floor, fps)
+    sums = [foot_skate(p, points, up, floor, fps) for p in pos_gen]
     n_gen = sum(n for _, n in sums)
     if s_in == 0:  # no planted frame, or no sliding on any
         return float("nan")
