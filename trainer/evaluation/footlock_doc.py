@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..io_utils import atomic_write_text
 from ..motion.footlock import LEASH
+from .evaluate import TUNED_CLIPS
 
 # The issue's bars (issue 17): skate <= 1.2, coverage down by at most 0.02, global diversity down by
 # at most 5 %, jitter <= 1.2, and no deeper below the ground than the samples were before locking.
@@ -110,8 +111,8 @@ def _corpus_table(rows: list[dict]) -> list[str]:
     return out
 
 
-# The issue's "four evaluation clips" (the clips the first defaults were tuned on, docs/quality.md)
-FOUR = ("Crab-dance-long.bvh", "Chicken_IdlePecking.bvh", "normal.bvh", "dataset-1_kick_normal_001.bvh")
+# The issue's "four evaluation clips": the evaluation's TUNED_CLIPS (the first defaults were tuned on them)
+FOUR = tuple(Path(c).name for c in TUNED_CLIPS)
 
 
 def _groups(rows: list[dict], leash: str, corpus: list[dict]) -> str:
