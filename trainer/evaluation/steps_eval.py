@@ -22,8 +22,9 @@ import time
 from pathlib import Path
 
 from ..io_utils import atomic_write_json
+from .evaluate import TUNED_CLIPS
 
-EVAL_CLIPS = ("Crab-dance-long", "Chicken_IdlePecking", "normal", "dataset-1_kick_normal_001")
+EVAL_CLIPS = tuple(Path(c).stem for c in TUNED_CLIPS)  # the four evaluation clips, as model folder prefixes
 SPIDER = Path("web/public/models/spider")
 CALLS = (4, 6, 8, 10, 15, 20, 30, 50)
 SAMPLERS = ("ddim", "dpmpp2m")
