@@ -8,8 +8,9 @@ import { existsSync, readFileSync, writeFileSync } from 'node:fs';
 import { join } from 'node:path';
 
 /** Fill the generation form, press Generate, wait for the result; returns window.__herd.lastTimings. */
-export async function generate(page, { n = 3, seconds = 10, steps = 50, mode = 'ddim', seed = 1 } = {}) {
+export async function generate(page, { n = 3, seconds = 10, steps = 50, mode = 'ddim', seed = 1, takes = 1 } = {}) {
   await page.fill('#n-variations', String(n));
+  if (await page.isEnabled('#takes')) await page.fill('#takes', String(takes)); // 1: the network calls the tests count are one take's
   await page.fill('#length', String(seconds));
   await page.selectOption('#mode', mode);
   if (mode !== 'ancestral' && mode !== 'distilled') await page.fill('#steps', String(steps)); // a student runs its own steps

@@ -23,8 +23,9 @@ export async function openCrowd(ctx) {
 }
 
 /** Fill the crowd form, press Generate crowd and wait until every agent is there; returns __crowd.lastRun. */
-export async function generateCrowd(page, { count = 50, min = 2, max = 4, steps = 4, seed = 3, loop = true, closeness = 0 } = {}) {
+export async function generateCrowd(page, { count = 50, min = 2, max = 4, steps = 4, seed = 3, loop = true, closeness = 0, takes = 1 } = {}) {
   await page.fill('#count', String(count));
+  if (await page.isEnabled('#takes')) await page.fill('#takes', String(takes));
   await page.fill('#min-length', String(min));
   await page.fill('#max-length', String(max));
   await page.fill('#steps', String(steps));
@@ -208,6 +209,7 @@ export const tests = [
         'closeness = 1 - the calibrated variety');
       assert.match(await page.innerText('#closeness-text'), /from the clip noised to step/);
       assert.equal(Number(await page.inputValue('#steps')), manifest.sampling.steps, 'the crowd starts at the calibrated steps');
+      assert.equal(Number(await page.inputValue('#takes')), manifest.sampling.takes ?? 1, 'the crowd starts at the calibrated takes');
       const full = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 0 });
       assert.equal(full.netCalls, full.batches * 8);
       // A seed gives the same crowd: the same placements again.
@@ -230,6 +232,11 @@ export const tests = [
       assert.equal(near.netCalls, near.batches * (mode === 'dpmpp2m' ? 8 : 2));
       assert.match(await page.innerText('#gen-info'), /from the clip at step 109/);
       assert.equal(await page.evaluate(() => window.__crowd.shown), 4);
+      // Two takes per agent make twice the calls, and the info line says so.
+      const two = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 0, takes: 2 });
+      assert.equal(two.takes, 2);
+      assert.equal(two.netCalls, 2 * full.netCalls, 'two takes per agent make twice the network calls');
+      assert.match(await page.innerText('#gen-info'), /each the best of 2 takes/);
       assert.deepEqual(page.problems, []);
     },
   },

@@ -9,6 +9,16 @@ import { unzipSync } from 'fflate';
 import { generate } from './app.test.mjs';
 
 const state = (page, fn, arg) => page.evaluate(fn, arg);
+
+/** shared/DIFFUSION.md "Takes": the seed take j of a request with seed S is drawn with (mulberry32's mix32). */
+function takeSeed(seed, j) {
+  if (j === 0) return seed >>> 0;
+  let a = ((((seed ^ 0x85ebca6b) >>> 0) + Math.imul(j, 0x9e3779b9)) >>> 0);
+  a = (a + 0x6d2b79f5) | 0;
+  let t = Math.imul(a ^ (a >>> 15), 1 | a);
+  t = (t + Math.imul(t ^ (t >>> 7), 61 | t)) ^ t;
+  return (t ^ (t >>> 14)) >>> 0;
+}
 const playback = (page) => state(page, () => window.__herd.playback());
 
 /** Ids that occur more than once in the page. */
@@ -265,6 +275,35 @@ export const tests = [
       const solver = await generate(page, { n: 1, seconds: 3, steps: 8, seed: 4, mode: 'dpmpp2m' });
       assert.equal(solver.netCalls, 8, 'DPM-Solver++(2M) makes its 8 calls from step 505 down');
       assert.equal(solver.params.mode, 'dpmpp2m');
+      assert.deepEqual(page.problems, []);
+    },
+  },
+  {
+    name: 'Takes: the field starts at the model\'s calibrated takes; K takes make K times the calls, each variation one of its takes, the info line says how much of the clip they show',
+    async run(ctx) {
+      const page = await ctx.openApp();
+      const { manifest } = await bundledFiles(page, ctx.url);
+      assert.equal(Number(await page.inputValue('#takes')), manifest.sampling.takes ?? 1, 'Takes starts at manifest sampling.takes');
+      await page.locator('#lock-feet').uncheck(); // the variations as generated, to compare with the takes
+      const variations = () => page.evaluate(() => [1, 2].map((i) => window.__herd.positions(i)));
+      const opts = { n: 2, seconds: 3, steps: 8, mode: 'ddim' };
+      const each = [];
+      for (let j = 0; j < 3; j++) {
+        const one = await generate(page, { ...opts, seed: takeSeed(7, j), takes: 1 });
+        assert.equal(one.takes, 1);
+        assert.equal(one.coverage, null);
+        each.push({ calls: one.netCalls, shown: await variations() });
+      }
+      const best = await generate(page, { ...opts, seed: 7, takes: 3 });
+      assert.equal(best.takes, 3);
+      assert.equal(best.netCalls, 3 * each[0].calls, 'three takes make three times the network calls');
+      assert.ok(best.coverage && best.coverage.kept >= best.coverage.all, `the kept takes cover at least the mean take: ${JSON.stringify(best.coverage)}`);
+      assert.match(await page.innerText('#gen-info'), /Best of 3 takes: the kept takes show \d+% of the clip's 1-s windows \(all takes \d+%\)\./);
+      const shown = await variations();
+      for (let b = 0; b < 2; b++) {
+        const diff = each.map((e) => Math.max(...e.shown[b].map((v, i) => Math.abs(v - shown[b][i]))));
+        assert.ok(Math.min(...diff) < 1e-4, `variation ${b + 1} is none of its three takes (differences ${diff})`);
+      }
       assert.deepEqual(page.problems, []);
     },
   },

@@ -76,7 +76,7 @@ def test_each_variety_gets_the_smallest_sigma_that_makes_its_samples_as_smooth_a
     _, table = cv.calibrate_variety(manifest, identity, motion, z, n=2)
     sigma = {row[0]: row[2] for row in table}
     assert sigma[1.0] > sigma[0.5] and all(s in SIGMAS for s in sigma.values())
-    for v, _, s, jitter in table:
+    for v, _, s, jitter, *_ in table:
         assert jitter[-1][0] == s and (jitter[-1][1] <= 1.0 or s == SIGMAS[-1])
     frames = int(manifest["training"]["clip_frames"])
     feats = sample_features(manifest, identity, 2, frames, cv.STEPS, cv.SEED, variety=0.9, clip=z)
@@ -85,9 +85,10 @@ def test_each_variety_gets_the_smallest_sigma_that_makes_its_samples_as_smooth_a
 
 def test_network_calls_count_the_steps_each_variety_visits():
     ts = respaced_timesteps(1000, 50)
-    assert cv.network_calls(1000, 50, (1.0,)) == 50
-    assert cv.network_calls(1000, 50, (0.5,)) == 1 + sum(t < variety_step(0.5, 1000) for t in ts)
-    assert cv.network_calls(1000) < 50 * len(cv.VARIETIES)
+    assert cv.network_calls(1000, 50, (1.0,), takes=1) == 50
+    assert cv.network_calls(1000, 50, (0.5,), takes=1) == 1 + sum(t < variety_step(0.5, 1000) for t in ts)
+    assert cv.network_calls(1000, takes=1) < 50 * len(cv.VARIETIES)
+    assert cv.network_calls(1000) == cv.TAKES * cv.network_calls(1000, takes=1)  # every take of every sample
 
 
 def test_training_writes_the_variety_and_sampling_uses_it(setup, model_dir, tmp_path):  # noqa: F811

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { makeDiffusion, sampleSeed } from '../../web/src/core';
-import { clipOffset, clipWindow, closenessStep } from '../../web/src/core';
+import { clipOffset, clipWindow, closenessStep, take_seed } from '../../web/src/core';
 import type { GenerateParams, PoseData } from '../../web/src/runtime/protocol';
 import { GenerationQueue, batchSpecs, jobWork, makeJob, modeFor, planCrowd, type AgentSpec, type QueueModel } from '../../web/src/pages/crowd/queue';
 
@@ -29,7 +29,7 @@ describe('closeness (SDEdit start)', () => {
 });
 
 describe('crowd plan and batches', () => {
-  const settings = { count: 12, seed: 5, minSeconds: 1, maxSeconds: 2, steps: 6, loop: false, closeness: 0 };
+  const settings = { count: 12, seed: 5, minSeconds: 1, maxSeconds: 2, steps: 6, loop: false, closeness: 0, takes: 1 };
 
   it('draws each length from the range on a 0.5 s grid, seeded, sorted so equal lengths are neighbours', () => {
     const a = planCrowd(settings, model), b = planCrowd(settings, model);
@@ -67,6 +67,26 @@ describe('crowd plan and batches', () => {
     expect(jobWork([{ ...plain, loop: true }], model)).toBe((10 + 8) * 6);
     expect(jobWork([{ ...plain, closeness: 0.5 }], model)).toBeLessThan(10 * 6); // only the steps below t0
     expect(() => makeJob(specs, { ...model, clip: null })).toThrow(/needs the training clip/);
+  });
+
+  it('a job of several takes carries each take\'s clip windows from its own seed, costs takes times the work, and walking agents draw one', () => {
+    const specs = planCrowd({ ...settings, minSeconds: 1, maxSeconds: 1, closeness: 0.5, takes: 3 }, model).slice(0, 2);
+    const job = makeJob(specs, model);
+    expect(job.takes).toBe(3);
+    expect(job.startX0!.length).toBe(3 * 2 * C * 10);
+    for (let j = 0; j < 3; j++) {
+      for (let b = 0; b < 2; b++) {
+        const off = clipOffset(sampleSeed(take_seed(5, j), b), clipFrames);
+        expect(job.startX0![(j * 2 + b) * C * 10]).toBe(clip[off]); // take j, agent b, channel 0, frame 0
+      }
+    }
+    expect(jobWork(specs, model)).toBe(3 * jobWork(specs.map((s) => ({ ...s, takes: 1 })), model));
+    const walk = () => ({ x_known: new Float32Array(C * 10), mask: new Float32Array(C * 10), start: { position: [0, 0, 0], yaw: 0 } });
+    const walking = makeJob(specs, { ...model, walk });
+    expect(walking.takes).toBe(1);
+    expect(walking.startX0!.length).toBe(2 * C * 10);
+    const mixed = batchSpecs([specs[0], { ...specs[1], takes: 1 }], 4);
+    expect(mixed.length).toBe(2); // different takes do not share a batch
   });
 
   it('a job carries the feet to lock its motions with only while the model has them ("Lock feet" on)', () => {
@@ -124,7 +144,7 @@ describe('generation queue', () => {
     const q = new GenerationQueue(model, runner, {
       agent: (s) => arrived.push(s.index), progress: (d, t) => progress.push(d / t), idle: (e) => idle(e),
     }, 2);
-    const specs = planCrowd({ count: 6, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 3, loop: false, closeness: 0 }, model);
+    const specs = planCrowd({ count: 6, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 3, loop: false, closeness: 0, takes: 1 }, model);
     q.add(specs);
     q.add([{ ...specs[4], seed: 99, variant: 0 }], true); // jumps ahead of the batches not yet started
     expect(await finished).toBeNull();
@@ -140,7 +160,7 @@ describe('generation queue', () => {
       const q = new GenerationQueue(model, async () => { throw new Error('boom'); }, {
         agent: () => {}, progress: () => {}, idle: (e) => { idleErr = e; r(); },
       });
-      q.add(planCrowd({ count: 3, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0 }, model));
+      q.add(planCrowd({ count: 3, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0, takes: 1 }, model));
     });
     await done;
     expect((idleErr as Error).message).toBe('boom');
@@ -152,7 +172,7 @@ describe('generation queue', () => {
       const q = new GenerationQueue(model, async (job) => { await gate; return [fakePose(job.frames)]; }, {
         agent: (s) => arrived.push(s.index), progress: () => {}, idle: r,
       });
-      q.add(planCrowd({ count: 3, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0 }, model));
+      q.add(planCrowd({ count: 3, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0, takes: 1 }, model));
       q.clear();
       release();
     });
@@ -177,7 +197,7 @@ describe('generation queue', () => {
     const q = new GenerationQueue(model, runner, {
       agent: (s) => arrived.push(s.index), progress: (d, t) => progress.push(d / t), idle: (e) => { idles++; idle(e); },
     }, 2, 3);
-    const specs = planCrowd({ count: 13, seed: 1, minSeconds: 1, maxSeconds: 3, steps: 3, loop: false, closeness: 0 }, model);
+    const specs = planCrowd({ count: 13, seed: 1, minSeconds: 1, maxSeconds: 3, steps: 3, loop: false, closeness: 0, takes: 1 }, model);
     q.add(specs);
     expect(q.busy).toBe(true);
     expect(await finished).toBeNull();
@@ -198,7 +218,7 @@ describe('generation queue', () => {
         if (k === 0) throw new Error('boom');
         return [fakePose(job.frames)];
       }, { agent: () => {}, progress: () => {}, idle: (e) => { idles++; idleErr = e; r(); } }, 1, 2);
-      q.add(planCrowd({ count: 6, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0 }, model));
+      q.add(planCrowd({ count: 6, seed: 1, minSeconds: 1, maxSeconds: 1, steps: 2, loop: false, closeness: 0, takes: 1 }, model));
     });
     await ended;
     await new Promise((res) => setTimeout(res, 20));

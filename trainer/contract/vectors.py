@@ -6,7 +6,8 @@ not followed shows up in both test suites).
 
 Files: rotations.json (Euler/matrix/quaternion/6D for every order), fk.json (a small skeleton's
 FK), features.json (a short synthetic clip: its layout, features, decoded local pose, FK and the
-BVH the writer makes), footlock.json (trainer/contract/vectors_footlock.py), and the sampler's (trainer/contract/vectors_sampler.py) when present.
+BVH the writer makes), footlock.json (trainer/contract/vectors_footlock.py), takes.json
+(trainer/contract/vectors_takes.py), and the sampler's (trainer/contract/vectors_sampler.py) when present.
 """
 from __future__ import annotations
 
@@ -159,6 +160,9 @@ def write_all(out_dir: Path = VECTORS_DIR, sampler: bool = True) -> list[Path]:
     from . import vectors_footlock
 
     files += vectors_footlock.write(out_dir)
+    from . import vectors_takes
+
+    files += vectors_takes.write(out_dir)
     if sampler:
         from . import vectors_sampler
 

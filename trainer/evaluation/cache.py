@@ -97,7 +97,7 @@ def model_key(clip: str, cfg: TrainConfig) -> str:
 
 # the modules a score's key reads the code of (a model's scores follow its calibration, too)
 SCORE_CODE = (PACKAGE / "motion" / "metrics.py", PACKAGE / "evaluation" / "baselines.py",
-              PACKAGE / "learn" / "smoothing.py")
+              PACKAGE / "learn" / "smoothing.py", PACKAGE / "learn" / "takes.py")
 CALIBRATION_CODE = (PACKAGE / "learn" / "calibrate.py", PACKAGE / "learn" / "calibrate_variety.py")
 
 

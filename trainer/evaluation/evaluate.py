@@ -140,16 +140,21 @@ def input_motion(clip: str, fps: float):
 
 def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool, variety: float = 1.0):
     """generate(n, frames) -> n Motions from the model folder (trainer.learn.sample, onnxruntime);
-    variety below 1 starts from the noised clip (trainer/learn/sdedit.py)."""
+    variety below 1 starts from the noised clip (trainer/learn/sdedit.py); each motion the best of
+    the model's sampling.takes takes (trainer/learn/takes.py)."""
     from ..learn.manifest import load_model_dir
-    from ..learn.sample import OnnxNet, clip_features, sample_motions
+    from ..learn.sample import OnnxNet, clip_features, sample_takes
+    from ..learn.takes import default_takes, takes_reference
 
     manifest, onnx_path = load_model_dir(model)
     net = OnnxNet(onnx_path, threads)
     clip = clip_features(model, manifest) if variety < 1 else None
+    takes = default_takes(manifest)
+    reference = takes_reference(model, manifest) if takes > 1 else None
 
-    def generate(n: int, frames: int):  # smoothed with the manifest's sigma, as the app and `sample` do
-        return sample_motions(manifest, net, n, frames, steps, seed, progress=progress, variety=variety, clip=clip)
+    def generate(n: int, frames: int):  # smoothed with the manifest's sigma, the best of its takes, as the app and `sample` do
+        return sample_takes(manifest, net, n, frames, steps, seed, progress=progress, takes=takes, reference=reference,
+                            variety=variety, clip=clip)[0]
 
     return generate
 

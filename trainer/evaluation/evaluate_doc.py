@@ -214,6 +214,15 @@ def _clips_text(st: dict) -> str:
     return text
 
 
+def _takes_phrase(res: list[dict]) -> str:
+    """", each sample the best of its 3 takes (...)" from the main models' calibration records; "" for one take."""
+    takes = sorted({(r.get("variety_calibration") or {}).get("takes", 1) for r in res if r["job"]["group"] == "main"})
+    if takes in ([], [1]):
+        return ""
+    return (f", each sample the best of {' or '.join(map(str, takes))} takes (manifest sampling.takes: the take whose "
+            f"coverage of the clip is highest, trainer/learn/takes.py; the variety was calibrated on the kept takes)")
+
+
 def _peer_rows(res: list[dict]) -> dict[tuple[str, str], dict]:
     """{(clip, length): the peer's score row}."""
     return {(_clip(r), row["length"]): row for r, row in _rows(res, "peer")}
@@ -232,7 +241,7 @@ def _peer_section(res: list[dict], st: dict, figs: Path) -> list[str]:
          f"exactly like Herd's samples. The goal on each clip and length: coverage >= min({COVERAGE_CAP:g}, GenMM's), "
          f"global diversity >= GenMM's, jitter ratio <= {MAX_JITTER:g}. Herd: {st['minutes']:g} minutes of training with "
          f"the defaults, {st['n']} samples, {st['steps']} DDIM steps, at the variety the trainer calibrated for the "
-         f"model (trainer/learn/calibrate_variety.py, from the model and its clip only).", ""]
+         f"model (trainer/learn/calibrate_variety.py, from the model and its clip only){_takes_phrase(res)}.", ""]
     summary, body = [], []
     for length in [f"{f}x" for f in st["factors"]]:
         met, missed, pairs = [], [], []

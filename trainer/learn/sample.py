@@ -1,6 +1,6 @@
 """The sample command and generate(): exported model folder -> new BVH motions.
 
-    python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E] [--variety V]
+    python -m trainer sample DIR --n 5 [--seconds S] [--steps K] [--seed S] [--eta E] [--variety V] [--takes K]
                                  [--sampler dpmpp2m|ddim|ancestral] [--at-clip-start] --out OUTDIR
                                  [--source FILE.bvh] [--keep SRC_START:SRC_END@OUT_START ...]
                                  [--joints NAME,...] [--path line|circle:R|points:FILE.json] [--speed U]
@@ -9,6 +9,7 @@
 inpainting", trainer/learn/inpaint.py, the request built by trainer/learn/edit_request.py).
 
 --variety defaults to the model's calibrated manifest sampling.variety (trainer.learn.calibrate_variety),
+--takes to its sampling.takes (each motion the best of that many takes, trainer/learn/takes.py),
 --sampler and --steps to its sampling.sampler and sampling.steps (trainer.learn.calibrate_steps).
 
 numpy + onnxruntime only (no torch), so it is exactly what the browser does: noise from
@@ -151,7 +152,7 @@ def to_motion(manifest: dict, z: np.ndarray, start: dict | None = None) -> Motio
 def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed: int = 0, eta: float = 0.0,
              mode: str = "ddim", progress: bool = True, start: dict | None = None,
              smoothing: float | None = None, variety: float | None = None,
-             inpaint: Inpaint | None = None) -> list[Motion]:
+             inpaint: Inpaint | None = None, takes: int | None = None) -> list[Motion]:
     """n new motions from the model folder; frames defaults to the training clip's length.
     smoothing: Gaussian sigma over time in frames (trainer/learn/smoothing.py); None = the manifest's
     for the variety (smoothing_for: sampling.smoothing_by_variety, else sampling.smoothing, else 0).
@@ -161,14 +162,23 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
     mode: "ddim" (the default, the reference), "dpmpp2m" (trainer/learn/solvers.py), "distilled" (the
     folder's student network, trainer/learn/distill.py; steps must be its model.student.steps) or "ancestral".
     inpaint: fixed values and mask (n, C, frames) (trainer/learn/inpaint.py, built from a request by
-    trainer/learn/edit_request.py); its start state is used when `start` is None."""
+    trainer/learn/edit_request.py); its start state is used when `start` is None.
+    takes: each motion the best of this many takes (trainer/learn/takes.py); None = the manifest's
+    sampling.takes (1 when it has none); an inpainting request draws one."""
+    from .takes import default_takes, takes_reference
+
     manifest, _ = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
     clip = clip_features(model_dir, manifest)
     if variety is None:
         variety = default_variety(manifest, clip is not None, mode)
-    return sample_motions(manifest, network_for(model_dir, manifest, mode), n, frames, steps, seed, eta, mode, progress,
-                          variety=variety, clip=clip, smoothing=smoothing, start=start, inpaint=inpaint)
+    takes = default_takes(manifest) if takes is None else takes
+    motions, line = sample_takes(manifest, network_for(model_dir, manifest, mode), n, frames, steps, seed, eta, mode,
+                                 progress, takes=takes, reference=takes_reference(model_dir, manifest) if takes > 1 else None,
+                                 variety=variety, clip=clip, smoothing=smoothing, start=start, inpaint=inpaint)
+    if progress and line:
+        print(line)
+    return motions
 
 
 def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
@@ -187,6 +197,20 @@ def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, se
     if start is None and inpaint is not None:
         start = inpaint.start
     return [to_motion(manifest, z[b], start) for b in range(n)]
+
+
+def sample_takes(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
+                 mode: str = "ddim", progress: bool = False, *, takes: int = 1, reference: Motion | None = None,
+                 **kwargs) -> tuple[list[Motion], str]:
+    """sample_motions (kwargs: its keyword arguments) with every motion the best of `takes` takes
+    against the training clip `reference` (trainer/learn/takes.py), and the line that says what
+    was kept ("" for one take). An inpainting request (kwargs inpaint) draws one take."""
+    from .takes import draw_best
+
+    if kwargs.get("inpaint") is not None:
+        takes = 1
+    draw = lambda s: sample_motions(manifest, net, n, frames, steps, s, eta, mode, progress, **kwargs)  # noqa: E731
+    return draw_best(draw, seed, takes, reference, int(manifest["features"]["up_axis"]))
 
 
 def restore_locked(locked: list[Motion], generated: list[Motion], manifest: dict,
@@ -260,6 +284,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="1: fully new motions from noise; lower: start from the training clip noised less, "
                         "0 = as close to the clip as the model goes (needs clip.f32 in the folder, not ancestral); "
                         "default: the model's calibrated sampling.variety (1 when it has none)")
+    p.add_argument("--takes", type=int, default=None, metavar="K",
+                   help="draw every motion K times and keep the take that shows most of the training clip (K times the "
+                        "network calls; 1 = every first take; not with --keep, --joints, --path, --combine-with); "
+                        "default: the model's sampling.takes (1 when it has none)")
     p.add_argument("--sampler", "--mode", dest="mode", choices=list(MODES), default=None,
                    help="dpmpp2m: DPM-Solver++(2M), --steps network calls; ddim: respaced over --steps (50: the "
                         "reference); distilled: DDIM with the model's few-step student (trainer distill), its own steps; "
@@ -289,8 +317,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..motion.bvh import save_bvh
 
-    if args.n < 1 or (args.steps is not None and args.steps < 1):
-        raise UserError("--n and --steps must be at least 1")
+    if args.n < 1 or (args.steps is not None and args.steps < 1) or (args.takes is not None and args.takes < 1):
+        raise UserError("--n, --steps and --takes must be at least 1")
     from .sample_checks import check_request
 
     manifest = check_request(args)  # every option, the model and --out, before any work
@@ -312,12 +340,21 @@ def run(args: argparse.Namespace) -> int:
         args.variety = default_variety(manifest, args.clip_z is not None, args.mode)
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
-    motions = sample_motions(manifest, network_for(args.model_dir, manifest, args.mode), args.n, frames,
-                             args.steps, args.seed, args.eta, args.mode, True, variety=args.variety, clip=args.clip_z,
-                             smoothing=args.smoothing, start=start, inpaint=inpaint)
-    if not args.no_foot_lock:  # shared/FOOTLOCK.md
-        from .footlock_samples import clip_reference, lock_samples
+    from .footlock_samples import clip_reference, lock_samples
+    from .takes import default_takes, takes_reference
 
+    takes = default_takes(manifest) if args.takes is None else args.takes
+    if args.takes is not None and args.takes > 1 and inpaint is not None:
+        raise UserError(f"--takes {args.takes}: directed generation (--keep, --joints, --path, --combine-with) draws one "
+                        f"take per motion; its fixed values already tie it to the source")
+    reference = takes_reference(args.model_dir, manifest) if takes > 1 and inpaint is None else None
+    motions, line = sample_takes(manifest, network_for(args.model_dir, manifest, args.mode), args.n, frames,
+                                 args.steps, args.seed, args.eta, args.mode, True, takes=takes, reference=reference,
+                                 variety=args.variety, clip=args.clip_z, smoothing=args.smoothing, start=start,
+                                 inpaint=inpaint)
+    if line:
+        print(line)
+    if not args.no_foot_lock:  # shared/FOOTLOCK.md
         locked, said = lock_samples(motions, clip_reference(args.model_dir, manifest), manifest["features"]["up_axis"])
         motions = restore_locked(locked, motions, manifest, inpaint)
         print(said)

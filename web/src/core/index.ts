@@ -26,3 +26,4 @@ export * from './resample';
 export * from './exportOptions';
 export * from './inpaint';
 export * from './joins';
+export * from './takes';

@@ -130,6 +130,8 @@ export interface Manifest {
    *  absent = 'ddim' and 50; 'distilled': DDIM with model.student's network over its steps. */
   sampling?: {
     steps?: number; sampler?: 'dpmpp2m' | 'ddim' | 'distilled'; eta?: number; smoothing?: number; smoothing_by_variety?: number[][]; variety?: number;
+    /** Takes per motion (core/takes.ts), written with the variety calibrated on the kept takes; absent = 1. */
+    takes?: number;
     /** Only with sampler 'distilled': the sampler and steps on the model's own network (the step calibration's choice). */
     solver?: { sampler: 'dpmpp2m' | 'ddim'; steps: number };
   };

@@ -32,6 +32,8 @@ export interface AgentSpec {
   loop: boolean;
   /** 0 = fully new (pure noise) .. 1 = almost the original clip (SDEdit start). */
   closeness: number;
+  /** Takes drawn, the one that shows most of the clip kept (core/takes.ts); absent: 1. */
+  takes?: number;
   /** Where the agent was sent; absent: milling. */
   direction?: Direction;
 }

@@ -4,6 +4,7 @@
  * Failures are EngineError (a headline and plain-language problems) or Cancelled (./client.ts).
  */
 import { Cancelled, EngineError, WorkerClient } from './client';
+import type { LocalPose } from '../core/index';
 import type { FromWorker, GenerateParams, GenerateTimings, NetworkFile, PoseData, RuntimeInfo, ToWorker } from './protocol';
 
 export { Cancelled, EngineError };
@@ -25,6 +26,13 @@ export class Engine {
     const msg = await this.client.request((id) => ({ type: 'load', id, manifest, source, model, modelName, threads, warmupMs, ...(student ? { student } : {}) }), transfer);
     if (msg.type !== 'loaded') throw new EngineError(`unexpected reply ${msg.type}`);
     return msg.info;
+  }
+
+  /** The training clip (a pose at the manifest's frame time) that several takes are compared
+   *  with (core/takes.ts), after load(); null: none, one take only. The pose is copied. */
+  async setReference(pose: LocalPose | null): Promise<void> {
+    const msg = await this.client.request((id) => ({ type: 'reference', id, pose }), []);
+    if (msg.type !== 'done') throw new EngineError(`unexpected reply ${msg.type}`);
   }
 
   /** Sample `params.batch` motions; rejects with Cancelled after cancel(). params.startX0 and

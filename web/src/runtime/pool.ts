@@ -9,6 +9,7 @@
  * result does not depend on which worker ran it (its seeds come with the request), so the crowd
  * is the same motion for motion whatever the pool's size.
  */
+import type { LocalPose } from '../core/index';
 import { Engine } from './engine';
 import type { GenerateParams, GenerateTimings, NetworkFile, PoseData, RuntimeInfo } from './protocol';
 
@@ -44,6 +45,11 @@ export class EnginePool {
     const students = this.engines.map((_, i) => (student && { name: student.name, bytes: i === last ? student.bytes : student.bytes.slice(0) }));
     const infos = await Promise.all(this.engines.map((e, i) => e.load(manifest, source, copies[i], threads, warmupMs, modelName, students[i])));
     return infos[0];
+  }
+
+  /** The training clip that takes are compared with, in every worker (Engine.setReference). */
+  async setReference(pose: LocalPose | null): Promise<void> {
+    await Promise.all(this.engines.map((e) => e.setReference(pose)));
   }
 
   /** Sample one batch on the least busy worker (ties: the lowest index); as Engine.generate. */

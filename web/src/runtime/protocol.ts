@@ -36,8 +36,13 @@ export interface GenerateParams {
   /** Output smoothing sigma in frames (core/smoothing.ts smoothing_for the variety sampled at);
    *  absent: the manifest's sampling.smoothing. */
   smoothing?: number;
-  /** SDEdit start: normalized clip windows (B, C, L), required with startStep; transferred. */
+  /** SDEdit start: normalized clip windows (takes, B, C, L), take j's windows those of seed
+   *  take_seed(seed, j) (core/takes.ts); required with startStep; transferred. */
   startX0?: Float32Array;
+  /** Best of several takes (core/takes.ts): the batch is sampled `takes` times, take j with seed
+   *  take_seed(seed, j), and each motion keeps its take that shows most of the training clip (the
+   *  'reference' message's). Absent or 1: one take. Not with `known` (directed generation draws one). */
+  takes?: number;
   /** Inpainting (core/inpaint.ts): known values and mask (B, C, L), normalized; transferred. After
    *  sampling and smoothing the fixed values are put back and the joins blended (core/joins.ts)
    *  before decoding. */
@@ -58,6 +63,9 @@ export type ToWorker =
       /** The few-step student network (manifest model.student), run by mode 'distilled'; absent: none. */
       student?: NetworkFile }
   | { type: 'generate'; id: number; params: GenerateParams }
+  /** The training clip (a LocalPose at manifest.frame_time) that takes are compared with, after a
+   *  'load'; null: none (requests of one take only). Answered 'done'. */
+  | { type: 'reference'; id: number; pose: LocalPose | null }
   | { type: 'cancel'; id: number };
 
 /** The bytes of an .onnx file and its name, for messages. */
@@ -84,6 +92,9 @@ export interface PoseData extends LocalPose {
   /** The motion's normalized features (C, L) as decoded (after smoothing, fixed values put back):
    *  what a later edit keeps pieces of (always set by the worker). */
   features?: Float32Array;
+  /** With several takes: which take was kept (0-based) and its coverage of the clip (-1: too short to score). */
+  take?: number;
+  coverage?: number;
   /** The motion with its feet locked (GenerateParams.feet): its rotations (F, J, 3, 3) and what locking did. */
   locked?: { rots: Float64Array; report: LockReport };
 }
@@ -97,12 +108,18 @@ export interface GenerateTimings {
   decodeMs: number;
   /** Wall time of locking the feet of every motion (GenerateParams.feet), ms; 0 without. */
   lockMs: number;
-  /** Network evaluations made (one per step, whole batch at once). */
+  /** Network evaluations made (one per step, whole batch at once), over all takes. */
   netCalls: number;
+  /** Takes drawn per motion (GenerateParams.takes), and the time spent comparing them with the clip, ms. */
+  takes: number;
+  takesMs: number;
+  /** With several takes: the mean coverage of the kept takes and of all takes (those long enough to score); else null. */
+  coverage: { kept: number; all: number } | null;
 }
 
 export type FromWorker =
   | { type: 'loaded'; id: number; info: RuntimeInfo }
+  | { type: 'done'; id: number }
   | { type: 'progress'; id: number; done: number; total: number; elapsedMs: number }
   | { type: 'result'; id: number; poses: PoseData[]; timings: GenerateTimings }
   /** requestedAt: steps done when the worker read the cancel message; stoppedAt: steps done when

@@ -3,7 +3,9 @@
  * session and runs the whole diffusion loop off the main thread, so no page ever freezes. A
  * request may loop (core loopNet) and start from the noised clip (SDEdit); the motions come back
  * decoded, with each loop's cycle transform, and with their feet locked too when the request
- * carries the feet (GenerateParams.feet: the crowd's "Lock feet").
+ * carries the feet (GenerateParams.feet: the crowd's "Lock feet"). A request for several takes
+ * (GenerateParams.takes) samples the batch once per take and keeps each motion's take that shows
+ * most of the training clip the page sent ('reference', core/takes.ts).
  *
  * onnxruntime-web is loaded through ./ortRuntime.ts, which keeps it out of every entry chunk.
  *
@@ -14,10 +16,10 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { decode, decodeLoop, denormalize, join_width, lockWithFeet, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, warmUpFrames } from '../core/index';
-import type { Diffusion, Manifest } from '../core/index';
+import { best_takes, coverage_reference, decode, decodeLoop, denormalize, join_width, lockWithFeet, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, take_coverage, take_seed, warmUpFrames } from '../core/index';
+import type { CoverageReference, Diffusion, LocalPose, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
-import type { FromWorker, GenerateParams, PoseData, ToWorker } from './protocol';
+import type { FromWorker, GenerateParams, GenerateTimings, PoseData, ToWorker } from './protocol';
 
 declare const self: DedicatedWorkerGlobalScope;
 
@@ -27,6 +29,8 @@ let session: OrtTypes.InferenceSession | null = null;
 let studentSession: OrtTypes.InferenceSession | null = null;
 let manifest: Manifest | null = null;
 let diffusion: Diffusion | null = null;
+/** The training clip prepared for the takes' coverage (core/takes.ts); null: none given, one take only. */
+let reference: CoverageReference | null = null;
 let running: { id: number; abort: AbortController; done: number; total: number; requestedAt: number } | null = null;
 /** Ids of generate requests cancelled before they started. */
 const cancelledEarly = new Set<number>();
@@ -63,6 +67,7 @@ async function load(msg: Extract<ToWorker, { type: 'load' }>): Promise<void> {
   studentSession = st;
   manifest = m;
   diffusion = makeDiffusion(m.diffusion);
+  reference = null; // the page sends the new model's clip ('reference')
   post({ type: 'loaded', id: msg.id, info: runtimeInfo(rt, s, loadMs) });
 }
 
@@ -80,27 +85,36 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const C = m.features.num_channels, B = p.batch, L = p.frames;
   const tooLarge = sizeProblem('a generation', B, L + (loop ? 2 * loopPad(m) : 0), C); // the loop's padding included
   if (tooLarge) throw new Error(tooLarge);
+  const takes = p.takes ?? 1, per = B * C * L;
+  if (!(Number.isInteger(takes) && takes >= 1)) throw new Error(`takes must be a whole number of at least 1, got ${takes}`);
+  if (takes > 1 && p.known) throw new Error('directed generation (an edit, a path) draws one take per motion; ask for takes: 1');
+  if (takes > 1 && !reference) throw new Error('more than one take needs the training clip to compare the takes with, and none was given');
+  if (p.startX0 && p.startX0.length !== takes * per) {
+    throw new Error(`startX0 has ${p.startX0.length} values, expected takes * B * C * L = ${takes * per} for an SDEdit start`);
+  }
   const abort = new AbortController();
   const run = { id, abort, done: 0, total: 0, requestedAt: -1 };
   running = run;
   let lastPost = -Infinity;
   const { net, stats } = sessionNet(rt, s, m, abort.signal);
   const t0 = performance.now();
-  let z: Float32Array;
+  const drawn: Float32Array[] = [];
   try {
-    z = await sample(loop ? loopNet(net, loopPad(m)) : net, diffusion, C, {
-      batch: B, frames: L, steps: p.steps, mode: p.mode, eta: p.eta, seed: p.seed, signal: abort.signal,
-      startStep: p.startStep, startX0: p.startX0, known: p.known, joinWidth: join_width(m),
-      onStep: (done: number, total: number) => {
-        run.done = done;
-        run.total = total;
-        const now = performance.now();
-        if (now - lastPost >= PROGRESS_MS || done === total) {
-          lastPost = now;
-          post({ type: 'progress', id, done, total, elapsedMs: now - t0 });
-        }
-      },
-    });
+    for (let j = 0; j < takes; j++) {
+      drawn.push(await sample(loop ? loopNet(net, loopPad(m)) : net, diffusion, C, {
+        batch: B, frames: L, steps: p.steps, mode: p.mode, eta: p.eta, seed: take_seed(p.seed, j), signal: abort.signal,
+        startStep: p.startStep, startX0: p.startX0?.subarray(j * per, (j + 1) * per), known: p.known, joinWidth: join_width(m),
+        onStep: (done: number, total: number) => {
+          run.done = j * total + done;
+          run.total = takes * total;
+          const now = performance.now();
+          if (now - lastPost >= PROGRESS_MS || run.done === run.total) {
+            lastPost = now;
+            post({ type: 'progress', id, done: run.done, total: run.total, elapsedMs: now - t0 });
+          }
+        },
+      }));
+    }
   } catch (e) {
     if (abort.signal.aborted) {
       post({ type: 'cancelled', id, requestedAt: run.requestedAt, stoppedAt: run.done, total: run.total });
@@ -112,8 +126,37 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   }
   const sampleMs = performance.now() - t0;
   const t1 = performance.now();
-  // Smoothing runs over the whole motion, then the fixed values are put back and the joins blended
-  // on their generated side (shared/DIFFUSION.md "After sampling", "Joins").
+  const decoded = drawn.map((z) => decodePoses(m, z, p, B, L, loop));
+  const decodeMs = performance.now() - t1;
+  // Best of the takes (core/takes.ts): each motion's take that shows most of the clip.
+  const t2 = performance.now();
+  let poses = decoded[0], coverage: GenerateTimings['coverage'] = null;
+  if (takes > 1) {
+    const cover = decoded.map((d) => d.map((q) => take_coverage(reference!, q, m.frame_time)));
+    const keep = best_takes(cover);
+    poses = keep.map((j, b) => ({ ...decoded[j][b], take: j, coverage: cover[j][b] }));
+    const all = cover.flat().filter((c) => c >= 0), kept = keep.map((j, b) => cover[j][b]).filter((c) => c >= 0);
+    coverage = all.length ? { kept: kept.reduce((a, c) => a + c, 0) / kept.length, all: all.reduce((a, c) => a + c, 0) / all.length } : null;
+  }
+  const takesMs = performance.now() - t2;
+  // "Lock feet": locked here, beside the other workers' sampling, rather than on the page's thread.
+  let lockMs = 0;
+  if (p.feet) {
+    const t3 = performance.now();
+    for (const q of poses) {
+      const l = lockWithFeet(m.skeleton, q, m.frame_time, p.feet);
+      q.locked = { rots: l.pose.rots, report: l.report };
+    }
+    lockMs = performance.now() - t3;
+  }
+  post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, lockMs, netCalls: stats.calls, takes, takesMs, coverage } },
+    [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer, q.features!.buffer, ...(q.locked ? [q.locked.rots.buffer] : [])]))] as ArrayBuffer[]);
+}
+
+/** A batch's sampled features z (B, C, L) smoothed, with the fixed values put back and the joins
+ *  blended on their generated side (shared/DIFFUSION.md "After sampling", "Joins"), and decoded. */
+function decodePoses(m: Manifest, z: Float32Array, p: GenerateParams, B: number, L: number, loop: boolean): PoseData[] {
+  const C = m.features.num_channels;
   const smooth = smoothTime(z, L, p.smoothing ?? m.sampling?.smoothing ?? 0, loop);
   if (p.known) restore_and_blend(smooth, p.known, L, join_width(m));
   const x = denormalize(m, smooth, B, L);
@@ -127,19 +170,13 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
       poses.push({ ...decode(m, xb, L, p.starts?.[b]), cycle: null, features });
     }
   }
-  const decodeMs = performance.now() - t1;
-  // "Lock feet": locked here, beside the other workers' sampling, rather than on the page's thread.
-  let lockMs = 0;
-  if (p.feet) {
-    const t3 = performance.now();
-    for (const q of poses) {
-      const l = lockWithFeet(m.skeleton, q, m.frame_time, p.feet);
-      q.locked = { rots: l.pose.rots, report: l.report };
-    }
-    lockMs = performance.now() - t3;
-  }
-  post({ type: 'result', id, poses, timings: { sampleMs, netMs: stats.ms, decodeMs, lockMs, netCalls: stats.calls } },
-    [...new Set(poses.flatMap((q) => [q.trans.buffer, q.rots.buffer, q.features!.buffer, ...(q.locked ? [q.locked.rots.buffer] : [])]))] as ArrayBuffer[]);
+  return poses;
+}
+
+/** The training clip the takes are compared with (a 'reference' message), or null. */
+function setReference(pose: LocalPose | null): void {
+  if (!manifest) throw new Error('no model is loaded yet');
+  reference = pose && coverage_reference(manifest.skeleton, pose, manifest.frame_time, manifest.features.up_axis);
 }
 
 /**
@@ -185,6 +222,11 @@ self.onmessage = (ev: MessageEvent<ToWorker>) => {
   if (msg.type === 'load') {
     enqueue(() => load(msg), msg.id);
     enqueue(() => warmUp(msg.warmupMs), -1);
+  } else if (msg.type === 'reference') {
+    enqueue(async () => {
+      setReference(msg.pose);
+      post({ type: 'done', id: msg.id });
+    }, msg.id);
   } else {
     enqueue(() => generate(msg.id, msg.params), msg.id);
   }

@@ -41,7 +41,7 @@ export interface CrowdState {
   /** The last finished crowd generation. */
   lastRun: { count: number; steps: number; seconds: number[]; wallMs: number; batches: number; netCalls: number;
     /** Where the run's time went (./runStats.ts). */
-    times: RunTimes; loop: boolean; closeness: number } | null;
+    times: RunTimes; loop: boolean; closeness: number; takes: number } | null;
   /** Mean frame interval and per-frame posing / draw-call cost over the frames since resetTiming(). */
   timing(): { frames: number; frameMs: number; poseMs: number; drawMs: number };
   resetTiming(): void;

@@ -162,11 +162,12 @@ export class CrowdPage {
       const info = await this.engine.load(files.manifest, files.source, files.model, this.shape.threads, 0, files.modelName, files.student);
       const C = m.features.num_channels, clipFrames = m.training.clip_frames;
       const clip = files.clipFeatures && files.clipFeatures.length === C * clipFrames ? files.clipFeatures : null;
+      const clipPose = clip ? decode(m, denormalize(m, clip, 1, clipFrames), clipFrames, m.start) : null;
+      await this.engine.setReference(clipPose); // what an agent's takes are compared with (core/takes.ts)
       this.cancelCrowd();
       this.manifest = m;
       this.rig = makeRig(m);
-      this.feet = new FootLocker(m.skeleton, m.frame_time, m.features.up_axis,
-        clip ? decode(m, denormalize(m, clip, 1, clipFrames), clipFrames, m.start) : undefined);
+      this.feet = new FootLocker(m.skeleton, m.frame_time, m.features.up_axis, clipPose ?? undefined);
       this.queueModel = {
         diffusion: makeDiffusion(m.diffusion), channels: C, frameTime: m.frame_time, minFrames: m.model.min_frames,
         loopPad: loopPad(m), eta: m.sampling?.eta ?? 0, clip, clipFrames, sampler: crowdSampler(m).mode, sampling: m.sampling,
@@ -213,13 +214,17 @@ export class CrowdPage {
       closeness.disabled = !clip;
       closeness.value = String(clip ? Math.round((1 - (m.sampling?.variety ?? 1)) * 100) : 0);
       closeness.dispatchEvent(new Event('input'));
+      // Takes start at the model's calibrated sampling.takes; they need the clip to compare with.
+      const takes = $<HTMLInputElement>('takes');
+      takes.disabled = !clip;
+      takes.value = String(clip ? m.sampling?.takes ?? 1 : 1);
       this.state.model = m.name;
       this.state.info = info;
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
       $('model-info').textContent = `${m.name}: ${m.skeleton.names.length} joints, ${(1 / m.frame_time).toFixed(1)} fps, ` +
         `${m.model.parameters.toLocaleString('en')} parameters${m.model.student ? `, a distilled ${m.model.student.steps}-step student` : ''}; ` +
         `ONNX Runtime wasm, ${workersText(this.engine.size, info.threads)}` +
-        (clip ? '.' : '; no training clip features, so closeness is unavailable.') +
+        (clip ? '.' : '; no training clip features, so closeness and takes are unavailable.') +
         (files.used.length ? ` Read ${files.used.join(', ')}${files.ignored.length ? `; ignored ${files.ignored.join(', ')} (not used by the page)` : ''}.` : '');
       this.setStatus('ready');
     } catch (e) {
@@ -378,11 +383,12 @@ export class CrowdPage {
     if (s && !err && !this.cancelled && this.state.shown === this.agents.length) {
       const wallMs = this.run.wallMs;
       this.state.lastRun = {
-        count: s.count, steps: s.steps, wallMs, batches: this.run.batches, netCalls: this.run.netCalls, times: { ...this.run.times }, loop: s.loop, closeness: s.closeness,
+        count: s.count, steps: s.steps, wallMs, batches: this.run.batches, netCalls: this.run.netCalls, times: { ...this.run.times }, loop: s.loop, closeness: s.closeness, takes: s.takes,
         seconds: this.agents.map((g) => g!.spec.frames * this.manifest!.frame_time),
       };
       $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.run.batches} batches, ${s.steps} ${modeFor(this.queueModel!, s.steps)} steps` +
-        `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}). ` +
+        `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}` +
+        `${s.takes > 1 && !this.queueModel?.walk ? `, each the best of ${s.takes} takes` : ''}). ` +
         lockSummary(this.agents.flatMap((g) => (g?.lock ? [g.lock] : [])));
       // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).
       if (this.placer!.discRadius > this.framedRadius * 1.05) this.frame();
@@ -419,17 +425,17 @@ export class CrowdPage {
     if (!agent || !this.queue || !this.manifest) return;
     clearError();
     const seed = crypto.getRandomValues(new Uint32Array(1))[0];
-    let closeness = agent.spec.closeness, loop = agent.spec.loop, steps = agent.spec.steps;
+    let closeness = agent.spec.closeness, loop = agent.spec.loop, steps = agent.spec.steps, takes = agent.spec.takes ?? 1;
     try {
       const s = readSettings(this.manifest, !!this.queueModel?.clip);
-      ({ closeness, loop, steps } = s);
+      ({ closeness, loop, steps, takes } = s);
     } catch { /* keep the agent's own settings when the form is not valid */ }
     if (!this.queue.busy) {
       this.run.reset();
       this.setStatus('generating');
       $('progress').hidden = false;
     }
-    this.queue.add([{ ...agent.spec, seed, variant: 0, closeness, loop, steps }], true);
+    this.queue.add([{ ...agent.spec, seed, variant: 0, closeness, loop, steps, takes }], true);
   }
 
   /** "Lock feet" toggled: every agent drawn and exported locked (or as generated), each locked once. */

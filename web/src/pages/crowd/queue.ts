@@ -10,7 +10,7 @@
  * Work is counted in frame-steps (agents x frames seen by the net x steps), which is what a
  * network call costs, so the bar moves evenly over batches of different lengths.
  */
-import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, smoothing_for, tile_known } from '../../core/index';
+import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, smoothing_for, take_seed, tile_known } from '../../core/index';
 import type { Diffusion, Feet, Known, SamplerMode } from '../../core/index';
 import type { AgentSpec } from '../../export/crowd';
 import type { GenerateParams, PoseData } from '../../runtime/protocol';
@@ -28,6 +28,8 @@ export interface CrowdSettings {
   steps: number;
   loop: boolean;
   closeness: number;
+  /** Takes per agent (core/takes.ts): each agent the take of its `takes` that shows most of the clip. */
+  takes: number;
 }
 
 /** What the queue needs from the model: schedule, channels, the clip for SDEdit, the length rules. */
@@ -74,7 +76,7 @@ export function planCrowd(s: CrowdSettings, model: Pick<QueueModel, 'frameTime' 
     const k = Math.min(steps, Math.floor((sampleSeed(lengthSeed, i) / 4294967296) * (steps + 1)));
     return Math.max(model.minFrames, Math.round((s.minSeconds + k * quantum) / model.frameTime));
   }).sort((a, b) => a - b);
-  return frames.map((f, i) => ({ index: i, seed: s.seed >>> 0, variant: i, frames: f, steps: s.steps, loop: s.loop, closeness: s.closeness }));
+  return frames.map((f, i) => ({ index: i, seed: s.seed >>> 0, variant: i, frames: f, steps: s.steps, loop: s.loop, closeness: s.closeness, takes: s.takes }));
 }
 
 /** Runs of consecutive specs that can share a batch (same seed, settings and length, consecutive variants), at most maxBatch long. */
@@ -83,7 +85,7 @@ export function batchSpecs(specs: AgentSpec[], maxBatch: number): AgentSpec[][] 
   for (const s of specs) {
     const last = out[out.length - 1], p = last?.[last.length - 1];
     const fits = p && last.length < maxBatch && p.seed === s.seed && p.variant + 1 === s.variant && p.frames === s.frames &&
-      p.steps === s.steps && p.loop === s.loop && p.closeness === s.closeness;
+      p.steps === s.steps && p.loop === s.loop && p.closeness === s.closeness && (p.takes ?? 1) === (s.takes ?? 1);
     if (fits) last.push(s);
     else out.push([s]);
   }
@@ -96,22 +98,30 @@ export function modeFor(model: Pick<QueueModel, 'sampler' | 'studentSteps'>, ste
   return model.sampler === 'distilled' && steps !== model.studentSteps ? 'dpmpp2m' : model.sampler;
 }
 
-/** The worker request for one batch: batch seed, SDEdit start and the clip windows. */
+/** Takes a batch draws: its agents' (core/takes.ts), one when they walk a path (directed generation draws one). */
+export function jobTakes(batch: AgentSpec[], model: Pick<QueueModel, 'walk'>): number {
+  return model.walk ? 1 : batch[0].takes ?? 1;
+}
+
+/** The worker request for one batch: batch seed, SDEdit start and the clip windows (each take's
+ *  from its own seed, take_seed(agent seed, j), as the batch's noise is take_seed(batch seed, j)). */
 export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
-  const first = batch[0], B = batch.length, L = first.frames, C = model.channels;
+  const first = batch[0], B = batch.length, L = first.frames, C = model.channels, takes = jobTakes(batch, model);
   const job: GenerateParams = {
     batch: B, frames: L, steps: first.steps, mode: modeFor(model, first.steps), eta: model.eta, loop: first.loop,
-    seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0,
+    seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0, takes,
   };
   const t0 = closenessStep(first.closeness, model.diffusion.T);
   if (model.sampling) job.smoothing = smoothing_for(model.sampling, model.clip ? 1 - first.closeness : 1);
   if (t0 !== undefined) {
     if (!model.clip) throw new Error('closeness to the original needs the training clip (manifest.clip.features, clip.f32), which this model folder lacks');
-    const x0 = new Float32Array(B * C * L);
-    batch.forEach((s, b) => {
-      const offset = clipOffset(sampleSeed(s.seed, s.variant), model.clipFrames);
-      clipWindow(model.clip!, C, model.clipFrames, L, offset, x0, b * C * L);
-    });
+    const x0 = new Float32Array(takes * B * C * L);
+    for (let j = 0; j < takes; j++) {
+      batch.forEach((s, b) => {
+        const offset = clipOffset(sampleSeed(take_seed(s.seed, j), s.variant), model.clipFrames);
+        clipWindow(model.clip!, C, model.clipFrames, L, offset, x0, (j * B + b) * C * L);
+      });
+    }
     job.startStep = t0;
     job.startX0 = x0;
   }
@@ -128,7 +138,7 @@ export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
 export function jobWork(batch: AgentSpec[], model: QueueModel): number {
   const s = batch[0];
   const steps = sampleTimesteps(model.diffusion, { steps: s.steps, mode: modeFor(model, s.steps), startStep: closenessStep(s.closeness, model.diffusion.T) }).length;
-  return batch.length * (s.frames + (s.loop ? 2 * model.loopPad : 0)) * steps;
+  return jobTakes(batch, model) * batch.length * (s.frames + (s.loop ? 2 * model.loopPad : 0)) * steps;
 }
 
 export type Runner = (job: GenerateParams, onStep: (done: number, total: number) => void) => Promise<PoseData[]>;

@@ -11,6 +11,8 @@ export interface RunTimes {
   netMs: number;
   decodeMs: number;
   lockMs: number;
+  /** Comparing several takes with the clip (core/takes.ts), in the workers, ms. */
+  takesMs: number;
   /** The page's own handling of arriving agents (placing them; locking their feet when no worker did; main thread), ms. */
   arriveMs: number;
 }
@@ -20,14 +22,14 @@ export class RunStats {
   start = performance.now();
   batches = 0;
   netCalls = 0;
-  times: RunTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, lockMs: 0, arriveMs: 0 };
+  times: RunTimes = { sampleMs: 0, netMs: 0, decodeMs: 0, lockMs: 0, takesMs: 0, arriveMs: 0 };
 
   /** A new run starts now. */
   reset(): void {
     this.start = performance.now();
     this.batches = 0;
     this.netCalls = 0;
-    this.times = { sampleMs: 0, netMs: 0, decodeMs: 0, lockMs: 0, arriveMs: 0 };
+    this.times = { sampleMs: 0, netMs: 0, decodeMs: 0, lockMs: 0, takesMs: 0, arriveMs: 0 };
   }
 
   /** One batch came back from a worker. */
@@ -38,6 +40,7 @@ export class RunStats {
     this.times.netMs += t.netMs;
     this.times.decodeMs += t.decodeMs;
     this.times.lockMs += t.lockMs;
+    this.times.takesMs += t.takesMs;
   }
 
   /** The page spent `ms` on an arriving agent. */

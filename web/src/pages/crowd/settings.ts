@@ -39,8 +39,11 @@ export function crowdSampler(m: Manifest): { mode: SamplerMode; steps: number } 
   return defaultSampler(m, usable ? asked as SamplerMode : undefined);
 }
 
+/** The most takes per agent the Takes field accepts. */
+export const MAX_TAKES = 8;
+
 /** The crowd form read against the model `m`; `clip`: the model has the training clip's features
- *  (closeness needs them; without, it is 0). Throws a ModelFileError listing every field that is not usable. */
+ *  (closeness and takes need them; without, they are 0 and 1). Throws a ModelFileError listing every field that is not usable. */
 export function readSettings(m: Manifest, clip: boolean): CrowdSettings {
   const problems: string[] = [];
   const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
@@ -57,6 +60,7 @@ export function readSettings(m: Manifest, clip: boolean): CrowdSettings {
     seed: get('seed', 'Seed', 0, 2 ** 32 - 1, true),
     loop: $<HTMLInputElement>('loop').checked,
     closeness: clip ? Number($<HTMLInputElement>('closeness').value) / 100 : 0,
+    takes: clip && !$<HTMLInputElement>('takes').disabled ? get('takes', 'Takes', 1, MAX_TAKES, true) : 1,
   };
   if (s.maxSeconds < s.minSeconds) problems.push(`Longest: ${s.maxSeconds} s is shorter than Shortest, ${s.minSeconds} s`);
   if (problems.length) throw new ModelFileError('Check the crowd settings', problems);

@@ -29,7 +29,7 @@ import { Editing } from './editing';
 import { Endless } from './endless';
 import { endlessChunk, growVariations } from './growing';
 import { lock, type AppState, type Loaded, type Variation } from './motions';
-import { applyDefaults, readSettings, setVarietyAvailable, showVariety, warmupMs, wasmThreads } from './settings';
+import { applyDefaults, readSettings, setVarietyAvailable, showVariety, takesSummary, warmupMs, wasmThreads } from './settings';
 
 export type { AppState } from './motions';
 
@@ -143,6 +143,7 @@ export class App {
       const rig = makeRig(manifest);
       const clip = clipActor(manifest, rig, files);
       const info = await this.engine.load(files.manifest, files.source, files.model, wasmThreads(), warmupMs(), files.modelName, files.student);
+      await this.engine.setReference(clip?.pose ?? null); // what several takes are compared with (core/takes.ts)
       const C = manifest.features.num_channels;
       const clipFeatures = files.clipFeatures?.length === C * manifest.training.clip_frames ? files.clipFeatures : null;
       const feet = new FootLocker(manifest.skeleton, manifest.frame_time, manifest.features.up_axis, clip?.pose);
@@ -197,7 +198,7 @@ export class App {
           lengthFrames: () => readSettings(model.manifest, null).frames, loop: $<HTMLInputElement>('seamless').checked,
         });
       }
-      params = readSettings(model.manifest, model.clipFeatures, request ? { frames: request.frames } : {});
+      params = readSettings(model.manifest, model.clipFeatures, request ? { frames: request.frames, takes: 1 } : {}); // an edit draws one take
       if (request) {
         params.known = tile_known(request.known, params.batch);
         if (request.start) params.starts = Array.from({ length: params.batch }, () => request!.start!);
@@ -251,6 +252,7 @@ export class App {
       $('gen-info').textContent =
         `${params.batch} variation${params.batch > 1 ? 's' : ''} of ${seconds.toFixed(1)} s, ${timings.netCalls} steps (${params.mode}) ` +
         `in ${(wallMs / 1000).toFixed(2)} s (${(timings.sampleMs / params.batch).toFixed(0)} ms of sampling per variation). ` +
+        takesSummary(timings) +
         lockSummary(locks.map((l) => l.report));
       $('edit-info').textContent = request ? `Edit: ${request.summary}.` : '';
       this.showMotions();

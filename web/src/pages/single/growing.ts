@@ -20,7 +20,7 @@ export async function endlessChunk(engine: Engine, model: Loaded | null, variati
   const v = variations[0];
   if (!model || !v) return null;
   const my = generation();
-  const over = { frames, seed: (v.seed + chunk) >>> 0, batch: variations.length };
+  const over = { frames, seed: (v.seed + chunk) >>> 0, batch: variations.length, takes: 1 }; // a continuation draws one take
   let settings: GenerateParams;
   try {
     settings = readSettings(model.manifest, model.clipFeatures, over);

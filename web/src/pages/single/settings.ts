@@ -4,10 +4,10 @@
  * rules, so variation b of a seed is the same motion as `trainer sample --variety`); the form set
  * to a model's defaults, the Variety slider's text; the runtime's settings from the page URL.
  */
-import { MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, smoothing_for, varietyStep } from '../../core/index';
+import { MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, smoothing_for, take_seed, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
-import type { GenerateParams } from '../../runtime/protocol';
+import type { GenerateParams, GenerateTimings } from '../../runtime/protocol';
 import { $, readNumber } from '../../view/ui';
 import type { Loaded } from './motions';
 
@@ -25,20 +25,26 @@ export function warmupMs(): number {
   return Number.isFinite(asked) && asked >= 0 ? asked : 1500;
 }
 
-/** The SDEdit start of a request: every variation's clip window (B, C, L) from its seeded offset. */
-export function varietyStart(m: Manifest, clip: Float32Array, variety: number, seed: number, batch: number, frames: number):
-Pick<GenerateParams, 'startStep' | 'startX0'> {
+/** The SDEdit start of a request: every take's every variation's clip window (takes, B, C, L), take j's
+ *  from the offsets of seed take_seed(seed, j) (core/takes.ts), as `trainer sample` draws them. */
+export function varietyStart(m: Manifest, clip: Float32Array, variety: number, seed: number, batch: number, frames: number,
+  takes = 1): Pick<GenerateParams, 'startStep' | 'startX0'> {
   const startStep = varietyStep(variety, m.diffusion.timesteps);
   if (startStep === undefined) return {};
-  const C = m.features.num_channels, F = m.training.clip_frames, x0 = new Float32Array(batch * C * frames);
-  for (let b = 0; b < batch; b++) clipWindow(clip, C, F, frames, clipOffset(sampleSeed(seed, b), F), x0, b * C * frames);
+  const C = m.features.num_channels, F = m.training.clip_frames, x0 = new Float32Array(takes * batch * C * frames);
+  for (let j = 0; j < takes; j++) {
+    const s = take_seed(seed, j);
+    for (let b = 0; b < batch; b++) clipWindow(clip, C, F, frames, clipOffset(sampleSeed(s, b), F), x0, (j * batch + b) * C * frames);
+  }
   return { startStep, startX0: x0 };
 }
 
 /** The generation form read against the model `m`; `clip`: its normalized clip features, which a
  *  variety below 1 starts from (null: the slider is off). `over`: an edit's own length (frames,
- *  instead of the Length field), seed and number of motions. Throws a ModelFileError listing every field that is not usable. */
-export function readSettings(m: Manifest, clip: Float32Array | null, over: { frames?: number; seed?: number; batch?: number } = {}): GenerateParams {
+ *  instead of the Length field), seed, number of motions and takes (an edit draws one). Throws a
+ *  ModelFileError listing every field that is not usable. */
+export function readSettings(m: Manifest, clip: Float32Array | null,
+  over: { frames?: number; seed?: number; batch?: number; takes?: number } = {}): GenerateParams {
   const problems: string[] = [];
   const get = (id: string, label: string, min: number, max: number, integer: boolean) => {
     const v = readNumber(id, label, min, max, integer);
@@ -52,6 +58,8 @@ export function readSettings(m: Manifest, clip: Float32Array | null, over: { fra
     : mode === 'distilled' && m.model.student ? m.model.student.steps // the student's own count
       : get('steps', 'Steps', 1, m.diffusion.timesteps, true);
   const seed = over.seed ?? get('seed', 'Seed', 0, 2 ** 32 - 1, true);
+  const takesField = $<HTMLInputElement>('takes');
+  const takes = over.takes ?? (takesField.disabled ? 1 : get('takes', 'Takes', 1, MAX_TAKES, true));
   if (problems.length) throw new ModelFileError('', problems);
   const frames = over.frames ?? Math.max(m.model.min_frames, Math.round(seconds / m.frame_time));
   const values = batch * frames * m.features.num_channels;
@@ -63,15 +71,32 @@ export function readSettings(m: Manifest, clip: Float32Array | null, over: { fra
   }
   const loop = $<HTMLInputElement>('seamless').checked;
   const variety = Number($<HTMLInputElement>('variety').value) / 100;
-  const start = clip && variety < 1 ? varietyStart(m, clip, variety, seed, batch, frames) : {};
+  const start = clip && variety < 1 ? varietyStart(m, clip, variety, seed, batch, frames, takes) : {};
   const smoothing = smoothing_for(m.sampling, clip ? variety : 1); // the sigma calibrated for this variety
-  return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop, smoothing, ...start };
+  return { batch, frames, steps, mode, eta: m.sampling?.eta ?? 0, seed, loop, smoothing, takes, ...start };
 }
 
-/** The form set to the model's defaults: its calibrated sampler and steps, the Path edit's
+/** What the takes did, for the info line: "" for one take. */
+export function takesSummary(t: Pick<GenerateTimings, 'takes' | 'coverage'>): string {
+  if (t.takes <= 1) return '';
+  const cov = t.coverage ? `: the kept takes show ${pct(t.coverage.kept)} of the clip's 1-s windows (all takes ${pct(t.coverage.all)})` : '';
+  return `Best of ${t.takes} takes${cov}. `;
+}
+
+const pct = (x: number) => `${Math.round(100 * x)}%`;
+
+/** The most takes the Takes field accepts. */
+export const MAX_TAKES = 8;
+
+/** The form set to the model's defaults: its calibrated sampler and steps and takes, the Path edit's
  *  radius and speed hint, the shortest Length. */
-export function applyDefaults(model: Pick<Loaded, 'manifest' | 'rig' | 'clipFeatures'>): void {
+export function applyDefaults(model: Pick<Loaded, 'manifest' | 'rig' | 'clipFeatures' | 'clip'>): void {
   const m = model.manifest;
+  // Takes (core/takes.ts): the model's sampling.takes, compared with the training clip; none without one.
+  const takes = $<HTMLInputElement>('takes');
+  takes.value = String(model.clip ? m.sampling?.takes ?? 1 : 1);
+  takes.disabled = !model.clip;
+  takes.title = model.clip ? TAKES_TITLE : 'This model folder has no training clip (clip.f32 or clip.bvh) to compare takes with';
   const { mode, steps } = defaultSampler(m); // the calibrated sampler and steps (trainer/learn/calibrate_steps.py, distill.py)
   // The distilled student is offered only by a model that has one; it runs the steps it was trained for.
   const distilled = $<HTMLSelectElement>('mode').querySelector<HTMLOptionElement>('option[value="distilled"]')!;
@@ -87,6 +112,9 @@ export function applyDefaults(model: Pick<Loaded, 'manifest' | 'rig' | 'clipFeat
   const minSeconds = m.model.min_frames * m.frame_time;
   $<HTMLInputElement>('length').min = String(Math.ceil(minSeconds * 10) / 10);
 }
+
+const TAKES_TITLE = 'Each variation is drawn this many times and the take that shows most of the training clip is kept ' +
+  '(the model\'s calibrated default; 1 = every first take, fastest)';
 
 type VarietyModel = Pick<Loaded, 'manifest' | 'clipFeatures'> | null;
 

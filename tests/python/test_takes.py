@@ -1,0 +1,103 @@
+"""trainer/learn/takes.py: each motion is the best of its takes against the training clip, take j
+is drawn with take_seed, ties and unscorable motions keep take 0, the calibration writes the takes
+and sampling (generate, the sample command, the evaluation's sampler) uses them."""
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from test_sample import model_dir  # noqa: F401  (the tiny trained model fixture)
+from trainer.__main__ import main
+from trainer.learn import takes as tk
+from trainer.learn.manifest import load_model_dir
+from trainer.learn.sample import generate
+from trainer.contract.vectors_footlock import creature_motion
+from trainer.motion.motion import Motion
+
+
+def test_take_zero_is_the_seed_itself_and_the_others_differ():
+    for seed in (0, 7, 2**32 - 1):
+        seeds = [tk.take_seed(seed, j) for j in range(5)]
+        assert seeds[0] == seed and len(set(seeds)) == 5 and all(0 <= s < 2**32 for s in seeds)
+    assert tk.take_seed(1, 1) != tk.take_seed(2, 1)
+
+
+def test_best_takes_keeps_the_highest_coverage_and_the_lowest_take_on_a_tie():
+    cover = np.array([[0.2, 0.5, -1.0], [0.7, 0.5, -1.0], [0.6, 0.4, -1.0]])
+    assert tk.best_takes(cover).tolist() == [1, 0, 0]
+
+
+def test_take_coverage_scores_the_clip_one_and_a_short_motion_minus_one():
+    clip = creature_motion(True, frames=60)
+    short = Motion(skeleton=clip.skeleton, data=clip.data[:20].copy(), frame_time=clip.frame_time)
+    half = Motion(skeleton=clip.skeleton, data=clip.data[30:].copy(), frame_time=clip.frame_time)
+    c = tk.take_coverage(clip, [clip, short, half], 1)
+    assert c[0] == 1.0 and c[1] == -1.0 and 0.0 < c[2] < 1.0
+    assert (tk.take_coverage(short, [clip], 1) == -1.0).all()  # a clip shorter than the window scores nothing
+
+
+def test_draw_best_keeps_each_motions_best_take_and_says_so():
+    clip = creature_motion(True, frames=60)
+    still = creature_motion(False, frames=60)
+    seen = []
+
+    def draw(seed):  # motion 0: the clip only in take 2; motion 1: the clip in take 0
+        seen.append(seed)
+        j = [tk.take_seed(5, k) for k in range(3)].index(seed)
+        return [clip if j == 2 else still, clip if j == 0 else still]
+
+    kept, line = tk.draw_best(draw, 5, 3, clip, 1)
+    assert seen == [tk.take_seed(5, j) for j in range(3)]
+    assert kept[0] is clip and kept[1] is clip
+    assert "best of 3 takes" in line and "100%" in line
+    one, said = tk.draw_best(draw, 5, 1, clip, 1)
+    assert one[0] is still and said == ""
+    none, why = tk.draw_best(lambda s: [still], 5, 3, None, 1)
+    assert none[0] is still and "no training clip" in why
+
+
+def _with_takes(model_dir, tmp_path, takes):  # noqa: F811
+    d = tmp_path / f"takes{takes}"
+    shutil.copytree(model_dir, d)
+    m = json.loads((d / "manifest.json").read_text())
+    m["sampling"]["takes"] = takes
+    (d / "manifest.json").write_text(json.dumps(m))
+    return d
+
+
+def test_the_calibration_writes_the_takes_it_chose_the_variety_with(model_dir):  # noqa: F811
+    from trainer.learn import calibrate_variety as cv
+
+    manifest, _ = load_model_dir(model_dir)
+    assert manifest["sampling"]["takes"] == tk.TAKES == manifest["training"]["variety_calibration"]["takes"]
+    old = json.loads(json.dumps(manifest))
+    old["training"]["variety_calibration"]["takes"] = 1
+    assert cv.is_current(manifest) and not cv.is_current(old)
+
+
+def test_generate_keeps_the_take_that_covers_most_of_the_clip(model_dir, tmp_path):  # noqa: F811
+    d = _with_takes(model_dir, tmp_path, 3)
+    manifest, _ = load_model_dir(d)
+    ref = tk.takes_reference(d, manifest)
+    frames, seed = 60, 9
+    each = [generate(d, 2, frames, 6, tk.take_seed(seed, j), progress=False, takes=1) for j in range(3)]
+    cover = np.stack([tk.take_coverage(ref, e, int(manifest["features"]["up_axis"])) for e in each])
+    keep = tk.best_takes(cover)
+    best = generate(d, 2, frames, 6, seed, progress=False)  # the manifest's 3 takes
+    for b in range(2):
+        np.testing.assert_array_equal(best[b].data, each[keep[b]][b].data)
+    # one take is plain sampling (batch 1 against batch 2: onnxruntime's float round-off only)
+    np.testing.assert_allclose(generate(d, 1, frames, 6, seed, progress=False, takes=1)[0].data, each[0][0].data, atol=1e-4)
+
+
+def test_sample_command_takes_option(model_dir, tmp_path, capsys):  # noqa: F811
+    d = _with_takes(model_dir, tmp_path, 2)
+    assert main(["sample", str(d), "--n", "1", "--steps", "4", "--out", str(tmp_path / "o")]) == 0
+    assert "kept the best of 2 takes of each motion" in capsys.readouterr().out
+    assert main(["sample", str(d), "--n", "1", "--steps", "4", "--takes", "1", "--out", str(tmp_path / "p")]) == 0
+    assert "takes of each motion" not in capsys.readouterr().out
+    assert main(["sample", str(d), "--n", "1", "--takes", "0", "--out", str(tmp_path / "q")]) == 1
+    assert "--takes must be at least 1" in capsys.readouterr().err
+    assert main(["sample", str(d), "--n", "1", "--takes", "3", "--keep", "0:0.5@0", "--out", str(tmp_path / "r")]) == 1
+    assert "directed generation" in capsys.readouterr().err

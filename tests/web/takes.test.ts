@@ -1,0 +1,44 @@
+import { describe, expect, it } from 'vitest';
+import { best_takes, coverage_reference, localPoseFromBvh, take_coverage, take_seed } from '../../web/src/core/index';
+import type { LocalPose, Skeleton } from '../../web/src/core/index';
+import { expectClose, flat, goldenSuite } from './util';
+
+goldenSuite('takes.json', (doc) => {
+  const skel = doc.skeleton as Skeleton;
+  const pose = (rows: number[][]): LocalPose => localPoseFromBvh(skel, flat(rows), rows.length);
+  const ref = coverage_reference(skel, pose(doc.reference.channels), doc.reference.frame_time, doc.up_axis);
+
+  it('measures every take\'s coverage of the clip as the trainer does (resampled, turned, partial, different, too short)', () => {
+    const got = doc.takes.map((t: any) => take_coverage(ref, pose(t.channels), t.frame_time));
+    expectClose(got, doc.coverage, 1e-9, 'coverage');
+  });
+
+  it('keeps the same take of each motion', () => {
+    expect(best_takes(doc.table)).toEqual(doc.best);
+  });
+
+  it('draws take j with the same seed', () => {
+    for (const { seed, seeds } of doc.take_seed) expect(seeds.map((_: number, j: number) => take_seed(seed, j))).toEqual(seeds);
+  });
+});
+
+describe('take_coverage', () => {
+  goldenSuite('takes.json', (doc) => {
+    const skel = doc.skeleton as Skeleton;
+    const clip = localPoseFromBvh(skel, flat(doc.reference.channels), doc.reference.channels.length);
+    const ref = coverage_reference(skel, clip, doc.reference.frame_time, 1);
+
+    it('is 1 for the clip itself and falls when the take is shifted in time by half the clip', () => {
+      expect(take_coverage(ref, clip, doc.reference.frame_time)).toBe(1);
+      const half = doc.reference.channels.slice(30);
+      const c = take_coverage(ref, localPoseFromBvh(skel, flat(half), half.length), doc.reference.frame_time);
+      expect(c).toBeGreaterThan(0);
+      expect(c).toBeLessThan(1);
+    });
+
+    it('rejects a take of another skeleton', () => {
+      const other: LocalPose = { frames: 40, joints: 3, trans: new Float64Array(40 * 9), rots: new Float64Array(40 * 27) };
+      expect(() => take_coverage(ref, other, doc.reference.frame_time)).toThrow(/joints/);
+    });
+  });
+});

@@ -1,0 +1,141 @@
+/**
+ * Best of several takes, a port of trainer/learn/takes.py: every motion is drawn `takes` times
+ * and the take whose own coverage of the training clip is highest is kept (GANimator's coverage,
+ * trainer/motion/metrics.py coverage: the share of the clip's 1-s windows that the take
+ * reproduces within 0.05 rest sizes). Take j of a motion drawn with seed S is drawn with seed
+ * take_seed(S, j) (take 0 is S itself); the lowest take wins a tie; a motion shorter than the
+ * 1-s window keeps take 0 (coverage -1). Golden vectors: shared/vectors/takes.json.
+ *
+ * How a coverage is measured (as the Python): both motions at 30 fps (core/resample.ts), joint
+ * then End Site positions divided by the skeleton's rest size; every 30-frame window moved so that
+ * its first frame's root is at the origin horizontally, facing forward0, the heading being the yaw
+ * of the root's local axis that stays most horizontal in the CLIP. A clip window is covered when
+ * the RMS distance to some window of the take is below the threshold. The sums stop as soon as
+ * they pass the threshold, and each clip window first tries the take window after the one that
+ * covered its predecessor, which gives the same answer as the full search in a fraction of the time.
+ */
+import type { LocalPose } from './features';
+import { groundAxes } from './features';
+import { restSize } from './contacts';
+import { posePositions } from './fk';
+import type { Skeleton } from './manifest';
+import { resamplePose } from './resample';
+import { mix32 } from './rng';
+import { axis_angle_matrix } from './rotations';
+
+export const TAKE_MIX = 0x85ebca6b;
+/** The coverage's window (frames at METRIC_FPS) and threshold (rest sizes), metrics.score's. */
+export const WINDOW = 30;
+export const THRESHOLD = 0.05;
+export const METRIC_FPS = 30;
+const BATCH = 0x9e3779b9;
+
+/** The seed take j of a motion drawn with `seed` uses: seed for j = 0, else mix32(((seed XOR TAKE_MIX) + j * 0x9E3779B9) mod 2^32). */
+export function take_seed(seed: number, j: number): number {
+  if (j === 0) return seed >>> 0;
+  return mix32((((seed ^ TAKE_MIX) >>> 0) + Math.imul(j, BATCH)) >>> 0);
+}
+
+/** A motion as the coverage sees it: positions (N, K, 3) in rest sizes at 30 fps, and per window start its root origin and inverse heading rotation. */
+interface Track {
+  frames: number;
+  pos: Float64Array;
+  origin: Float64Array; // (N, 3), the up component 0
+  rinv: Float64Array; // (N, 9) row-major, rotation about up by -heading
+}
+
+/** The clip prepared once for every take's coverage. */
+export interface CoverageReference {
+  skeleton: Skeleton;
+  up: 1 | 2;
+  /** The root's local axis (0, 1, 2) whose heading is measured. */
+  axis: number;
+  track: Track;
+  K: number;
+}
+
+function atMetricFps(pose: LocalPose, frameTime: number): LocalPose {
+  const fps = 1 / frameTime;
+  return Math.abs(fps - METRIC_FPS) <= 1e-3 * METRIC_FPS ? pose : resamplePose(pose, frameTime, METRIC_FPS);
+}
+
+function track(skel: Skeleton, pose: LocalPose, up: 1 | 2, axis: number): Track {
+  const F = pose.frames, J = pose.joints, K = J + skel.end_sites.length;
+  const pos = posePositions(skel, pose, true);
+  const size = restSize(skel);
+  for (let i = 0; i < pos.length; i++) pos[i] /= size;
+  const { forward, side } = groundAxes(up);
+  const origin = new Float64Array(F * 3), rinv = new Float64Array(F * 9);
+  for (let f = 0; f < F; f++) {
+    const r = pose.rots, o = f * J * 9; // the root's rotation, row-major; its column `axis` is R e_axis
+    let wf = 0, ws = 0;
+    for (let c = 0; c < 3; c++) {
+      const w = r[o + c * 3 + axis];
+      wf += w * forward[c];
+      ws += w * side[c];
+    }
+    axis_angle_matrix(up, -Math.atan2(ws, wf), rinv, f * 9);
+    for (let c = 0; c < 3; c++) origin[f * 3 + c] = c === up ? 0 : pos[f * K * 3 + c];
+  }
+  return { frames: F, pos, origin, rinv };
+}
+
+/** The clip `pose` (frames at `frameTime` s) prepared for take_coverage; up: the manifest's features.up_axis. */
+export function coverage_reference(skeleton: Skeleton, pose: LocalPose, frameTime: number, up: 1 | 2): CoverageReference {
+  const p = atMetricFps(pose, frameTime);
+  const tilt = [0, 0, 0];
+  for (let f = 0; f < p.frames; f++) for (let k = 0; k < 3; k++) tilt[k] += Math.abs(p.rots[f * p.joints * 9 + up * 3 + k]);
+  let axis = 0;
+  for (let k = 1; k < 3; k++) if (tilt[k] < tilt[axis]) axis = k;
+  return { skeleton, up, axis, track: track(skeleton, p, up, axis), K: p.joints + skeleton.end_sites.length };
+}
+
+/** Squared distance of clip window i and take window g (the first frame's root at the origin, facing forward0), summed until it reaches `limit`. */
+function windowDistance(a: Track, i: number, b: Track, g: number, K: number, limit: number): number {
+  const ra = a.rinv, rb = b.rinv, oa = a.origin, ob = b.origin, pa = a.pos, pb = b.pos;
+  const ia = i * 9, ib = g * 9;
+  let sum = 0;
+  for (let m = 0; m < WINDOW; m++) {
+    let p = (i + m) * K * 3, q = (g + m) * K * 3;
+    for (let k = 0; k < K; k++, p += 3, q += 3) {
+      const ax = pa[p] - oa[i * 3], ay = pa[p + 1] - oa[i * 3 + 1], az = pa[p + 2] - oa[i * 3 + 2];
+      const bx = pb[q] - ob[g * 3], by = pb[q + 1] - ob[g * 3 + 1], bz = pb[q + 2] - ob[g * 3 + 2];
+      for (let r = 0; r < 3; r++) {
+        const d = (ra[ia + r * 3] * ax + ra[ia + r * 3 + 1] * ay + ra[ia + r * 3 + 2] * az)
+          - (rb[ib + r * 3] * bx + rb[ib + r * 3 + 1] * by + rb[ib + r * 3 + 2] * bz);
+        sum += d * d;
+      }
+    }
+    if (sum >= limit) return sum;
+  }
+  return sum;
+}
+
+/** The take's coverage of the clip in [0, 1], or -1 when the take or the clip is shorter than the 1-s window at 30 fps. */
+export function take_coverage(ref: CoverageReference, pose: LocalPose, frameTime: number): number {
+  const p = atMetricFps(pose, frameTime);
+  if (p.joints !== ref.skeleton.names.length) throw new Error(`take_coverage: a take of ${p.joints} joints for a clip of ${ref.skeleton.names.length}`);
+  const a = ref.track, Na = a.frames - WINDOW + 1, Nb = p.frames - WINDOW + 1;
+  if (Na < 1 || Nb < 1) return -1;
+  const b = track(ref.skeleton, p, ref.up, ref.axis);
+  const limit = THRESHOLD * THRESHOLD * WINDOW * ref.K;
+  let covered = 0, last = -1;
+  for (let i = 0; i < Na; i++) {
+    let hit = -1;
+    if (last >= 0 && last + 1 < Nb && windowDistance(a, i, b, last + 1, ref.K, limit) < limit) hit = last + 1;
+    for (let g = 0; g < Nb && hit < 0; g++) if (windowDistance(a, i, b, g, ref.K, limit) < limit) hit = g;
+    if (hit >= 0) covered++;
+    last = hit;
+  }
+  return covered / Na;
+}
+
+/** The kept take of every motion from cover[take][motion]: the highest coverage, the lowest take on a tie. */
+export function best_takes(cover: number[][]): number[] {
+  const n = cover[0]?.length ?? 0;
+  return Array.from({ length: n }, (_, b) => {
+    let best = 0;
+    for (let j = 1; j < cover.length; j++) if (cover[j][b] > cover[best][b]) best = j;
+    return best;
+  });
+}
