@@ -5,8 +5,8 @@
 For each model folder (default: every training-seed-0 model of runs/evaluate/*/model, which
 `python -m trainer evaluate` trained, and the bundled web/public/models/spider; read only), n
 samples at the clip's length at the model's calibrated default variety (trainer.learn.sample.generate,
-manifest sampling.variety, what the app and `trainer sample` start with; 50 DDIM steps, the
-reference sampler), scored with trainer.motion.metrics.score against the folder's clip.bvh as generated and
+manifest sampling.variety and sampling.takes, what the app and `trainer sample` start with; 50 DDIM steps,
+the reference sampler), scored with trainer.motion.metrics.score against the folder's clip.bvh as generated and
 locked at each leash (trainer.motion.footlock.foot_lock, the clip as reference). The samples are
 cached in runs/footlock/ so that a rerun only scores.
 """
@@ -51,11 +51,16 @@ def load_samples(model_dir: Path, n: int, seed: int, cache: Path) -> list[Motion
     """n samples of the model at its clip's length, from runs/footlock/ when cached there."""
     from ..learn.manifest import load_model_dir
     from ..learn.sample import clip_features, default_variety, generate
+    from ..learn.smoothing import smoothing_for
+    from ..learn.takes import default_takes
 
     clip = read_bvh(model_dir / "clip.bvh")
     manifest, _ = load_model_dir(model_dir)
     variety = default_variety(manifest, clip_features(model_dir, manifest) is not None)
-    path = cache / f"{model_dir.parent.name if model_dir.name == 'model' else model_dir.name}-n{n}-s{seed}-v{variety:g}.npz"
+    # keyed by what the samples depend on besides the model: the variety, its smoothing and the takes
+    sigma, takes = smoothing_for(manifest.get("sampling", {}), variety), default_takes(manifest)
+    name = model_dir.parent.name if model_dir.name == "model" else model_dir.name
+    path = cache / f"{name}-n{n}-s{seed}-v{variety:g}-sigma{sigma:g}-t{takes}.npz"
     if path.is_file():
         z = np.load(path)
         return [Motion(clip.skeleton, z["data"][b], float(z["frame_time"])) for b in range(n)]
