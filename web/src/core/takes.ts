@@ -28,6 +28,8 @@ export const TAKE_MIX = 0x85ebca6b;
 export const WINDOW = 30;
 export const THRESHOLD = 0.05;
 export const METRIC_FPS = 30;
+/** The most takes the pages' Takes fields accept (each one more sampling of the whole batch). */
+export const MAX_TAKES = 8;
 const BATCH = 0x9e3779b9;
 
 /** The seed take j of a motion drawn with `seed` uses: seed for j = 0, else mix32(((seed XOR TAKE_MIX) + j * 0x9E3779B9) mod 2^32). */

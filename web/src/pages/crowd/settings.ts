@@ -2,7 +2,7 @@
  * The crowd page's settings: the crowd form read and checked against the model (each bad field
  * one sentence), and the sampler and batch size, which the page URL may override for benchmarks.
  */
-import { SAMPLER_MODES, defaultSampler } from '../../core/index';
+import { MAX_TAKES, SAMPLER_MODES, defaultSampler } from '../../core/index';
 import type { Manifest, SamplerMode } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
 import { poolShape } from '../../runtime/pool';
@@ -38,9 +38,6 @@ export function crowdSampler(m: Manifest): { mode: SamplerMode; steps: number } 
   const usable = SAMPLER_MODES.includes(asked as SamplerMode) && asked !== 'ancestral' && (asked !== 'distilled' || !!m.model.student);
   return defaultSampler(m, usable ? asked as SamplerMode : undefined);
 }
-
-/** The most takes per agent the Takes field accepts. */
-export const MAX_TAKES = 8;
 
 /** The crowd form read against the model `m`; `clip`: the model has the training clip's features
  *  (closeness and takes need them; without, they are 0 and 1). Throws a ModelFileError listing every field that is not usable. */

@@ -4,7 +4,7 @@
  * rules, so variation b of a seed is the same motion as `trainer sample --variety`); the form set
  * to a model's defaults, the Variety slider's text; the runtime's settings from the page URL.
  */
-import { MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, smoothing_for, take_seed, varietyStep } from '../../core/index';
+import { MAX_TAKES, MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, smoothing_for, take_seed, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
 import type { GenerateParams, GenerateTimings } from '../../runtime/protocol';
@@ -84,9 +84,6 @@ export function takesSummary(t: Pick<GenerateTimings, 'takes' | 'coverage'>): st
 }
 
 const pct = (x: number) => `${Math.round(100 * x)}%`;
-
-/** The most takes the Takes field accepts. */
-export const MAX_TAKES = 8;
 
 /** The form set to the model's defaults: its calibrated sampler and steps and takes, the Path edit's
  *  radius and speed hint, the shortest Length. */
