@@ -144,13 +144,12 @@ def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool, va
     the model's sampling.takes takes (trainer/learn/takes.py)."""
     from ..learn.manifest import load_model_dir
     from ..learn.sample import OnnxNet, clip_features, sample_takes
-    from ..learn.takes import default_takes, takes_reference
+    from ..learn.takes import takes_for
 
     manifest, onnx_path = load_model_dir(model)
     net = OnnxNet(onnx_path, threads)
     clip = clip_features(model, manifest) if variety < 1 else None
-    takes = default_takes(manifest)
-    reference = takes_reference(model, manifest) if takes > 1 else None
+    takes, reference = takes_for(model, manifest)
 
     def generate(n: int, frames: int):  # smoothed with the manifest's sigma, the best of its takes, as the app and `sample` do
         return sample_takes(manifest, net, n, frames, steps, seed, progress=progress, takes=takes, reference=reference,

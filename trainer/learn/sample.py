@@ -165,16 +165,16 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
     trainer/learn/edit_request.py); its start state is used when `start` is None.
     takes: each motion the best of this many takes (trainer/learn/takes.py); None = the manifest's
     sampling.takes (1 when it has none); an inpainting request draws one."""
-    from .takes import default_takes, takes_reference
+    from .takes import takes_for
 
     manifest, _ = load_model_dir(model_dir)
     frames = int(frames or manifest["training"]["clip_frames"])
     clip = clip_features(model_dir, manifest)
     if variety is None:
         variety = default_variety(manifest, clip is not None, mode)
-    takes = default_takes(manifest) if takes is None else takes
+    takes, reference = takes_for(model_dir, manifest, 1 if inpaint is not None else takes)
     motions, line = sample_takes(manifest, network_for(model_dir, manifest, mode), n, frames, steps, seed, eta, mode,
-                                 progress, takes=takes, reference=takes_reference(model_dir, manifest) if takes > 1 else None,
+                                 progress, takes=takes, reference=reference,
                                  variety=variety, clip=clip, smoothing=smoothing, start=start, inpaint=inpaint)
     if progress and line:
         print(line)
@@ -341,13 +341,12 @@ def run(args: argparse.Namespace) -> int:
     if not (0.0 <= args.variety <= 1.0):
         raise UserError(f"--variety is {args.variety}, expected a number from 0 to 1")
     from .footlock_samples import clip_reference, lock_samples
-    from .takes import default_takes, takes_reference
+    from .takes import takes_for
 
-    takes = default_takes(manifest) if args.takes is None else args.takes
     if args.takes is not None and args.takes > 1 and inpaint is not None:
         raise UserError(f"--takes {args.takes}: directed generation (--keep, --joints, --path, --combine-with) draws one "
                         f"take per motion; its fixed values already tie it to the source")
-    reference = takes_reference(args.model_dir, manifest) if takes > 1 and inpaint is None else None
+    takes, reference = takes_for(args.model_dir, manifest, 1 if inpaint is not None else args.takes)
     motions, line = sample_takes(manifest, network_for(args.model_dir, manifest, args.mode), args.n, frames,
                                  args.steps, args.seed, args.eta, args.mode, True, takes=takes, reference=reference,
                                  variety=args.variety, clip=args.clip_z, smoothing=args.smoothing, start=start,

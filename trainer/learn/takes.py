@@ -57,18 +57,21 @@ def default_takes(manifest: dict) -> int:
     return int(manifest.get("sampling", {}).get("takes", 1))
 
 
-def scorable(motion: Motion) -> bool:
-    """Whether the motion, at METRIC_FPS, is long enough for the coverage's 1-s window."""
-    return at_metric_fps(motion).num_frames >= WINDOW
+def takes_for(model_dir, manifest: dict, takes: int | None = None) -> tuple[int, Motion | None]:
+    """(takes, the clip they are compared with): takes None = the manifest's (default_takes); the
+    clip (takes_reference) is read only when there is more than one take."""
+    takes = default_takes(manifest) if takes is None else int(takes)
+    return takes, takes_reference(model_dir, manifest) if takes > 1 else None
 
 
 def take_coverage(reference: Motion, motions: list[Motion], up_axis: int) -> np.ndarray:
     """(len(motions),) each motion's coverage of the reference clip (metrics.coverage); -1 for a
-    motion (or a reference) too short to be scored."""
-    ok = [k for k, m in enumerate(motions) if scorable(m)]
+    motion (or a reference) shorter than the coverage's 1-s window at METRIC_FPS."""
+    ref, at_fps = at_metric_fps(reference), [at_metric_fps(m) for m in motions]  # resampled once; coverage keeps them
+    ok = [k for k, m in enumerate(at_fps) if m.num_frames >= WINDOW]
     out = np.full(len(motions), -1.0)
-    if ok and scorable(reference):
-        out[ok] = coverage(reference, [motions[k] for k in ok], up_axis)
+    if ok and ref.num_frames >= WINDOW:
+        out[ok] = coverage(ref, [at_fps[k] for k in ok], up_axis)
     return out
 
 
@@ -88,11 +91,11 @@ def draw_best(draw: Callable[[int], list[Motion]], seed: int, takes: int, refere
     if reference is None:
         return draw(seed), "one take per motion: the model folder has no training clip (clip.bvh) to compare takes with"
     drawn = [draw(take_seed(seed, j)) for j in range(takes)]
-    cover = np.stack([take_coverage(reference, d, up_axis) for d in drawn])  # (takes, n)
+    n = len(drawn[0])
+    cover = take_coverage(reference, [m for d in drawn for m in d], up_axis).reshape(takes, n)  # the clip prepared once
     if (cover < 0).all():
         return drawn[0], "one take per motion: the motions are shorter than the 1-s window that takes are compared on"
     keep = best_takes(cover)
-    n = len(drawn[0])
     kept = cover[keep, np.arange(n)]
     line = (f"kept the best of {takes} takes of each motion: they show {kept[kept >= 0].mean():.0%} of the clip's 1-s "
             f"windows on average (all takes {cover[cover >= 0].mean():.0%}; --takes 1 keeps every first take)")
