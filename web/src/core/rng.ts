@@ -7,7 +7,8 @@
  */
 
 const GOLDEN = 0x6d2b79f5; // mulberry32 increment
-const BATCH = 0x9e3779b9; // seed step between the samples of a batch
+/** Seed step between the samples of a batch (trainer/learn/rng.py SAMPLE_MIX). */
+export const SAMPLE_MIX = 0x9e3779b9;
 const TWO32 = 4294967296;
 
 /** One step of mulberry32 from state a, in 32-bit unsigned arithmetic; returns 0 .. 2^32-1. */
@@ -34,7 +35,7 @@ export function gaussian(seed: number, n: number): number {
 
 /** Seed of sample b of a batch generated with user seed S: mix32((S + b * 0x9E3779B9) mod 2^32). */
 export function sampleSeed(seed: number, b: number): number {
-  return mix32((seed + Math.imul(b, BATCH)) >>> 0);
+  return mix32((seed + Math.imul(b, SAMPLE_MIX)) >>> 0);
 }
 
 /**

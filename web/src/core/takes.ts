@@ -20,7 +20,7 @@ import { restSize } from './contacts';
 import { posePositions } from './fk';
 import type { Skeleton } from './manifest';
 import { resamplePose } from './resample';
-import { mix32 } from './rng';
+import { SAMPLE_MIX, mix32 } from './rng';
 import { axis_angle_matrix } from './rotations';
 
 export const TAKE_MIX = 0x85ebca6b;
@@ -30,12 +30,11 @@ export const THRESHOLD = 0.05;
 export const METRIC_FPS = 30;
 /** The most takes the pages' Takes fields accept (each one more sampling of the whole batch). */
 export const MAX_TAKES = 8;
-const BATCH = 0x9e3779b9;
 
 /** The seed take j of a motion drawn with `seed` uses: seed for j = 0, else mix32(((seed XOR TAKE_MIX) + j * 0x9E3779B9) mod 2^32). */
 export function take_seed(seed: number, j: number): number {
   if (j === 0) return seed >>> 0;
-  return mix32((((seed ^ TAKE_MIX) >>> 0) + Math.imul(j, BATCH)) >>> 0);
+  return mix32((((seed ^ TAKE_MIX) >>> 0) + Math.imul(j, SAMPLE_MIX)) >>> 0);
 }
 
 /** A motion as the coverage sees it: positions (N, K, 3) in rest sizes at 30 fps, and per window start its root origin and inverse heading rotation. */

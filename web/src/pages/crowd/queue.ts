@@ -10,14 +10,12 @@
  * Work is counted in frame-steps (agents x frames seen by the net x steps), which is what a
  * network call costs, so the bar moves evenly over batches of different lengths.
  */
-import { clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, smoothing_for, take_seed, tile_known } from '../../core/index';
+import { SAMPLE_MIX, clipOffset, clipWindow, closenessStep, sampleSeed, sampleTimesteps, smoothing_for, take_seed, tile_known } from '../../core/index';
 import type { Diffusion, Feet, Known, SamplerMode } from '../../core/index';
 import type { AgentSpec } from '../../export/crowd';
 import type { GenerateParams, PoseData } from '../../runtime/protocol';
 
 export type { AgentSpec };
-
-const BATCH_SEED_STEP = 0x9e3779b9;
 
 export interface CrowdSettings {
   count: number;
@@ -109,7 +107,7 @@ export function makeJob(batch: AgentSpec[], model: QueueModel): GenerateParams {
   const first = batch[0], B = batch.length, L = first.frames, C = model.channels, takes = jobTakes(batch, model);
   const job: GenerateParams = {
     batch: B, frames: L, steps: first.steps, mode: modeFor(model, first.steps), eta: model.eta, loop: first.loop,
-    seed: (first.seed + Math.imul(first.variant, BATCH_SEED_STEP)) >>> 0, takes,
+    seed: (first.seed + Math.imul(first.variant, SAMPLE_MIX)) >>> 0, takes, // so its sample k is variant b0 + k
   };
   const t0 = closenessStep(first.closeness, model.diffusion.T);
   if (model.sampling) job.smoothing = smoothing_for(model.sampling, model.clip ? 1 - first.closeness : 1);
