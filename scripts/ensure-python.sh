@@ -11,6 +11,12 @@ if [ -x .venv/bin/python ] && [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]
 fi
 echo "[setup] installing Python packages into .venv (first run takes a few minutes)"
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
-.venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -r requirements.txt
+if ! { .venv/bin/python -m pip install --quiet --upgrade pip && .venv/bin/python -m pip install --quiet -r requirements.txt; }; then
+  # torch from PyPI brings its CUDA libraries: .venv is about 6 GB once installed, more while the wheels unpack
+  free=$(df -Pk .venv "${TMPDIR:-/tmp}" 2>/dev/null | awk 'NR > 1 && !seen[$6]++ {printf "%s%.1f GB free on %s", (n++ ? ", " : ""), $4 / 1048576, $6}')
+  echo "[setup] installing requirements.txt into .venv failed (pip says why above; ${free:-free space unknown}); the packages" \
+       "need about 6 GB in .venv, and more while they unpack (torch with its CUDA libraries is most of it). Free some space" \
+       "or point TMPDIR at a larger disk, then run the command again." >&2
+  exit 1
+fi
 echo "$want" > "$stamp"

@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { best_takes, coverage_reference, localPoseFromBvh, take_coverage, take_seed } from '../../web/src/core/index';
+import { contenders, coverage_reference, kept_takes, localPoseFromBvh, patched_nn, take_coverage, take_novelty, take_seed } from '../../web/src/core/index';
 import type { LocalPose, Skeleton } from '../../web/src/core/index';
 import { expectClose, flat, goldenSuite } from './util';
 
@@ -13,8 +13,20 @@ goldenSuite('takes.json', (doc) => {
     expectClose(got, doc.coverage, 1e-9, 'coverage');
   });
 
-  it('keeps the same take of each motion', () => {
-    expect(best_takes(doc.table)).toEqual(doc.best);
+  it('measures every take\'s novelty against the clip as the trainer does', () => {
+    const got = doc.takes.map((t: any) => take_novelty(ref, pose(t.channels), t.frame_time));
+    expectClose(got, doc.novelty, 1e-6, 'novelty');
+    expect(got[4]).toBe(-1); // too short for a patch
+  });
+
+  it('finds the same patched nearest neighbour', () => {
+    const { cost, tmin, value } = doc.patched_nn;
+    expectClose([patched_nn(Float64Array.from(flat(cost)), cost.length, cost[0].length, tmin)], [value], 1e-12, 'patched_nn');
+  });
+
+  it('sees the same contenders and keeps the same take of each motion', () => {
+    expect(contenders(doc.table, doc.near)).toEqual(doc.contenders);
+    expect(kept_takes(doc.table, doc.table_novelty, doc.near)).toEqual(doc.kept);
   });
 
   it('draws take j with the same seed', () => {
@@ -34,6 +46,13 @@ describe('take_coverage', () => {
       const c = take_coverage(ref, localPoseFromBvh(skel, flat(half), half.length), doc.reference.frame_time);
       expect(c).toBeGreaterThan(0);
       expect(c).toBeLessThan(1);
+    });
+
+    it('finds a turned, moved copy of the clip no more novel than a fraction of a rest size, and a stepping creature more novel', () => {
+      const walk = localPoseFromBvh(skel, flat(doc.takes[1].channels), doc.takes[1].channels.length);
+      const step = localPoseFromBvh(skel, flat(doc.takes[3].channels), doc.takes[3].channels.length);
+      expect(take_novelty(ref, clip, doc.reference.frame_time)).toBeLessThan(1e-9);
+      expect(take_novelty(ref, step, doc.reference.frame_time)).toBeGreaterThan(10 * take_novelty(ref, walk, doc.takes[1].frame_time));
     });
 
     it('rejects a take of another skeleton', () => {

@@ -216,11 +216,17 @@ def _clips_text(st: dict) -> str:
 
 def _takes_phrase(res: list[dict]) -> str:
     """", each sample the best of its 3 takes (...)" from the main models' calibration records; "" for one take."""
-    takes = sorted({(r.get("variety_calibration") or {}).get("takes", 1) for r in res if r["job"]["group"] == "main"})
+    records = [r.get("variety_calibration") or {} for r in res if r["job"]["group"] == "main"]
+    takes = sorted({rec.get("takes", 1) for rec in records})
     if takes in ([], [1]):
         return ""
-    return (f", each sample the best of {' or '.join(map(str, takes))} takes (manifest sampling.takes: the take whose "
-            f"coverage of the clip is highest, trainer/learn/takes.py; the variety was calibrated on the kept takes)")
+    novel = {rec.get("take_choice", "coverage") for rec in records} != {"coverage"}
+    from ..learn.takes import NEAR
+
+    how = (f"of the takes whose coverage of the clip is at least {NEAR:g} times the best take's, the one with the highest "
+           "global diversity" if novel else "the take whose coverage of the clip is highest")
+    return (f", each sample the best of {' or '.join(map(str, takes))} takes (manifest sampling.takes: {how}, "
+            f"trainer/learn/takes.py; the variety was calibrated on the kept takes)")
 
 
 def _peer_rows(res: list[dict]) -> dict[tuple[str, str], dict]:

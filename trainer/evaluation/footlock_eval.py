@@ -57,10 +57,12 @@ def load_samples(model_dir: Path, n: int, seed: int, cache: Path) -> list[Motion
     clip = read_bvh(model_dir / "clip.bvh")
     manifest, _ = load_model_dir(model_dir)
     variety = default_variety(manifest, clip_features(model_dir, manifest) is not None)
-    # keyed by what the samples depend on besides the model: the variety, its smoothing and the takes
+    # keyed by what the samples depend on besides the model: the variety, its smoothing, the takes and how one is kept
     sigma, takes = smoothing_for(manifest.get("sampling", {}), variety), default_takes(manifest)
+    choice = (manifest.get("training", {}).get("variety_calibration") or {}).get("take_choice", "coverage")
     name = model_dir.parent.name if model_dir.name == "model" else model_dir.name
-    path = cache / f"{name}-n{n}-s{seed}-v{variety:g}-sigma{sigma:g}-t{takes}.npz"
+    tag = f"-t{takes}" + ("" if takes <= 1 or choice == "coverage" else "-novel")
+    path = cache / f"{name}-n{n}-s{seed}-v{variety:g}-sigma{sigma:g}{tag}.npz"
     if path.is_file():
         z = np.load(path)
         return [Motion(clip.skeleton, z["data"][b], float(z["frame_time"])) for b in range(n)]

@@ -12,9 +12,10 @@ samples are not the ones it was fitted on) at every candidate in VARIETIES, smoo
 variety's samples with the smallest sigma that makes them as smooth as the clip
 (trainer.learn.calibrate.smallest_sigma: a start from the clip noised less needs less), and
 measures their coverage of the clip (per sample, then averaged: trainer.motion.metrics.coverage).
-Every sample is drawn TAKES times and the take that covers most of the clip is the one measured,
-as sampling keeps it (trainer/learn/takes.py; manifest sampling.takes gets TAKES), so the variety
-is chosen for the motions the user is shown; the smoothing is chosen on all takes together.
+Every sample is drawn TAKES times and the take sampling keeps is the one measured (trainer/learn/
+takes.py: of the takes that show nearly as much of the clip as the best one, the most novel;
+manifest sampling.takes gets TAKES), so the variety is chosen for the motions the user is shown;
+the smoothing is chosen on all takes together.
 Every variety's sigma goes into manifest sampling.smoothing_by_variety, which sampling reads at
 the variety it runs with (trainer.learn.smoothing.smoothing_for). It keeps the highest variety
 (the most novel) whose coverage is at least KEEP times the best coverage any candidate reached:
@@ -33,13 +34,14 @@ from ..motion.motion import Motion
 from .calibrate import TARGET_JITTER, smallest_sigma, smoothing_record
 from .diffusion import respaced_timesteps
 from .sdedit import variety_step
-from .takes import TAKES, best_takes, take_seed
+from .takes import TAKES, judge_takes, take_seed
 
 VARIETIES = (1.0, 0.99, 0.98, 0.97, 0.95, 0.9, 0.8, 0.5)  # candidates, most novel first
 KEEP = 0.85   # the chosen variety keeps at least this share of the best candidate's coverage
 SAMPLES = 8
 SEED = 101    # as the smoothing calibration's: not the app's or the evaluation's seed 0
 STEPS = 50    # DDIM steps, the app's default
+TAKE_CHOICE = "novel among the near-best"  # how the kept take was chosen (takes.kept_takes); "coverage" before it
 
 
 def network_calls(T: int, steps: int = STEPS, varieties=VARIETIES, samples: int = SAMPLES, takes: int = TAKES) -> int:
@@ -61,9 +63,10 @@ def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarr
     the training clip `clip_motion` (training fps) whose normalized features are `clip_z`
     (C, clip_frames). Each of the n samples is drawn `takes` times (take j with
     takes.take_seed(seed, j)); each variety's takes are smoothed with their own smallest_sigma
-    (jitter ratio <= target), and the coverage is the mean over the samples of their best take's, both
-    against the clip decoded from clip_z, as sampling compares takes (takes.takes_reference)."""
-    from ..motion.metrics import coverage, metric_positions
+    (jitter ratio <= target), and the coverage is the mean over the samples of their kept take's
+    (takes.judge_takes), both against the clip decoded from clip_z, as sampling compares takes
+    (takes.takes_reference)."""
+    from ..motion.metrics import metric_positions
     from .sample import sample_features, to_motion
 
     frames = int(manifest["training"]["clip_frames"])
@@ -75,8 +78,8 @@ def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarr
         z = np.concatenate([sample_features(manifest, net, n, frames, steps, take_seed(seed, j), variety=v, clip=clip_z)
                             for j in range(takes)])  # (takes * n, C, frames), take-major
         sigma, jitter, motions = smallest_sigma(manifest, z, pos_in, target)
-        cov = np.asarray(coverage(reference, motions, up)).reshape(takes, n)
-        kept = cov[best_takes(cov), np.arange(n)]
+        kept_j, cov = judge_takes(reference, motions, takes, up)
+        kept = cov[kept_j, np.arange(n)]
         table.append([float(v), round(float(kept.mean()), 4), sigma, jitter, round(float(cov.mean()), 4)])
     return choose(table, keep), table
 
@@ -95,7 +98,7 @@ def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndar
     record (returned) and training.smoothing_calibration the chosen variety's jitter table."""
     variety, table = calibrate_variety(manifest, net, clip_motion, clip_z, target=target)
     record = {"keep": KEEP, "samples": SAMPLES, "seed": SEED, "steps": STEPS, "candidates": list(VARIETIES),
-              "smoothing": "per variety", "takes": TAKES, "variety_coverage": [row[:3] for row in table],
+              "smoothing": "per variety", "takes": TAKES, "take_choice": TAKE_CHOICE, "variety_coverage": [row[:3] for row in table],
               "all_takes_coverage": [[row[0], row[4]] for row in table]}
     chosen = next(row for row in table if row[0] == variety)
     manifest["sampling"]["variety"] = variety
@@ -112,7 +115,7 @@ def describe(record: dict, variety: float) -> str:
     cov = dict((row[0], row[1]) for row in record["variety_coverage"])
     best_v = max(cov, key=lambda v: (cov[v], v))
     takes = record.get("takes", 1)
-    kept = f" (the best of {takes} takes of each)" if takes > 1 else ""
+    kept = f" (each the kept one of {takes} takes)" if takes > 1 else ""
     line = f"default variety {variety:g}: its samples{kept} each show {cov[variety]:.0%} of the clip's 1-s windows"
     if best_v != variety:
         line += f" (the most any variety tried showed: {cov[best_v]:.0%}, at {best_v:g})"
@@ -123,4 +126,5 @@ def is_current(manifest: dict) -> bool:
     """Whether the manifest's variety was calibrated with this module's settings."""
     rec = manifest.get("training", {}).get("variety_calibration") or {}
     return ((rec.get("keep"), rec.get("samples"), rec.get("seed"), rec.get("steps"), rec.get("candidates"),
-             rec.get("smoothing"), rec.get("takes", 1)) == (KEEP, SAMPLES, SEED, STEPS, list(VARIETIES), "per variety", TAKES))
+             rec.get("smoothing"), rec.get("takes", 1), rec.get("take_choice", "coverage")) ==
+            (KEEP, SAMPLES, SEED, STEPS, list(VARIETIES), "per variety", TAKES, TAKE_CHOICE))

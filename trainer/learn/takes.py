@@ -1,19 +1,23 @@
-"""Best of several takes: every motion is drawn `takes` times and the take that shows most of the clip is kept.
+"""Best of several takes: every motion is drawn `takes` times, and of the takes that show nearly as
+much of the clip as its best one, the most novel is kept.
 
 From noise alone a model trained on one clip sometimes walks the clip's walk and sometimes drifts
 off it: on normal.bvh single samples of one model cover anything from 0.00 to 1.00 of the clip
-(docs/quality.md, section 9). Drawing each motion TAKES times and keeping the take whose own
-coverage of the training clip is highest (trainer.motion.metrics.coverage, GANimator's: the share
-of the clip's 1-s windows that the take reproduces within 0.05 rest sizes) keeps the takes that
-are "more of this motion"; the variety calibration (trainer.learn.calibrate_variety) chooses the
-default variety on the kept takes, so that the kept takes are as novel as they can be while they
-still show the clip. Cost: TAKES times the network calls. Measured on every trainable clip of
-the broad set against GenMM (docs/quality.md, "Best of three takes").
+(docs/quality.md, section 9). Each motion is drawn TAKES times and every take is measured against
+the training clip: its coverage (trainer.motion.metrics.coverage, GANimator's: the share of the
+clip's 1-s windows that the take reproduces within 0.05 rest sizes) and, for the contenders (the
+takes whose coverage is at least NEAR times the motion's best take's), its novelty (GANimator's
+global diversity, trainer.motion.metrics.global_diversity: the patched nearest neighbour cost per
+frame against the clip). The kept take is the contender with the highest novelty: "more of this
+motion" first, and among the takes that are, the one that replays the clip least. The variety
+calibration (trainer.learn.calibrate_variety) chooses the default variety on the kept takes.
+Cost: TAKES times the network calls. Measured on every trainable clip of the broad set against
+GenMM (docs/quality.md, "Best of three takes").
 
 Take j of a motion drawn with seed S is that motion drawn with seed take_seed(S, j): its own
 noise and its own SDEdit clip window (shared/DIFFUSION.md "Takes"); take 0 is seed S itself, so
-one take is plain sampling. The kept take is the one with the highest coverage, the lowest j on
-a tie. Motions shorter than the coverage's 1-s window cannot be scored and keep take 0; directed
+one take is plain sampling. Ties go to the lowest j. Motions shorter than the metrics' 1-s window
+cannot be scored and keep take 0; directed
 generation (inpainting: kept pieces, joints, paths) draws one take, its fixed values already tie
 it to its source. web/src/core/takes.ts is the same in the browser (golden vectors:
 shared/vectors/takes.json).
@@ -24,13 +28,16 @@ from typing import Callable
 
 import numpy as np
 
-from ..motion.metrics import at_metric_fps, coverage
+from ..motion.metrics import at_metric_fps, coverage, global_diversity
 from ..motion.motion import Motion
 from .rng import M32, SAMPLE_MIX, mix32
 
 TAKES = 3          # takes per motion: the first count tried (docs/quality.md), not tuned
 TAKE_MIX = 0x85EBCA6B  # separates the takes' seeds from the samples' (rng.SAMPLE_MIX) and the crowd's batches
-WINDOW = 30        # frames at METRIC_FPS: the coverage's window (trainer.motion.metrics.score's coverage_frames)
+WINDOW = 30        # frames at METRIC_FPS: the coverage's window and the patches' shortest (metrics.score's
+#                    coverage_frames and patch_frames)
+NEAR = 0.85        # a contender's coverage is at least NEAR x its motion's best take's: the share the variety
+#                    calibration keeps (calibrate_variety.KEEP), not tuned separately (docs/quality.md)
 
 
 def take_seed(seed: int, j: int) -> int:
@@ -64,27 +71,67 @@ def takes_for(model_dir, manifest: dict, takes: int | None = None) -> tuple[int,
     return takes, takes_reference(model_dir, manifest) if takes > 1 else None
 
 
+def _scorable(reference: Motion, motions: list[Motion]) -> tuple[Motion, list[Motion], list[int]]:
+    """(the reference and the motions at METRIC_FPS, the indices of the motions the metrics can score):
+    none when the reference is shorter than the 1-s window."""
+    ref, at_fps = at_metric_fps(reference), [at_metric_fps(m) for m in motions]  # resampled once; the metrics keep them
+    ok = [k for k, m in enumerate(at_fps) if m.num_frames >= WINDOW] if ref.num_frames >= WINDOW else []
+    return ref, at_fps, ok
+
+
 def take_coverage(reference: Motion, motions: list[Motion], up_axis: int) -> np.ndarray:
     """(len(motions),) each motion's coverage of the reference clip (metrics.coverage); -1 for a
     motion (or a reference) shorter than the coverage's 1-s window at METRIC_FPS."""
-    ref, at_fps = at_metric_fps(reference), [at_metric_fps(m) for m in motions]  # resampled once; coverage keeps them
-    ok = [k for k, m in enumerate(at_fps) if m.num_frames >= WINDOW]
+    ref, at_fps, ok = _scorable(reference, motions)
     out = np.full(len(motions), -1.0)
-    if ok and ref.num_frames >= WINDOW:
+    if ok:
         out[ok] = coverage(ref, [at_fps[k] for k in ok], up_axis)
     return out
 
 
-def best_takes(cover: np.ndarray) -> np.ndarray:
-    """The kept take of every motion, (n,) ints, from cover (takes, n): the highest coverage, the
-    lowest take on a tie (take 0 when none could be scored)."""
-    return np.argmax(np.asarray(cover), axis=0)
+def take_novelty(reference: Motion, motions: list[Motion], up_axis: int) -> np.ndarray:
+    """(len(motions),) each motion's global diversity against the reference clip
+    (metrics.global_diversity, rest sizes); -1 for a motion (or a reference) shorter than the 1-s window."""
+    ref, at_fps, ok = _scorable(reference, motions)
+    out = np.full(len(motions), -1.0)
+    if ok:
+        out[ok] = global_diversity(ref, [at_fps[k] for k in ok], up_axis)
+    return out
+
+
+def contenders(cover: np.ndarray, near: float = NEAR) -> np.ndarray:
+    """(takes, n) bools from cover (takes, n): the takes whose coverage is at least `near` times
+    their motion's best take's; none for a motion no take of which could be scored (all -1)."""
+    cover = np.asarray(cover, dtype=np.float64)
+    best = cover.max(axis=0, keepdims=True)
+    return (cover >= near * best) & (cover >= 0) & (best >= 0)
+
+
+def kept_takes(cover: np.ndarray, novelty: np.ndarray, near: float = NEAR) -> np.ndarray:
+    """The kept take of every motion, (n,) ints, from cover and novelty (takes, n): among the
+    contenders the highest novelty, the lowest take on a tie; take 0 when none could be scored.
+    Only the contenders' novelty is read."""
+    ok = contenders(cover, near)
+    score = np.where(ok, np.asarray(novelty, dtype=np.float64), -np.inf)
+    return np.where(ok.any(axis=0), np.argmax(score, axis=0), 0)
+
+
+def judge_takes(reference: Motion, motions: list[Motion], takes: int, up_axis: int) -> tuple[np.ndarray, np.ndarray]:
+    """(kept (n,), cover (takes, n)) for `motions`, take-major (takes * n): each motion's kept take
+    (kept_takes) and every take's coverage; the novelty is measured on the contenders only."""
+    n = len(motions) // takes
+    cover = take_coverage(reference, motions, up_axis).reshape(takes, n)  # the clip prepared once
+    ok = contenders(cover).ravel()
+    novelty = np.full(takes * n, -1.0)
+    if ok.any():
+        novelty[ok] = take_novelty(reference, [m for m, c in zip(motions, ok) if c], up_axis)
+    return kept_takes(cover, novelty.reshape(takes, n)), cover
 
 
 def draw_best(draw: Callable[[int], list[Motion]], seed: int, takes: int, reference: Motion | None,
               up_axis: int) -> tuple[list[Motion], str]:
-    """The motions draw(seed) makes, each replaced by the best of its `takes` takes
-    (draw(take_seed(seed, j)) for j < takes), and one line for the user saying what was kept.
+    """The motions draw(seed) makes, each replaced by its kept take of `takes` (draw(take_seed(seed, j))
+    for j < takes, judge_takes), and one line for the user saying what was kept.
     One take, or no reference clip: draw(seed) as it is (the line says why when takes were asked)."""
     if takes <= 1:
         return draw(seed), ""
@@ -92,11 +139,11 @@ def draw_best(draw: Callable[[int], list[Motion]], seed: int, takes: int, refere
         return draw(seed), "one take per motion: the model folder has no training clip (clip.bvh) to compare takes with"
     drawn = [draw(take_seed(seed, j)) for j in range(takes)]
     n = len(drawn[0])
-    cover = take_coverage(reference, [m for d in drawn for m in d], up_axis).reshape(takes, n)  # the clip prepared once
+    keep, cover = judge_takes(reference, [m for d in drawn for m in d], takes, up_axis)
     if (cover < 0).all():
         return drawn[0], "one take per motion: the motions are shorter than the 1-s window that takes are compared on"
-    keep = best_takes(cover)
     kept = cover[keep, np.arange(n)]
-    line = (f"kept the best of {takes} takes of each motion: they show {kept[kept >= 0].mean():.0%} of the clip's 1-s "
-            f"windows on average (all takes {cover[cover >= 0].mean():.0%}; --takes 1 keeps every first take)")
+    line = (f"kept the most novel of {takes} takes of each motion among those that show nearly as much of the clip "
+            f"as its best: they show {kept[kept >= 0].mean():.0%} of the clip's 1-s windows on average "
+            f"(all takes {cover[cover >= 0].mean():.0%}; --takes 1 keeps every first take)")
     return [drawn[keep[b]][b] for b in range(n)], line

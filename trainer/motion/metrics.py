@@ -366,6 +366,21 @@ def coverage(input_motion: Motion, samples: list[Motion], up_axis: int | None = 
                                         coverage_frames * K).min(axis=1) < coverage_threshold)) for t in t_gen]
 
 
+def global_diversity(input_motion: Motion, samples: list[Motion], up_axis: int | None = None, *,
+                     patch_frames: int = 30, fps: float = METRIC_FPS) -> list[float]:
+    """score()'s global diversity alone, one value per sample (score's global_diversity is their
+    mean): GANimator's patched nearest neighbour cost per frame of the sample against the input,
+    on heading-free poses, in rest sizes (0 = the input's poses in the input's order)."""
+    t_in, t_gen, up = tracks(input_motion, samples, up_axis, fps, patch_frames)
+    return _global_diversity(t_in, t_gen, up, patch_frames)
+
+
+def _global_diversity(t_in: Track, t_gen: list[Track], up: int, patch_frames: int) -> list[float]:
+    K = t_in[0].shape[1]
+    poses_in = heading_free_poses(*t_in, up)
+    return [patched_nn(rms_distances(heading_free_poses(*t, up), poses_in, K), patch_frames) for t in t_gen]
+
+
 def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = None, *,
           coverage_frames: int = 30, coverage_threshold: float = 0.05, local_frames: int = 15,
           patch_frames: int = 30, sinmdm_frames: int = 24, fps: float = METRIC_FPS) -> dict:
@@ -395,8 +410,7 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     local_diversity = float(np.concatenate(local).mean())
 
     # global diversity: patched nearest neighbour on heading-free poses
-    poses_in = heading_free_poses(*t_in, up)
-    global_div = [patched_nn(rms_distances(heading_free_poses(*t, up), poses_in, K), patch_frames) for t in t_gen]
+    global_div = _global_diversity(t_in, t_gen, up, patch_frames)
 
     out = {
         "coverage": float(np.mean(per_sample)),

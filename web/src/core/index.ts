@@ -26,4 +26,5 @@ export * from './resample';
 export * from './exportOptions';
 export * from './inpaint';
 export * from './joins';
+export * from './patched_nn';
 export * from './takes';

@@ -1,10 +1,13 @@
 /**
- * Best of several takes, a port of trainer/learn/takes.py: every motion is drawn `takes` times
- * and the take whose own coverage of the training clip is highest is kept (GANimator's coverage,
+ * Best of several takes, a port of trainer/learn/takes.py: every motion is drawn `takes` times,
+ * every take's coverage of the training clip is measured (GANimator's coverage,
  * trainer/motion/metrics.py coverage: the share of the clip's 1-s windows that the take
- * reproduces within 0.05 rest sizes). Take j of a motion drawn with seed S is drawn with seed
- * take_seed(S, j) (take 0 is S itself); the lowest take wins a tie; a motion shorter than the
- * 1-s window keeps take 0 (coverage -1). Golden vectors: shared/vectors/takes.json.
+ * reproduces within 0.05 rest sizes), and of the contenders (the takes whose coverage is at least
+ * NEAR times the motion's best take's) the one with the highest novelty is kept (GANimator's
+ * global diversity, metrics.global_diversity: the patched nearest neighbour cost per frame of the
+ * take's heading-free poses against the clip's, core/patched_nn.ts). Take j of a motion drawn with
+ * seed S is drawn with seed take_seed(S, j) (take 0 is S itself); the lowest take wins a tie; a
+ * motion shorter than the 1-s window keeps take 0 (coverage -1). Golden vectors: shared/vectors/takes.json.
  *
  * How a coverage is measured (as the Python): both motions at 30 fps (core/resample.ts), joint
  * then End Site positions divided by the skeleton's rest size; every 30-frame window moved so that
@@ -21,6 +24,7 @@ import { posePositions } from './fk';
 import type { Skeleton } from './manifest';
 import { resamplePose } from './resample';
 import { SAMPLE_MIX, mix32 } from './rng';
+import { patched_nn } from './patched_nn';
 import { axis_angle_matrix } from './rotations';
 
 export const TAKE_MIX = 0x85ebca6b;
@@ -28,6 +32,8 @@ export const TAKE_MIX = 0x85ebca6b;
 export const WINDOW = 30;
 export const THRESHOLD = 0.05;
 export const METRIC_FPS = 30;
+/** A contender's coverage is at least NEAR x its motion's best take's (trainer/learn/takes.py NEAR). */
+export const NEAR = 0.85;
 /** The most takes the pages' Takes fields accept (each one more sampling of the whole batch). */
 export const MAX_TAKES = 8;
 
@@ -53,6 +59,8 @@ export interface CoverageReference {
   axis: number;
   track: Track;
   K: number;
+  /** The clip's heading-free poses (frames, K, 3): what the takes' novelty is measured against. */
+  poses: Float64Array;
 }
 
 function atMetricFps(pose: LocalPose, frameTime: number): LocalPose {
@@ -88,7 +96,21 @@ export function coverage_reference(skeleton: Skeleton, pose: LocalPose, frameTim
   for (let f = 0; f < p.frames; f++) for (let k = 0; k < 3; k++) tilt[k] += Math.abs(p.rots[f * p.joints * 9 + up * 3 + k]);
   let axis = 0;
   for (let k = 1; k < 3; k++) if (tilt[k] < tilt[axis]) axis = k;
-  return { skeleton, up, axis, track: track(skeleton, p, up, axis), K: p.joints + skeleton.end_sites.length };
+  const t = track(skeleton, p, up, axis), K = p.joints + skeleton.end_sites.length;
+  return { skeleton, up, axis, track: t, K, poses: headingFree(t, K) };
+}
+
+/** Per frame, every point relative to the root, turned by minus that frame's heading (metrics.heading_free_poses): (frames, K, 3). */
+function headingFree(t: Track, K: number): Float64Array {
+  const out = new Float64Array(t.frames * K * 3), { pos, rinv } = t;
+  for (let f = 0; f < t.frames; f++) {
+    const o = f * K * 3, r = f * 9;
+    for (let k = 0; k < K; k++) {
+      const x = pos[o + k * 3] - pos[o], y = pos[o + k * 3 + 1] - pos[o + 1], z = pos[o + k * 3 + 2] - pos[o + 2];
+      for (let c = 0; c < 3; c++) out[o + k * 3 + c] = rinv[r + c * 3] * x + rinv[r + c * 3 + 1] * y + rinv[r + c * 3 + 2] * z;
+    }
+  }
+  return out;
 }
 
 /** Squared distance of clip window i and take window g (the first frame's root at the origin, facing forward0), summed until it reaches `limit`. */
@@ -131,12 +153,41 @@ export function take_coverage(ref: CoverageReference, pose: LocalPose, frameTime
   return covered / Na;
 }
 
-/** The kept take of every motion from cover[take][motion]: the highest coverage, the lowest take on a tie. */
-export function best_takes(cover: number[][]): number[] {
+/** The take's novelty against the clip (global diversity, rest sizes; 0 = the clip's poses in the clip's order), or -1 when the take or the clip is shorter than the 1-s window at 30 fps. */
+export function take_novelty(ref: CoverageReference, pose: LocalPose, frameTime: number): number {
+  const p = atMetricFps(pose, frameTime);
+  if (p.joints !== ref.skeleton.names.length) throw new Error(`take_novelty: a take of ${p.joints} joints for a clip of ${ref.skeleton.names.length}`);
+  const L = p.frames, Lt = ref.track.frames, K = ref.K;
+  if (L < WINDOW || Lt < WINDOW) return -1;
+  const a = headingFree(track(ref.skeleton, p, ref.up, ref.axis), K), b = ref.poses, n = K * 3;
+  const cost = new Float64Array(L * Lt);
+  for (let i = 0; i < L; i++) {
+    for (let j = 0; j < Lt; j++) {
+      let sum = 0;
+      for (let c = 0, p0 = i * n, q0 = j * n; c < n; c++) {
+        const d = a[p0 + c] - b[q0 + c];
+        sum += d * d;
+      }
+      cost[i * Lt + j] = Math.sqrt(sum / K);
+    }
+  }
+  return patched_nn(cost, L, Lt, WINDOW);
+}
+
+/** cover[take][motion] -> the takes whose coverage is at least `near` x their motion's best take's; none for a motion no take of which could be scored. */
+export function contenders(cover: number[][], near = NEAR): boolean[][] {
+  const n = cover[0]?.length ?? 0;
+  const best = Array.from({ length: n }, (_, b) => Math.max(...cover.map((row) => row[b])));
+  return cover.map((row) => row.map((c, b) => best[b] >= 0 && c >= 0 && c >= near * best[b]));
+}
+
+/** The kept take of every motion from cover and novelty [take][motion]: among the contenders the highest novelty, the lowest take on a tie, take 0 when none could be scored. Only the contenders' novelty is read. */
+export function kept_takes(cover: number[][], novelty: number[][], near = NEAR): number[] {
+  const ok = contenders(cover, near);
   const n = cover[0]?.length ?? 0;
   return Array.from({ length: n }, (_, b) => {
-    let best = 0;
-    for (let j = 1; j < cover.length; j++) if (cover[j][b] > cover[best][b]) best = j;
-    return best;
+    let keep = -1;
+    for (let j = 0; j < cover.length; j++) if (ok[j][b] && (keep < 0 || novelty[j][b] > novelty[keep][b])) keep = j;
+    return Math.max(keep, 0);
   });
 }

@@ -16,7 +16,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { best_takes, coverage_reference, decode, decodeLoop, denormalize, join_width, lockWithFeet, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, take_coverage, take_seed, warmUpFrames } from '../core/index';
+import { contenders, coverage_reference, decode, decodeLoop, denormalize, join_width, lockWithFeet, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, take_coverage, take_novelty, take_seed, kept_takes, warmUpFrames } from '../core/index';
 import type { CoverageReference, Diffusion, LocalPose, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, GenerateTimings, PoseData, ToWorker } from './protocol';
@@ -128,12 +128,14 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const t1 = performance.now();
   const decoded = drawn.map((z) => decodePoses(m, z, p, B, L, loop));
   const decodeMs = performance.now() - t1;
-  // Best of the takes (core/takes.ts): each motion's take that shows most of the clip.
+  // Best of the takes (core/takes.ts): of each motion's takes that show nearly as much of the clip as its best, the most novel.
   const t2 = performance.now();
   let poses = decoded[0], coverage: GenerateTimings['coverage'] = null;
   if (takes > 1) {
     const cover = decoded.map((d) => d.map((q) => take_coverage(reference!, q, m.frame_time)));
-    const keep = best_takes(cover);
+    const ok = contenders(cover);
+    const novelty = decoded.map((d, j) => d.map((q, b) => (ok[j][b] ? take_novelty(reference!, q, m.frame_time) : -1)));
+    const keep = kept_takes(cover, novelty);
     poses = keep.map((j, b) => ({ ...decoded[j][b], take: j, coverage: cover[j][b] }));
     const all = cover.flat().filter((c) => c >= 0), kept = keep.map((j, b) => cover[j][b]).filter((c) => c >= 0);
     coverage = all.length ? { kept: kept.reduce((a, c) => a + c, 0) / kept.length, all: all.reduce((a, c) => a + c, 0) / all.length } : null;
