@@ -12,10 +12,10 @@ fi
 echo "[setup] installing Python packages into .venv (first run takes a few minutes)"
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 if ! { .venv/bin/python -m pip install --quiet --upgrade pip && .venv/bin/python -m pip install --quiet -r requirements.txt; }; then
-  # torch from PyPI brings its CUDA libraries: .venv is about 6 GB once installed, more while the wheels unpack
+  # torch from PyPI brings its CUDA libraries: a fresh install took 8.9 GB of disk at its peak and left 5.8 GB in .venv
   free=$(df -Pk .venv "${TMPDIR:-/tmp}" 2>/dev/null | awk 'NR > 1 && !seen[$6]++ {printf "%s%.1f GB free on %s", (n++ ? ", " : ""), $4 / 1048576, $6}')
   echo "[setup] installing requirements.txt into .venv failed (pip says why above; ${free:-free space unknown}); the packages" \
-       "need about 6 GB in .venv, and more while they unpack (torch with its CUDA libraries is most of it). Free some space" \
+       "need about 9 GB free while they install, 6 GB of it kept in .venv (torch with its CUDA libraries is most of it). Free some space" \
        "or point TMPDIR at a larger disk, then run the command again." >&2
   exit 1
 fi
