@@ -57,11 +57,11 @@ def load_samples(model_dir: Path, n: int, seed: int, cache: Path) -> list[Motion
     clip = read_bvh(model_dir / "clip.bvh")
     manifest, _ = load_model_dir(model_dir)
     variety = default_variety(manifest, clip_features(model_dir, manifest) is not None)
-    # keyed by what the samples depend on besides the model: the variety, its smoothing, the takes and how one is kept
+    # keyed by what the samples depend on besides the model: the variety, its smoothing, the takes and the
+    # rule that keeps one (the code's, takes.kept_takes: "-novel"; files without it hold best-coverage takes)
     sigma, takes = smoothing_for(manifest.get("sampling", {}), variety), default_takes(manifest)
-    choice = (manifest.get("training", {}).get("variety_calibration") or {}).get("take_choice", "coverage")
     name = model_dir.parent.name if model_dir.name == "model" else model_dir.name
-    tag = f"-t{takes}" + ("" if takes <= 1 or choice == "coverage" else "-novel")
+    tag = f"-t{takes}" + ("-novel" if takes > 1 else "")
     path = cache / f"{name}-n{n}-s{seed}-v{variety:g}-sigma{sigma:g}{tag}.npz"
     if path.is_file():
         z = np.load(path)
