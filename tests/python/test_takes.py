@@ -50,6 +50,21 @@ def test_take_coverage_scores_the_clip_one_and_a_short_motion_minus_one():
     assert (tk.take_coverage(short, [clip], 1) == -1.0).all()  # a clip shorter than the window scores nothing
 
 
+def test_judge_takes_prepares_each_take_once_with_the_numbers_of_the_two_measures():
+    clip = creature_motion(True, frames=60)
+    step = creature_motion(False, frames=60)
+    short = Motion(skeleton=clip.skeleton, data=clip.data[:20].copy(), frame_time=clip.frame_time)
+    half = Motion(skeleton=clip.skeleton, data=clip.data[30:].copy(), frame_time=clip.frame_time)
+    motions = [clip, step, short, half, step, clip]  # 2 takes of 3 motions, take-major
+    kept, cover = tk.judge_takes(clip, motions, 2, 1)
+    assert cover.ravel().tolist() == tk.take_coverage(clip, motions, 1).tolist()
+    novelty = tk.take_novelty(clip, motions, 1).reshape(2, 3)
+    assert kept.tolist() == tk.kept_takes(cover, novelty).tolist()
+    prepared = tk.prepare_takes(clip, motions, 1)
+    assert prepared.takes[2] is None and all(t is not None for k, t in enumerate(prepared.takes) if k != 2)
+    assert tk.prepare_takes(short, motions, 1).reference is None  # a clip too short to compare with
+
+
 def test_draw_best_keeps_each_motions_kept_take_and_says_so():
     clip = creature_motion(True, frames=60)
     still = creature_motion(False, frames=60)

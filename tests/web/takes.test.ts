@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { contenders, coverage_reference, kept_takes, localPoseFromBvh, patched_nn, take_coverage, take_novelty, take_seed } from '../../web/src/core/index';
+import { contenders, coverage_of, coverage_reference, kept_takes, novelty_of, prepare_take, localPoseFromBvh, patched_nn, take_coverage, take_novelty, take_seed } from '../../web/src/core/index';
 import type { LocalPose, Skeleton } from '../../web/src/core/index';
 import { expectClose, flat, goldenSuite } from './util';
 
@@ -17,6 +17,13 @@ goldenSuite('takes.json', (doc) => {
     const got = doc.takes.map((t: any) => take_novelty(ref, pose(t.channels), t.frame_time));
     expectClose(got, doc.novelty, 1e-6, 'novelty');
     expect(got[4]).toBe(-1); // too short for a patch
+  });
+
+  it('measures both from a take prepared once, as the worker does, with the same numbers', () => {
+    const prepared = doc.takes.map((t: any) => prepare_take(ref, pose(t.channels), t.frame_time));
+    expect(prepared[4]).toBeNull(); // too short: nothing to prepare
+    expectClose(prepared.map((p: any) => coverage_of(ref, p)), doc.coverage, 1e-9, 'coverage');
+    expectClose(prepared.map((p: any) => novelty_of(ref, p)), doc.novelty, 1e-6, 'novelty');
   });
 
   it('finds the same patched nearest neighbour', () => {

@@ -24,11 +24,11 @@ shared/vectors/takes.json).
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 
-from ..motion.metrics import at_metric_fps, coverage, global_diversity
+from ..motion.metrics import METRIC_FPS, Track, at_metric_fps, tracks, tracks_coverage, tracks_global_diversity
 from ..motion.motion import Motion
 from .rng import M32, SAMPLE_MIX, mix32
 
@@ -71,32 +71,49 @@ def takes_for(model_dir, manifest: dict, takes: int | None = None) -> tuple[int,
     return takes, takes_reference(model_dir, manifest) if takes > 1 else None
 
 
-def _scorable(reference: Motion, motions: list[Motion]) -> tuple[Motion, list[Motion], list[int]]:
-    """(the reference and the motions at METRIC_FPS, the indices of the motions the metrics can score):
-    none when the reference is shorter than the 1-s window."""
-    ref, at_fps = at_metric_fps(reference), [at_metric_fps(m) for m in motions]  # resampled once; the metrics keep them
+class PreparedTakes(NamedTuple):
+    """Takes made ready for both measures once (resampled to METRIC_FPS, FK'd to rest-size positions
+    with their headings): the reference's track and one track per motion, None for a motion the
+    metrics cannot score (and for all of them when the reference is shorter than the 1-s window)."""
+    reference: Track | None
+    takes: list[Track | None]
+    up: int
+
+
+def prepare_takes(reference: Motion, motions: list[Motion], up_axis: int) -> PreparedTakes:
+    """The reference clip and `motions` as take_coverage and take_novelty measure them (metrics.tracks)."""
+    ref = at_metric_fps(reference)
+    at_fps = [at_metric_fps(m) for m in motions]
     ok = [k for k, m in enumerate(at_fps) if m.num_frames >= WINDOW] if ref.num_frames >= WINDOW else []
-    return ref, at_fps, ok
+    if not ok:
+        return PreparedTakes(None, [None] * len(motions), int(up_axis))
+    t_in, t_ok, up = tracks(ref, [at_fps[k] for k in ok], up_axis, METRIC_FPS, WINDOW)
+    out: list[Track | None] = [None] * len(motions)
+    for k, t in zip(ok, t_ok):
+        out[k] = t
+    return PreparedTakes(t_in, out, up)
+
+
+def _measure(prepared: PreparedTakes, measure, which: np.ndarray | None = None) -> np.ndarray:
+    """(len(takes),) measure(reference track, [take tracks], up) for the scorable takes (only those
+    where `which` is True, when given), -1 for the others."""
+    out = np.full(len(prepared.takes), -1.0)
+    idx = [k for k, t in enumerate(prepared.takes) if t is not None and (which is None or which[k])]
+    if idx:
+        out[idx] = measure(prepared.reference, [prepared.takes[k] for k in idx], prepared.up, WINDOW)
+    return out
 
 
 def take_coverage(reference: Motion, motions: list[Motion], up_axis: int) -> np.ndarray:
     """(len(motions),) each motion's coverage of the reference clip (metrics.coverage); -1 for a
     motion (or a reference) shorter than the coverage's 1-s window at METRIC_FPS."""
-    ref, at_fps, ok = _scorable(reference, motions)
-    out = np.full(len(motions), -1.0)
-    if ok:
-        out[ok] = coverage(ref, [at_fps[k] for k in ok], up_axis)
-    return out
+    return _measure(prepare_takes(reference, motions, up_axis), tracks_coverage)
 
 
 def take_novelty(reference: Motion, motions: list[Motion], up_axis: int) -> np.ndarray:
     """(len(motions),) each motion's global diversity against the reference clip
     (metrics.global_diversity, rest sizes); -1 for a motion (or a reference) shorter than the 1-s window."""
-    ref, at_fps, ok = _scorable(reference, motions)
-    out = np.full(len(motions), -1.0)
-    if ok:
-        out[ok] = global_diversity(ref, [at_fps[k] for k in ok], up_axis)
-    return out
+    return _measure(prepare_takes(reference, motions, up_axis), tracks_global_diversity)
 
 
 def contenders(cover: np.ndarray, near: float = NEAR) -> np.ndarray:
@@ -120,12 +137,10 @@ def judge_takes(reference: Motion, motions: list[Motion], takes: int, up_axis: i
     """(kept (n,), cover (takes, n)) for `motions`, take-major (takes * n): each motion's kept take
     (kept_takes) and every take's coverage; the novelty is measured on the contenders only."""
     n = len(motions) // takes
-    cover = take_coverage(reference, motions, up_axis).reshape(takes, n)  # the clip prepared once
-    ok = contenders(cover).ravel()
-    novelty = np.full(takes * n, -1.0)
-    if ok.any():
-        novelty[ok] = take_novelty(reference, [m for m, c in zip(motions, ok) if c], up_axis)
-    return kept_takes(cover, novelty.reshape(takes, n)), cover
+    prepared = prepare_takes(reference, motions, up_axis)  # resampled and FK'd once for both measures
+    cover = _measure(prepared, tracks_coverage).reshape(takes, n)
+    novelty = _measure(prepared, tracks_global_diversity, contenders(cover).ravel()).reshape(takes, n)
+    return kept_takes(cover, novelty), cover
 
 
 def draw_best(draw: Callable[[int], list[Motion]], seed: int, takes: int, reference: Motion | None,

@@ -360,6 +360,12 @@ def coverage(input_motion: Motion, samples: list[Motion], up_axis: int | None = 
     """score()'s coverage alone, one value per sample (score's coverage is their mean): the share
     of the input's windows whose nearest window in the sample is closer than the threshold."""
     t_in, t_gen, up = tracks(input_motion, samples, up_axis, fps, coverage_frames)
+    return tracks_coverage(t_in, t_gen, up, coverage_frames, coverage_threshold)
+
+
+def tracks_coverage(t_in: Track, t_gen: list[Track], up: int, coverage_frames: int = 30,
+                    coverage_threshold: float = 0.05) -> list[float]:
+    """coverage() of tracks already made by tracks() (the input's and the samples'), one value per sample."""
     K = t_in[0].shape[1]
     cov_in = aligned_windows(*t_in, up, coverage_frames)
     return [float(np.mean(rms_distances(cov_in, aligned_windows(*t, up, coverage_frames),
@@ -372,10 +378,11 @@ def global_diversity(input_motion: Motion, samples: list[Motion], up_axis: int |
     mean): GANimator's patched nearest neighbour cost per frame of the sample against the input,
     on heading-free poses, in rest sizes (0 = the input's poses in the input's order)."""
     t_in, t_gen, up = tracks(input_motion, samples, up_axis, fps, patch_frames)
-    return _global_diversity(t_in, t_gen, up, patch_frames)
+    return tracks_global_diversity(t_in, t_gen, up, patch_frames)
 
 
-def _global_diversity(t_in: Track, t_gen: list[Track], up: int, patch_frames: int) -> list[float]:
+def tracks_global_diversity(t_in: Track, t_gen: list[Track], up: int, patch_frames: int = 30) -> list[float]:
+    """global_diversity() of tracks already made by tracks() (the input's and the samples'), one value per sample."""
     K = t_in[0].shape[1]
     poses_in = heading_free_poses(*t_in, up)
     return [patched_nn(rms_distances(heading_free_poses(*t, up), poses_in, K), patch_frames) for t in t_gen]
@@ -410,7 +417,7 @@ def score(input_motion: Motion, samples: list[Motion], up_axis: int | None = Non
     local_diversity = float(np.concatenate(local).mean())
 
     # global diversity: patched nearest neighbour on heading-free poses
-    global_div = _global_diversity(t_in, t_gen, up, patch_frames)
+    global_div = tracks_global_diversity(t_in, t_gen, up, patch_frames)
 
     out = {
         "coverage": float(np.mean(per_sample)),

@@ -134,13 +134,23 @@ function windowDistance(a: Track, i: number, b: Track, g: number, K: number, lim
   return sum;
 }
 
-/** The take's coverage of the clip in [0, 1], or -1 when the take or the clip is shorter than the 1-s window at 30 fps. */
-export function take_coverage(ref: CoverageReference, pose: LocalPose, frameTime: number): number {
+/** A take made ready for both measures once: resampled to 30 fps and FK'd to rest-size positions with its headings; null when the take or the clip is shorter than the 1-s window. */
+export interface PreparedTake {
+  track: Track;
+}
+
+/** The take `pose` (frames at `frameTime` s) prepared for coverage_of and novelty_of, or null when it (or the clip) is shorter than the 1-s window at 30 fps. */
+export function prepare_take(ref: CoverageReference, pose: LocalPose, frameTime: number): PreparedTake | null {
   const p = atMetricFps(pose, frameTime);
-  if (p.joints !== ref.skeleton.names.length) throw new Error(`take_coverage: a take of ${p.joints} joints for a clip of ${ref.skeleton.names.length}`);
-  const a = ref.track, Na = a.frames - WINDOW + 1, Nb = p.frames - WINDOW + 1;
-  if (Na < 1 || Nb < 1) return -1;
-  const b = track(ref.skeleton, p, ref.up, ref.axis);
+  if (p.joints !== ref.skeleton.names.length) throw new Error(`takes: a take of ${p.joints} joints for a clip of ${ref.skeleton.names.length}`);
+  if (p.frames < WINDOW || ref.track.frames < WINDOW) return null;
+  return { track: track(ref.skeleton, p, ref.up, ref.axis) };
+}
+
+/** A prepared take's coverage of the clip in [0, 1], or -1 for null (too short to score). */
+export function coverage_of(ref: CoverageReference, take: PreparedTake | null): number {
+  if (!take) return -1;
+  const a = ref.track, b = take.track, Na = a.frames - WINDOW + 1, Nb = b.frames - WINDOW + 1;
   const limit = THRESHOLD * THRESHOLD * WINDOW * ref.K;
   let covered = 0, last = -1;
   for (let i = 0; i < Na; i++) {
@@ -153,13 +163,11 @@ export function take_coverage(ref: CoverageReference, pose: LocalPose, frameTime
   return covered / Na;
 }
 
-/** The take's novelty against the clip (global diversity, rest sizes; 0 = the clip's poses in the clip's order), or -1 when the take or the clip is shorter than the 1-s window at 30 fps. */
-export function take_novelty(ref: CoverageReference, pose: LocalPose, frameTime: number): number {
-  const p = atMetricFps(pose, frameTime);
-  if (p.joints !== ref.skeleton.names.length) throw new Error(`take_novelty: a take of ${p.joints} joints for a clip of ${ref.skeleton.names.length}`);
-  const L = p.frames, Lt = ref.track.frames, K = ref.K;
-  if (L < WINDOW || Lt < WINDOW) return -1;
-  const a = headingFree(track(ref.skeleton, p, ref.up, ref.axis), K), b = ref.poses, n = K * 3;
+/** A prepared take's novelty against the clip (global diversity, rest sizes; 0 = the clip's poses in the clip's order), or -1 for null (too short to score). */
+export function novelty_of(ref: CoverageReference, take: PreparedTake | null): number {
+  if (!take) return -1;
+  const L = take.track.frames, Lt = ref.track.frames, K = ref.K;
+  const a = headingFree(take.track, K), b = ref.poses, n = K * 3;
   const cost = new Float64Array(L * Lt);
   for (let i = 0; i < L; i++) {
     for (let j = 0; j < Lt; j++) {
@@ -172,6 +180,16 @@ export function take_novelty(ref: CoverageReference, pose: LocalPose, frameTime:
     }
   }
   return patched_nn(cost, L, Lt, WINDOW);
+}
+
+/** The take's coverage of the clip in [0, 1], or -1 when the take or the clip is shorter than the 1-s window at 30 fps. */
+export function take_coverage(ref: CoverageReference, pose: LocalPose, frameTime: number): number {
+  return coverage_of(ref, prepare_take(ref, pose, frameTime));
+}
+
+/** The take's novelty against the clip (global diversity, rest sizes), or -1 when the take or the clip is shorter than the 1-s window at 30 fps. */
+export function take_novelty(ref: CoverageReference, pose: LocalPose, frameTime: number): number {
+  return novelty_of(ref, prepare_take(ref, pose, frameTime));
 }
 
 /** cover[take][motion] -> the takes whose coverage is at least `near` x their motion's best take's; none for a motion no take of which could be scored. */

@@ -16,7 +16,7 @@
  */
 /// <reference lib="webworker" />
 import type * as OrtTypes from 'onnxruntime-web';
-import { contenders, coverage_reference, decode, decodeLoop, denormalize, join_width, lockWithFeet, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, take_coverage, take_novelty, take_seed, kept_takes, warmUpFrames } from '../core/index';
+import { contenders, coverage_reference, decode, decodeLoop, denormalize, join_width, lockWithFeet, loopNet, loopPad, makeDiffusion, parseManifest, restore_and_blend, sample, sizeProblem, smoothTime, prepare_take, coverage_of, novelty_of, take_seed, kept_takes, warmUpFrames } from '../core/index';
 import type { CoverageReference, Diffusion, LocalPose, Manifest } from '../core/index';
 import { loadOrt, openSession, runtimeInfo, sessionNet } from './ortRuntime';
 import type { FromWorker, GenerateParams, GenerateTimings, PoseData, ToWorker } from './protocol';
@@ -132,9 +132,10 @@ async function generate(id: number, p: GenerateParams): Promise<void> {
   const t2 = performance.now();
   let poses = decoded[0], coverage: GenerateTimings['coverage'] = null;
   if (takes > 1) {
-    const cover = decoded.map((d) => d.map((q) => take_coverage(reference!, q, m.frame_time)));
+    const prepared = decoded.map((d) => d.map((q) => prepare_take(reference!, q, m.frame_time))); // resampled and FK'd once for both measures
+    const cover = prepared.map((d) => d.map((q) => coverage_of(reference!, q)));
     const ok = contenders(cover);
-    const novelty = decoded.map((d, j) => d.map((q, b) => (ok[j][b] ? take_novelty(reference!, q, m.frame_time) : -1)));
+    const novelty = prepared.map((d, j) => d.map((q, b) => (ok[j][b] ? novelty_of(reference!, q) : -1)));
     const keep = kept_takes(cover, novelty);
     poses = keep.map((j, b) => ({ ...decoded[j][b], take: j, coverage: cover[j][b] }));
     const all = cover.flat().filter((c) => c >= 0), kept = keep.map((j, b) => cover[j][b]).filter((c) => c >= 0);
