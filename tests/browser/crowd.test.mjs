@@ -236,7 +236,7 @@ export const tests = [
       const two = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 0, takes: 2 });
       assert.equal(two.takes, 2);
       assert.equal(two.netCalls, 2 * full.netCalls, 'two takes per agent make twice the network calls');
-      assert.match(await page.innerText('#gen-info'), /each the best of 2 takes/);
+      assert.match(await page.innerText('#gen-info'), /each the kept one of 2 takes/);
       assert.deepEqual(page.problems, []);
     },
   },

@@ -140,8 +140,8 @@ def input_motion(clip: str, fps: float):
 
 def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool, variety: float = 1.0):
     """generate(n, frames) -> n Motions from the model folder (trainer.learn.sample, onnxruntime);
-    variety below 1 starts from the noised clip (trainer/learn/sdedit.py); each motion the best of
-    the model's sampling.takes takes (trainer/learn/takes.py)."""
+    variety below 1 starts from the noised clip (trainer/learn/sdedit.py); each motion the kept one
+    of the model's sampling.takes takes (trainer/learn/takes.py: the most novel of the near-best)."""
     from ..learn.manifest import load_model_dir
     from ..learn.sample import OnnxNet, clip_features, sample_takes
     from ..learn.takes import takes_for
@@ -151,7 +151,7 @@ def sampler(model: Path, steps: int, seed: int, threads: int, progress: bool, va
     clip = clip_features(model, manifest) if variety < 1 else None
     takes, reference = takes_for(model, manifest)
 
-    def generate(n: int, frames: int):  # smoothed with the manifest's sigma, the best of its takes, as the app and `sample` do
+    def generate(n: int, frames: int):  # smoothed with the manifest's sigma, the kept one of its takes, as the app and `sample` do
         return sample_takes(manifest, net, n, frames, steps, seed, progress=progress, takes=takes, reference=reference,
                             variety=variety, clip=clip)[0]
 

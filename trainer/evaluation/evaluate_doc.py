@@ -215,7 +215,7 @@ def _clips_text(st: dict) -> str:
 
 
 def _takes_phrase(res: list[dict]) -> str:
-    """", each sample the best of its 3 takes (...)" from the main models' calibration records; "" for one take."""
+    """", each sample the kept one of its 3 takes (...)" from the main models' calibration records; "" for one take."""
     records = [r.get("variety_calibration") or {} for r in res if r["job"]["group"] == "main"]
     takes = sorted({rec.get("takes", 1) for rec in records})
     if takes in ([], [1]):
@@ -225,7 +225,7 @@ def _takes_phrase(res: list[dict]) -> str:
 
     how = (f"of the takes whose coverage of the clip is at least {NEAR:g} times the best take's, the one with the highest "
            "global diversity" if novel else "the take whose coverage of the clip is highest")
-    return (f", each sample the best of {' or '.join(map(str, takes))} takes (manifest sampling.takes: {how}, "
+    return (f", each sample the kept one of {' or '.join(map(str, takes))} takes (manifest sampling.takes: {how}, "
             f"trainer/learn/takes.py; the variety was calibrated on the kept takes)")
 
 

@@ -149,7 +149,7 @@ def write_doc(rows: list[dict], path: Path, info: dict) -> None:
         f"({time.strftime('%Y-%m-%d', time.gmtime())}, {info['minutes']:.1f} minutes on this machine: {info['machine']}).",
         "",
         f"Each model: {info['n']} samples at its clip's length at the model's calibrated default variety (manifest sampling.variety; 50 DDIM steps, seed {info['seed']}), "
-        "each the best of the model's sampling.takes takes (trainer/learn/takes.py, as the app and `trainer sample` draw them), "
+        "each the kept one of the model's sampling.takes takes (trainer/learn/takes.py: the most novel of those that show nearly as much of the clip as the best; as the app and `trainer sample` draw them), "
         "scored by `trainer.motion.metrics.score` against the model folder's `clip.bvh` as generated, then locked "
         "(`foot_lock`, the clip as the reference for the feet and their floors) and scored again. "
         "Depth below the ground: the deepest joint or End Site under the clip's own lowest point, in rest sizes "

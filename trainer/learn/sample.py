@@ -9,7 +9,7 @@
 inpainting", trainer/learn/inpaint.py, the request built by trainer/learn/edit_request.py).
 
 --variety defaults to the model's calibrated manifest sampling.variety (trainer.learn.calibrate_variety),
---takes to its sampling.takes (each motion the best of that many takes, trainer/learn/takes.py),
+--takes to its sampling.takes (each motion the kept one of that many takes, trainer/learn/takes.py),
 --sampler and --steps to its sampling.sampler and sampling.steps (trainer.learn.calibrate_steps).
 
 numpy + onnxruntime only (no torch), so it is exactly what the browser does: noise from
@@ -163,7 +163,7 @@ def generate(model_dir, n: int, frames: int | None = None, steps: int = 50, seed
     folder's student network, trainer/learn/distill.py; steps must be its model.student.steps) or "ancestral".
     inpaint: fixed values and mask (n, C, frames) (trainer/learn/inpaint.py, built from a request by
     trainer/learn/edit_request.py); its start state is used when `start` is None.
-    takes: each motion the best of this many takes (trainer/learn/takes.py); None = the manifest's
+    takes: each motion the kept one of this many takes (trainer/learn/takes.py); None = the manifest's
     sampling.takes (1 when it has none); an inpainting request draws one."""
     from .takes import takes_for
 
@@ -202,7 +202,7 @@ def sample_motions(manifest: dict, net, n: int, frames: int, steps: int = 50, se
 def sample_takes(manifest: dict, net, n: int, frames: int, steps: int = 50, seed: int = 0, eta: float = 0.0,
                  mode: str = "ddim", progress: bool = False, *, takes: int = 1, reference: Motion | None = None,
                  **kwargs) -> tuple[list[Motion], str]:
-    """sample_motions (kwargs: its keyword arguments) with every motion the best of `takes` takes
+    """sample_motions (kwargs: its keyword arguments) with every motion the kept one of `takes` takes
     against the training clip `reference` (trainer/learn/takes.py), and the line that says what
     was kept ("" for one take). An inpainting request (kwargs inpaint) draws one take."""
     from .takes import draw_best
@@ -285,7 +285,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "0 = as close to the clip as the model goes (needs clip.f32 in the folder, not ancestral); "
                         "default: the model's calibrated sampling.variety (1 when it has none)")
     p.add_argument("--takes", type=int, default=None, metavar="K",
-                   help="draw every motion K times and keep the take that shows most of the training clip (K times the "
+                   help="draw every motion K times and keep, of the takes that show nearly as much of the training clip as "
+                        "the best one, the most novel (K times the "
                         "network calls; 1 = every first take; not with --keep, --joints, --path, --combine-with); "
                         "default: the model's sampling.takes (1 when it has none)")
     p.add_argument("--sampler", "--mode", dest="mode", choices=list(MODES), default=None,

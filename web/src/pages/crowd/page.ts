@@ -388,7 +388,7 @@ export class CrowdPage {
       };
       $('gen-info').textContent = `${s.count} agents in ${(wallMs / 1000).toFixed(1)} s (${this.run.batches} batches, ${s.steps} ${modeFor(this.queueModel!, s.steps)} steps` +
         `${s.closeness ? `, from the clip at step ${closenessStep(s.closeness, this.manifest!.diffusion.timesteps)}` : ''}${s.loop ? ', seamless loops' : ''}` +
-        `${s.takes > 1 && !this.queueModel?.walk ? `, each the best of ${s.takes} takes` : ''}). ` +
+        `${s.takes > 1 && !this.queueModel?.walk ? `, each the kept one of ${s.takes} takes` : ''}). ` +
         lockSummary(this.agents.flatMap((g) => (g?.lock ? [g.lock] : [])));
       // Re-frame only when the crowd outgrew the first view (the user may have moved the camera).
       if (this.placer!.discRadius > this.framedRadius * 1.05) this.frame();
