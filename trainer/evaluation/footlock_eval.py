@@ -1,6 +1,6 @@
 """Foot locking measured on trained models: docs/footlock.md and docs/footlock/*.png.
 
-    python -m trainer.evaluation.footlock_eval [--models DIR ...] [--n 5] [--seed 0] [--leash 0.25 0.5 1 2]
+    python -m trainer.evaluation.footlock_eval [--models DIR ...] [--n 5] [--seed 0] [--leash 0.25 0.35 0.5 0.6 0.7 1 2]
 
 For each model folder (default: every training-seed-0 model of runs/evaluate/*/model, which
 `python -m trainer evaluate` trained, and the bundled web/public/models/spider; read only), n
@@ -296,7 +296,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--models", nargs="*", default=None, help="model folders (default: runs/evaluate seed-0 models and the spider)")
     p.add_argument("--n", type=int, default=5, help="samples per model")
     p.add_argument("--seed", type=int, default=0, help="sampling seed")
-    p.add_argument("--leash", type=float, nargs="+", default=[0.25, LEASH, 1.0, 2.0], help="leashes to measure, in c")
+    p.add_argument("--leash", type=float, nargs="+", default=[0.25, 0.35, LEASH, 0.6, 0.7, 1.0, 2.0], help="leashes to measure, in c")
     p.add_argument("--plot", default="dataset-1_kick_normal_001", help="clip whose foot the plot shows (a model folder name prefix)")
     p.add_argument("--cache", default=str(ROOT / "runs" / "footlock"), help="where the samples are kept")
     p.add_argument("--out", default=str(ROOT / "docs" / "footlock.md"), help="the document to write")
