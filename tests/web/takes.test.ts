@@ -26,6 +26,18 @@ goldenSuite('takes.json', (doc) => {
     expectClose(prepared.map((p: any) => novelty_of(ref, p)), doc.novelty, 1e-6, 'novelty');
   });
 
+  it('gives the same coverage, to the last bit, with the windows turned once or as they are compared', () => {
+    const slow = coverage_reference(skel, pose(doc.reference.channels), doc.reference.frame_time, doc.up_axis, 0);
+    expect(slow.windows).toBeNull();
+    expect(ref.windows).not.toBeNull();
+    for (const t of doc.takes) {
+      const p = pose(t.channels);
+      const fast = coverage_of(ref, prepare_take(ref, p, t.frame_time));
+      expect(coverage_of(slow, prepare_take(slow, p, t.frame_time))).toBe(fast);
+      expect(coverage_of(ref, prepare_take(ref, p, t.frame_time), 0)).toBe(fast); // the take's windows over the budget
+    }
+  });
+
   it('finds the same patched nearest neighbour', () => {
     const { cost, tmin, value } = doc.patched_nn;
     expectClose([patched_nn(Float64Array.from(flat(cost)), cost.length, cost[0].length, tmin)], [value], 1e-12, 'patched_nn');

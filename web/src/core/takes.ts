@@ -13,9 +13,11 @@
  * then End Site positions divided by the skeleton's rest size; every 30-frame window moved so that
  * its first frame's root is at the origin horizontally, facing forward0, the heading being the yaw
  * of the root's local axis that stays most horizontal in the CLIP. A clip window is covered when
- * the RMS distance to some window of the take is below the threshold. The sums stop as soon as
- * they pass the threshold, and each clip window first tries the take window after the one that
- * covered its predecessor, which gives the same answer as the full search in a fraction of the time.
+ * the RMS distance to some window of the take is below the threshold. Both motions' windows are
+ * turned once (alignedWindows, within ALIGNED_BUDGET; else each as it is compared, the same doubles).
+ * The sums stop as soon as they pass the threshold, and each clip window first tries the take
+ * window after the one that covered its predecessor, which gives the same answer as the full search
+ * in a fraction of the time (docs/benchmarks.md "Judging takes").
  */
 import type { LocalPose } from './features';
 import { groundAxes } from './features';
@@ -61,7 +63,12 @@ export interface CoverageReference {
   K: number;
   /** The clip's heading-free poses (frames, K, 3): what the takes' novelty is measured against. */
   poses: Float64Array;
+  /** The clip's windows moved to the origin, facing forward0 ((windows, WINDOW, K, 3), alignedWindows), or null when they would pass ALIGNED_BUDGET. */
+  windows: Float64Array | null;
 }
+
+/** The most doubles a motion's aligned windows may take (32 MB): past it coverage_of turns each window as it compares it, with the same numbers, more slowly. */
+export const ALIGNED_BUDGET = 4_000_000;
 
 function atMetricFps(pose: LocalPose, frameTime: number): LocalPose {
   const fps = 1 / frameTime;
@@ -89,15 +96,51 @@ function track(skel: Skeleton, pose: LocalPose, up: 1 | 2, axis: number): Track 
   return { frames: F, pos, origin, rinv };
 }
 
-/** The clip `pose` (frames at `frameTime` s) prepared for take_coverage; up: the manifest's features.up_axis. */
-export function coverage_reference(skeleton: Skeleton, pose: LocalPose, frameTime: number, up: 1 | 2): CoverageReference {
+/** The clip `pose` (frames at `frameTime` s) prepared for take_coverage; up: the manifest's features.up_axis; budget: ALIGNED_BUDGET (0: no aligned windows). */
+export function coverage_reference(skeleton: Skeleton, pose: LocalPose, frameTime: number, up: 1 | 2, budget = ALIGNED_BUDGET): CoverageReference {
   const p = atMetricFps(pose, frameTime);
   const tilt = [0, 0, 0];
   for (let f = 0; f < p.frames; f++) for (let k = 0; k < 3; k++) tilt[k] += Math.abs(p.rots[f * p.joints * 9 + up * 3 + k]);
   let axis = 0;
   for (let k = 1; k < 3; k++) if (tilt[k] < tilt[axis]) axis = k;
   const t = track(skeleton, p, up, axis), K = p.joints + skeleton.end_sites.length;
-  return { skeleton, up, axis, track: t, K, poses: headingFree(t, K) };
+  return { skeleton, up, axis, track: t, K, poses: headingFree(t, K), windows: alignedWindows(t, K, budget) };
+}
+
+/**
+ * Every WINDOW-frame window of a track moved so that its first frame's root is at the origin,
+ * facing forward0: (windows, WINDOW, K, 3), each value the expression windowDistance computes for
+ * it (so distances from these are the same doubles); null when it would take more than `budget` doubles.
+ */
+function alignedWindows(t: Track, K: number, budget: number): Float64Array | null {
+  const N = t.frames - WINDOW + 1, n = WINDOW * K * 3;
+  if (N < 1 || N * n > budget) return null;
+  const out = new Float64Array(N * n), { pos, origin, rinv } = t;
+  for (let i = 0; i < N; i++) {
+    const ri = i * 9, o = i * 3;
+    let q = i * n;
+    for (let m = 0; m < WINDOW; m++) {
+      for (let k = 0, p = (i + m) * K * 3; k < K; k++, p += 3) {
+        const x = pos[p] - origin[o], y = pos[p + 1] - origin[o + 1], z = pos[p + 2] - origin[o + 2];
+        for (let r = 0; r < 3; r++) out[q++] = rinv[ri + r * 3] * x + rinv[ri + r * 3 + 1] * y + rinv[ri + r * 3 + 2] * z;
+      }
+    }
+  }
+  return out;
+}
+
+/** windowDistance on aligned windows: the same squared distance, summed in the same order, stopping after the frame that reaches `limit`. */
+function alignedDistance(a: Float64Array, i: number, b: Float64Array, g: number, K: number, limit: number): number {
+  const n = WINDOW * K * 3, frame = K * 3;
+  let sum = 0;
+  for (let m = 0, p = i * n, q = g * n; m < WINDOW; m++) {
+    for (let c = 0; c < frame; c++, p++, q++) {
+      const d = a[p] - b[q];
+      sum += d * d;
+    }
+    if (sum >= limit) return sum;
+  }
+  return sum;
 }
 
 /** Per frame, every point relative to the root, turned by minus that frame's heading (metrics.heading_free_poses): (frames, K, 3). */
@@ -147,16 +190,20 @@ export function prepare_take(ref: CoverageReference, pose: LocalPose, frameTime:
   return { track: track(ref.skeleton, p, ref.up, ref.axis) };
 }
 
-/** A prepared take's coverage of the clip in [0, 1], or -1 for null (too short to score). */
-export function coverage_of(ref: CoverageReference, take: PreparedTake | null): number {
+/** A prepared take's coverage of the clip in [0, 1], or -1 for null (too short to score); budget: ALIGNED_BUDGET (0: turn each window as it is compared). */
+export function coverage_of(ref: CoverageReference, take: PreparedTake | null, budget = ALIGNED_BUDGET): number {
   if (!take) return -1;
   const a = ref.track, b = take.track, Na = a.frames - WINDOW + 1, Nb = b.frames - WINDOW + 1;
   const limit = THRESHOLD * THRESHOLD * WINDOW * ref.K;
+  // Both motions' windows turned once where they fit the budget (a few times faster), else each as it is compared.
+  const wa = ref.windows, wb = wa && alignedWindows(b, ref.K, budget);
+  const dist = wa && wb ? (i: number, g: number) => alignedDistance(wa, i, wb, g, ref.K, limit)
+    : (i: number, g: number) => windowDistance(a, i, b, g, ref.K, limit);
   let covered = 0, last = -1;
   for (let i = 0; i < Na; i++) {
     let hit = -1;
-    if (last >= 0 && last + 1 < Nb && windowDistance(a, i, b, last + 1, ref.K, limit) < limit) hit = last + 1;
-    for (let g = 0; g < Nb && hit < 0; g++) if (windowDistance(a, i, b, g, ref.K, limit) < limit) hit = g;
+    if (last >= 0 && last + 1 < Nb && dist(i, last + 1) < limit) hit = last + 1;
+    for (let g = 0; g < Nb && hit < 0; g++) if (dist(i, g) < limit) hit = g;
     if (hit >= 0) covered++;
     last = hit;
   }
