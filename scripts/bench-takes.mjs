@@ -51,13 +51,14 @@ try {
     ms.sort((a, b) => a - b);
     return ms[Math.floor(ms.length / 2)];
   };
-  const refMs = median(() => core.coverage_reference(skel, clipPose, clip.frameTime, up));
+  const refMs = median(() => core.clip_windows(core.coverage_reference(skel, clipPose, clip.frameTime, up))); // with the clip's windows turned
   const ref = core.coverage_reference(skel, clipPose, clip.frameTime, up);
   const mean = (xs) => xs.reduce((a, x) => a + x, 0) / xs.length;
   const per = (f) => mean(takes.map((t) => median(() => f(t))));
   const prepared = takes.map((t) => core.prepare_take(ref, t.pose, t.frameTime));
   const slow = core.coverage_reference(skel, clipPose, clip.frameTime, up, 0); // no aligned windows: the path past ALIGNED_BUDGET
-  const same = prepared.every((p) => core.coverage_of(slow, p, 0) === core.coverage_of(ref, p));
+  const coverage = prepared.map((p) => core.coverage_of(ref, p));
+  const same = prepared.every((p, k) => core.coverage_of(slow, p, 0) === coverage[k]);
   const out = {
     clipFrames: clip.frames, takeFrames: takes.map((t) => t.pose.frames), joints: skel.names.length, runs,
     referenceMs: refMs,
@@ -67,7 +68,7 @@ try {
     noveltyMs: mean(prepared.map((p) => median(() => core.novelty_of(ref, p)))),
     preparedOnceMs: per((t) => { const p = core.prepare_take(ref, t.pose, t.frameTime); core.coverage_of(ref, p); core.novelty_of(ref, p); }),
     preparedTwiceMs: per((t) => { core.take_coverage(ref, t.pose, t.frameTime); core.take_novelty(ref, t.pose, t.frameTime); }),
-    sameCoverageBothPaths: same, coverage: prepared.map((p) => core.coverage_of(ref, p)), novelty: prepared.map((p) => core.novelty_of(ref, p)),
+    sameCoverageBothPaths: same, coverage, novelty: prepared.map((p) => core.novelty_of(ref, p)),
     node: process.version,
   };
   console.log(JSON.stringify(out));

@@ -28,14 +28,15 @@ goldenSuite('takes.json', (doc) => {
 
   it('gives the same coverage, to the last bit, with the windows turned once or as they are compared', () => {
     const slow = coverage_reference(skel, pose(doc.reference.channels), doc.reference.frame_time, doc.up_axis, 0);
-    expect(slow.windows).toBeNull();
-    expect(ref.windows).not.toBeNull();
+    expect(slow.windows).toBeUndefined(); // turned by the first coverage_of, not at load
     for (const t of doc.takes) {
       const p = pose(t.channels);
       const fast = coverage_of(ref, prepare_take(ref, p, t.frame_time));
       expect(coverage_of(slow, prepare_take(slow, p, t.frame_time))).toBe(fast);
       expect(coverage_of(ref, prepare_take(ref, p, t.frame_time), 0)).toBe(fast); // the take's windows over the budget
     }
+    expect(slow.windows).toBeNull();
+    expect(ref.windows).not.toBeNull();
   });
 
   it('finds the same patched nearest neighbour', () => {

@@ -63,8 +63,14 @@ export interface CoverageReference {
   K: number;
   /** The clip's heading-free poses (frames, K, 3): what the takes' novelty is measured against. */
   poses: Float64Array;
-  /** The clip's windows moved to the origin, facing forward0 ((windows, WINDOW, K, 3), alignedWindows), or null when they would pass ALIGNED_BUDGET. */
-  windows: Float64Array | null;
+  /** The most doubles the clip's aligned windows may take (ALIGNED_BUDGET; 0: none). */
+  budget: number;
+  /**
+   * The clip's windows moved to the origin, facing forward0 ((windows, WINDOW, K, 3), alignedWindows):
+   * made by the first coverage_of (clip_windows; undefined before it, so a model whose takes are never
+   * judged pays nothing at load), null when they would pass `budget`.
+   */
+  windows?: Float64Array | null;
 }
 
 /** The most doubles a motion's aligned windows may take (32 MB): past it coverage_of turns each window as it compares it, with the same numbers, more slowly. */
@@ -96,7 +102,7 @@ function track(skel: Skeleton, pose: LocalPose, up: 1 | 2, axis: number): Track 
   return { frames: F, pos, origin, rinv };
 }
 
-/** The clip `pose` (frames at `frameTime` s) prepared for take_coverage; up: the manifest's features.up_axis; budget: ALIGNED_BUDGET (0: no aligned windows). */
+/** The clip `pose` (frames at `frameTime` s) prepared for take_coverage; up: the manifest's features.up_axis; budget: for the clip's aligned windows, ALIGNED_BUDGET (0: none). */
 export function coverage_reference(skeleton: Skeleton, pose: LocalPose, frameTime: number, up: 1 | 2, budget = ALIGNED_BUDGET): CoverageReference {
   const p = atMetricFps(pose, frameTime);
   const tilt = [0, 0, 0];
@@ -104,7 +110,7 @@ export function coverage_reference(skeleton: Skeleton, pose: LocalPose, frameTim
   let axis = 0;
   for (let k = 1; k < 3; k++) if (tilt[k] < tilt[axis]) axis = k;
   const t = track(skeleton, p, up, axis), K = p.joints + skeleton.end_sites.length;
-  return { skeleton, up, axis, track: t, K, poses: headingFree(t, K), windows: alignedWindows(t, K, budget) };
+  return { skeleton, up, axis, track: t, K, poses: headingFree(t, K), budget };
 }
 
 /**
@@ -127,6 +133,12 @@ function alignedWindows(t: Track, K: number, budget: number): Float64Array | nul
     }
   }
   return out;
+}
+
+/** The clip's aligned windows (ref.windows), turned on the first call and kept; null past ref.budget. */
+export function clip_windows(ref: CoverageReference): Float64Array | null {
+  if (ref.windows === undefined) ref.windows = alignedWindows(ref.track, ref.K, ref.budget);
+  return ref.windows;
 }
 
 /** windowDistance on aligned windows: the same squared distance, summed in the same order, stopping after the frame that reaches `limit`. */
@@ -190,13 +202,13 @@ export function prepare_take(ref: CoverageReference, pose: LocalPose, frameTime:
   return { track: track(ref.skeleton, p, ref.up, ref.axis) };
 }
 
-/** A prepared take's coverage of the clip in [0, 1], or -1 for null (too short to score); budget: ALIGNED_BUDGET (0: turn each window as it is compared). */
-export function coverage_of(ref: CoverageReference, take: PreparedTake | null, budget = ALIGNED_BUDGET): number {
+/** A prepared take's coverage of the clip in [0, 1], or -1 for null (too short to score); budget: for the take's aligned windows, the clip's by default (0: turn each window as it is compared). */
+export function coverage_of(ref: CoverageReference, take: PreparedTake | null, budget = ref.budget): number {
   if (!take) return -1;
   const a = ref.track, b = take.track, Na = a.frames - WINDOW + 1, Nb = b.frames - WINDOW + 1;
   const limit = THRESHOLD * THRESHOLD * WINDOW * ref.K;
   // Both motions' windows turned once where they fit the budget (a few times faster), else each as it is compared.
-  const wa = ref.windows, wb = wa && alignedWindows(b, ref.K, budget);
+  const wa = clip_windows(ref), wb = wa && alignedWindows(b, ref.K, budget);
   const dist = wa && wb ? (i: number, g: number) => alignedDistance(wa, i, wb, g, ref.K, limit)
     : (i: number, g: number) => windowDistance(a, i, b, g, ref.K, limit);
   let covered = 0, last = -1;
