@@ -226,3 +226,27 @@ def test_next_steps_of_a_model_the_site_lists(tmp_path, monkeypatch):
     text = next_steps(tmp_path / "models" / "walker", {"name": "walker"})
     assert "npm start" in text and "pick the model 'walker'" in text and "drop" not in text
     assert f"npm run trainer -- sample {tmp_path / 'models' / 'walker'} --n 5" in text
+
+
+def test_root_loss_weight_weights_the_root_channels_of_both_terms(clip_path):
+    clip = load_clip(str(clip_path), CFG, 3)
+    z = torch.tensor(clip.z[None])
+    err = torch.zeros_like(z)
+    root = [c for s in clip.spec.slices if s.kind in ("root_height", "root_velocity", "yaw_rate")
+            for c in range(s.offset, s.offset + s.size)]
+    assert root and len(root) < z.shape[1]
+    err[:, root] = 0.1  # an error on the root's channels only, the same on every frame
+    plain, _ = Losses(CFG, clip, "cpu")(z + err, z)
+    w = 10.0
+    cfg = dataclasses.replace(CFG, root_loss_weight=w)
+    loss, parts = Losses(cfg, clip, "cpu")(z + err, z)
+    C = z.shape[1]
+    mean_w = (w * len(root) + (C - len(root))) / C  # the weights are divided by their mean
+    assert float(parts["x0"]) == pytest.approx(float(plain) * w / mean_w, rel=1e-5)
+    assert float(parts["velocity"]) < 1e-12  # a constant error has no frame-to-frame part
+    other = torch.zeros_like(z)
+    other[:, [c for c in range(C) if c not in root][0]] = 0.1  # one joint channel instead
+    a, _ = Losses(CFG, clip, "cpu")(z + other, z)
+    b, _ = Losses(cfg, clip, "cpu")(z + other, z)
+    assert float(b) == pytest.approx(float(a) / mean_w, rel=1e-5)
+    assert Losses(CFG, clip, "cpu").channel_weight is None

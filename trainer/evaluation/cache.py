@@ -22,7 +22,7 @@ PACKAGE = Path(__file__).resolve().parents[1]  # trainer/
 RUN_FIELDS = ("device", "threads", "checkpoint_minutes")  # change how, not what, is trained: not in the key
 # Fields added after a cache was made, at the value that trains what the cache holds: left out of the key
 # while they have it, so the cached models stay valid.
-NEUTRAL_FIELDS = {"temporal_blocks": 0, "tempo": 0.0, "drop_path": 0.0}
+NEUTRAL_FIELDS = {"temporal_blocks": 0, "tempo": 0.0, "drop_path": 0.0, "root_loss_weight": 1.0}
 
 
 class Busy(Exception):

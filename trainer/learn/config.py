@@ -82,6 +82,8 @@ class TrainConfig:
     # --- losses: x0 MSE always, the rest behind flags (weights; 0 = off) ---
     loss_weight_cap: float = _training(1.0, "x0 MSE at step t weighted by min(1 / (1 - ab_t), LOSS_WEIGHT_CAP): 1 = plain x0 loss, "
                                             "large = the loss of F itself (v-prediction), which favours low noise")
+    root_loss_weight: float = _training(1.0, "the x0 and velocity MSE of the root's height, velocity and yaw-rate channels "
+                                             "weighted this many times a joint's (1 = every channel alike)")
     velocity_loss: float = _training(1.0, "weight of the MSE of frame-to-frame differences of x0 (0 = off)")
     fk_loss: float = _training(0.0, "weight of the MSE of FK joint positions, in rest sizes (0 = off)")
     contact_loss: float = _training(0.0, "weight of foot sliding while the contact channel says on the ground "

@@ -27,6 +27,8 @@ CHECKPOINT = "checkpoint.pt"
 
 
 # --------------------------------------------------------------------------- losses
+ROOT_KINDS = ("root_height", "root_velocity", "yaw_rate")  # the channels TrainConfig.root_loss_weight weights
+
 class Losses:
     """x0 MSE plus the optional velocity, FK and foot-contact terms (TrainConfig weights).
 
@@ -52,18 +54,26 @@ class Losses:
         self.offsets = torch.tensor(offs, dtype=torch.float32, device=device)
         self.scale = 1.0 / skel.rest_size()
         self.up = clip.spec.up_axis
+        w = np.ones(clip.spec.num_channels, dtype=np.float32)  # (C,) channel weights, mean 1
+        for s in clip.spec.slices:
+            if s.kind in ROOT_KINDS:
+                w[s.offset:s.offset + s.size] = cfg.root_loss_weight
+        self.channel_weight = None if cfg.root_loss_weight == 1 else torch.tensor(w / w.mean(), device=device)[None, :, None]
 
     def __call__(self, pred, x0, weight=None):
         """pred, x0: (B, C, L); weight: (B,) per-crop weight of the x0 term (None: 1)."""
         import torch.nn.functional as F
 
+        cw = self.channel_weight
         if weight is None:
-            loss = F.mse_loss(pred, x0)
+            loss = F.mse_loss(pred, x0) if cw is None else (cw * (pred - x0) ** 2).mean()
         else:
-            loss = (((pred - x0) ** 2).mean(dim=(1, 2)) * weight).mean()
+            se = (pred - x0) ** 2 if cw is None else cw * (pred - x0) ** 2
+            loss = (se.mean(dim=(1, 2)) * weight).mean()
         parts = {"x0": loss}
         if self.cfg.velocity_loss:
-            parts["velocity"] = F.mse_loss(pred.diff(dim=2), x0.diff(dim=2))
+            dv = pred.diff(dim=2) - x0.diff(dim=2)
+            parts["velocity"] = (dv ** 2).mean() if cw is None else (cw * dv ** 2).mean()
             loss = loss + self.cfg.velocity_loss * parts["velocity"]
         if self.cfg.fk_loss or self.cfg.contact_loss:
             p_pos, g_pos = self.positions(pred), self.positions(x0)
