@@ -26,7 +26,7 @@ goldenSuite('takes.json', (doc) => {
     expectClose(prepared.map((p: any) => novelty_of(ref, p)), doc.novelty, 1e-6, 'novelty');
   });
 
-  it('gives the same coverage, to the last bit, with the windows turned once or as they are compared', () => {
+  it('gives the same coverage, to the last bit, with the windows turned once (each pair summed from its last frame first) or as they are compared', () => {
     const slow = coverage_reference(skel, pose(doc.reference.channels), doc.reference.frame_time, doc.up_axis, 0);
     expect(slow.windows).toBeUndefined(); // turned by the first coverage_of, not at load
     for (const t of doc.takes) {

@@ -15,9 +15,11 @@
  * of the root's local axis that stays most horizontal in the CLIP. A clip window is covered when
  * the RMS distance to some window of the take is below the threshold. Both motions' windows are
  * turned once (alignedWindows, within ALIGNED_BUDGET; else each as it is compared, the same doubles).
- * The sums stop as soon as they pass the threshold, and each clip window first tries the take
- * window after the one that covered its predecessor, which gives the same answer as the full search
- * in a fraction of the time (docs/benchmarks.md "Judging takes").
+ * The sums stop as soon as they pass the threshold; a pair is first summed from the windows' last
+ * frame back (windows drift apart towards their ends, so that sum passes the threshold sooner) and
+ * only a pair it leaves under the threshold is decided by the sum in order; each clip window first
+ * tries the take window after the one that covered its predecessor. These give the same answer as
+ * the full search in a fraction of the time (docs/benchmarks.md "Judging takes").
  */
 import type { LocalPose } from './features';
 import { groundAxes } from './features';
@@ -155,6 +157,23 @@ function alignedDistance(a: Float64Array, i: number, b: Float64Array, g: number,
   return sum;
 }
 
+/** Past this x the limit, a partial sum rules a pair out whatever the rounding of its full sum in order (every term is a square). */
+const GUARD = 1 + 1e-9;
+
+/** alignedDistance summed from the last frame back, stopping after the frame that reaches `limit`: a lower bound of the full sum that passes the threshold sooner (windows drift apart towards their ends). */
+function backwardDistance(a: Float64Array, i: number, b: Float64Array, g: number, K: number, limit: number): number {
+  const n = WINDOW * K * 3, frame = K * 3;
+  let sum = 0;
+  for (let m = WINDOW - 1; m >= 0; m--) {
+    for (let c = 0, p = i * n + m * frame, q = g * n + m * frame; c < frame; c++, p++, q++) {
+      const d = a[p] - b[q];
+      sum += d * d;
+    }
+    if (sum >= limit) return sum;
+  }
+  return sum;
+}
+
 /** Per frame, every point relative to the root, turned by minus that frame's heading (metrics.heading_free_poses): (frames, K, 3). */
 function headingFree(t: Track, K: number): Float64Array {
   const out = new Float64Array(t.frames * K * 3), { pos, rinv } = t;
@@ -208,14 +227,15 @@ export function coverage_of(ref: CoverageReference, take: PreparedTake | null, b
   const a = ref.track, b = take.track, Na = a.frames - WINDOW + 1, Nb = b.frames - WINDOW + 1;
   const limit = THRESHOLD * THRESHOLD * WINDOW * ref.K;
   // Both motions' windows turned once where they fit the budget (a few times faster), else each as it is compared.
-  const wa = clip_windows(ref), wb = wa && alignedWindows(b, ref.K, budget);
-  const dist = wa && wb ? (i: number, g: number) => alignedDistance(wa, i, wb, g, ref.K, limit)
-    : (i: number, g: number) => windowDistance(a, i, b, g, ref.K, limit);
+  const wa = clip_windows(ref), wb = wa && alignedWindows(b, ref.K, budget), guard = limit * GUARD;
+  const near = wa && wb
+    ? (i: number, g: number) => backwardDistance(wa, i, wb, g, ref.K, guard) < guard && alignedDistance(wa, i, wb, g, ref.K, limit) < limit
+    : (i: number, g: number) => windowDistance(a, i, b, g, ref.K, limit) < limit;
   let covered = 0, last = -1;
   for (let i = 0; i < Na; i++) {
     let hit = -1;
-    if (last >= 0 && last + 1 < Nb && dist(i, last + 1) < limit) hit = last + 1;
-    for (let g = 0; g < Nb && hit < 0; g++) if (dist(i, g) < limit) hit = g;
+    if (last >= 0 && last + 1 < Nb && near(i, last + 1)) hit = last + 1;
+    for (let g = 0; g < Nb && hit < 0; g++) if (near(i, g)) hit = g;
     if (hit >= 0) covered++;
     last = hit;
   }
