@@ -119,6 +119,7 @@ async function browserRun(c, seed) {
   await page.selectOption('#mode', c.mode);
   if (c.mode !== 'ancestral' && c.mode !== 'distilled') await page.fill('#steps', String(c.steps));
   await page.fill('#seed', String(seed));
+  if (await page.isEnabled('#takes')) await page.fill('#takes', String(c.takes ?? 1)); // one take, as the Python side draws, unless the case says (a model without its clip has one)
   await page.evaluate(() => { window.__before = window.__herd.lastTimings; });
   await page.click('#generate');
   await page.waitForFunction(() => (window.__herd.status === 'ready' && window.__herd.lastTimings !== window.__before)
@@ -141,11 +142,16 @@ async function browserCases(cases, threadsLabel) {
       log(`[bench] browser ${threadsLabel}: ${c.name}, run ${r + 1}/${c.repeats}`);
       runs.push(await browserRun(c, r + 1));
     }
-    res.push({ sample: median(runs.map((t) => t.sampleMs)) / 1000, wall: median(runs.map((t) => t.wallMs)) / 1000, net: median(runs.map((t) => t.netMs)) / 1000, calls: runs[0].netCalls });
+    res.push({ sample: median(runs.map((t) => t.sampleMs)) / 1000, wall: median(runs.map((t) => t.wallMs)) / 1000, net: median(runs.map((t) => t.netMs)) / 1000,
+      judge: median(runs.map((t) => t.takesMs)) / 1000, calls: runs[0].netCalls, takes: runs[0].takes });
   }
   return { cold: cold.sampleMs / 1000, res };
 }
-const web = await browserCases(CASES, `${info.threads} thread${info.threads > 1 ? 's' : ''}`);
+// The page's defaults: row 4's settings with the model's takes (manifest sampling.takes, core/takes.ts), what a
+// user waits for on Generate; browser only (the Python rows draw one take).
+const TAKES = { name: 'the page\'s defaults', n: 1, ...calibrated, repeats, takes: manifest.sampling?.takes ?? 1 };
+const web = await browserCases([...CASES, TAKES], `${info.threads} thread${info.threads > 1 ? 's' : ''}`);
+const defaults = web.res.pop();
 const moreThreads = Math.max(2, info.cores);
 let webMore = null;
 if (moreThreads !== info.threads) {
@@ -210,7 +216,7 @@ const body = `Measured by \`npm run bench:web\` (scripts/bench-web.mjs) on ${new
 Model \`${info.model}\`${process.env.HERD_MODELS ? ` from HERD_MODELS=${process.env.HERD_MODELS}, not the bundled one,` : ' (the bundled default)'} (${manifest.model.parameters.toLocaleString('en')} parameters, ${manifest.features.num_channels} feature channels, ${manifest.skeleton.names.length} joints); ${SECONDS} s = ${frames} frames at ${(1 / manifest.frame_time).toFixed(1)} fps.
 Browser: headless Chromium ${chrome}, onnxruntime-web ${ortWeb}, WASM backend in the app's Web Worker, ${pl(th)} (the app's default on this machine; page cross-origin isolated: ${info.crossOriginIsolated}), driven through the page's own form with playback paused, after the app's load-time warm-up and 2 more warm-up generations.
 Python: onnxruntime ${python[th].ort} CPU, trainer.learn.sample.sample_features with trainer.learn.sample.OnnxNet (same sampler, noise and frames), after one warm-up.
-Seconds. "sampling": the worker's whole sampling loop; "in session.run": its network calls; "click to result": adds decoding, transfer and the page update. Median of ${repeats} runs for rows 1, 4, 5 and 6, one run for the others. Rows 5 and 6 are edits (issue 18, the page's Edit panel: an inpainting mask applied after every network call) at row 4's settings and length; the extension's 4-s variation is generated before the timed run.
+Seconds, one take per variation ("Takes" 1). "sampling": the worker's whole sampling loop; "in session.run": its network calls; "click to result": adds decoding, transfer and the page update. Median of ${repeats} runs for rows 1, 4, 5 and 6, one run for the others. Rows 5 and 6 are edits (issue 18, the page's Edit panel: an inpainting mask applied after every network call) at row 4's settings and length; the extension's 4-s variation is generated before the timed run.
 
 | case | browser sampling | in session.run | click to result | Python ORT, ${pl(th)} |${other ? ` Python ORT, ${pl(webMore.threads)} |` : ''} browser / Python (${pl(th)}) |
 |---|---|---|---|---|${other ? '---|' : ''}---|
@@ -220,6 +226,7 @@ ${rows.join('\n')}
 - Per variation in the 16-batch: browser ${f2(web.res[2].sample / 16)} s, Python ${f2(P[2] / 16)} s (one alone: ${f2(web.res[0].sample)} s / ${f2(P[0])} s).
 ${webMore ? `- Row 1 with ${pl(webMore.threads)} in the browser: ${f2(webMore.res[0].sample)} s (first generation ${f2(webMore.cold)} s); Python with ${pl(webMore.threads)}: ${f2(other[0])} s.\n` : ''}- Goal "one ${SECONDS}-second variation with 50 steps in <= 1 s": ${web.res[0].sample <= 1 ? 'met' : 'not met'} (${f2(web.res[0].sample)} s).
 - Goal "one ${SECONDS}-second variation at the calibrated count in <= 0.15 s" (issue 16): ${web.res[3].sample <= 0.15 ? 'met' : 'not met'} (${f2(web.res[3].sample)} s with ${calibrated.steps} ${calibrated.mode} calls, against ${f2(web.res[0].sample)} s with 50 DDIM steps in the same run).
+- The page's defaults, row 4's settings with the model's ${defaults.takes} takes (each variation drawn ${defaults.takes} times and one kept, core/takes.ts; the rows above draw one): ${defaults.calls} network calls, browser sampling ${f2(defaults.sample)} s, judging the takes against the clip ${f2(defaults.judge)} s, click to result ${f2(defaults.wall)} s.
 - Edits cost what a variation costs (issue 18): network calls ${web.res.slice(3).map((r) => r.calls).join(', ')} for rows 4, 5 and 6; browser sampling ${web.res.slice(3).map((r) => f2(r.sample)).join(', ')} s.
 - Goal "browser no more than 2x slower than Python onnxruntime": ${ratio.every((r) => r <= 2) ? 'met' : 'not met'} (${ratio.map((r) => `${r.toFixed(2)}x`).join(', ')} for the ${ratio.length} rows, same thread count).
 `;
