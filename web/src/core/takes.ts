@@ -248,14 +248,28 @@ export function novelty_of(ref: CoverageReference, take: PreparedTake | null): n
   const L = take.track.frames, Lt = ref.track.frames, K = ref.K;
   const a = headingFree(take.track, K), b = ref.poses, n = K * 3;
   const cost = new Float64Array(L * Lt);
+  // Four clip frames at a time, each with its own sum in the same order as one at a time (the same
+  // doubles): four independent additions per step instead of one chain waiting on the last.
+  const J4 = Lt - (Lt % 4);
   for (let i = 0; i < L; i++) {
-    for (let j = 0; j < Lt; j++) {
+    const p0 = i * n, row = i * Lt;
+    for (let j = 0; j < J4; j += 4) {
+      let s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+      for (let c = 0, q = j * n; c < n; c++, q++) {
+        const x = a[p0 + c];
+        const d0 = x - b[q], d1 = x - b[q + n], d2 = x - b[q + 2 * n], d3 = x - b[q + 3 * n];
+        s0 += d0 * d0; s1 += d1 * d1; s2 += d2 * d2; s3 += d3 * d3;
+      }
+      cost[row + j] = Math.sqrt(s0 / K); cost[row + j + 1] = Math.sqrt(s1 / K);
+      cost[row + j + 2] = Math.sqrt(s2 / K); cost[row + j + 3] = Math.sqrt(s3 / K);
+    }
+    for (let j = J4; j < Lt; j++) {
       let sum = 0;
-      for (let c = 0, p0 = i * n, q0 = j * n; c < n; c++) {
+      for (let c = 0, q0 = j * n; c < n; c++) {
         const d = a[p0 + c] - b[q0 + c];
         sum += d * d;
       }
-      cost[i * Lt + j] = Math.sqrt(sum / K);
+      cost[row + j] = Math.sqrt(sum / K);
     }
   }
   return patched_nn(cost, L, Lt, WINDOW);
