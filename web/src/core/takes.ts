@@ -160,15 +160,23 @@ function alignedDistance(a: Float64Array, i: number, b: Float64Array, g: number,
 /** Past this x the limit, a partial sum rules a pair out whatever the rounding of its full sum in order (every term is a square). */
 const GUARD = 1 + 1e-9;
 
-/** alignedDistance summed from the last frame back, stopping after the frame that reaches `limit`: a lower bound of the full sum that passes the threshold sooner (windows drift apart towards their ends). */
+/** alignedDistance summed from the last frame back, stopping after the frame that reaches `limit`: the full sum but for rounding (well within GUARD), which passes the threshold sooner (windows drift apart towards their ends). */
 function backwardDistance(a: Float64Array, i: number, b: Float64Array, g: number, K: number, limit: number): number {
-  const n = WINDOW * K * 3, frame = K * 3;
+  const n = WINDOW * K * 3, frame = K * 3, f4 = frame - (frame % 4);
   let sum = 0;
   for (let m = WINDOW - 1; m >= 0; m--) {
-    for (let c = 0, p = i * n + m * frame, q = g * n + m * frame; c < frame; c++, p++, q++) {
-      const d = a[p] - b[q];
-      sum += d * d;
+    // Four sums side by side (their order does not matter here: a bound, compared with GUARD's margin).
+    let s0 = 0, s1 = 0, s2 = 0, s3 = 0, c = 0;
+    const p = i * n + m * frame, q = g * n + m * frame;
+    for (; c < f4; c += 4) {
+      const d0 = a[p + c] - b[q + c], d1 = a[p + c + 1] - b[q + c + 1], d2 = a[p + c + 2] - b[q + c + 2], d3 = a[p + c + 3] - b[q + c + 3];
+      s0 += d0 * d0; s1 += d1 * d1; s2 += d2 * d2; s3 += d3 * d3;
     }
+    for (; c < frame; c++) {
+      const d = a[p + c] - b[q + c];
+      s0 += d * d;
+    }
+    sum += (s0 + s1) + (s2 + s3);
     if (sum >= limit) return sum;
   }
   return sum;
