@@ -200,7 +200,7 @@ export const tests = [
     },
   },
   {
-    name: 'closeness and steps start at the model\'s calibrated defaults; a seed gives the same crowd; closeness starts from the noised clip and runs only the steps below t0',
+    name: 'closeness and steps start at the model\'s calibrated defaults and takes at one; a seed gives the same crowd; closeness starts from the noised clip and runs only the steps below t0',
     async run(ctx) {
       const page = await openCrowd(ctx);
       const index = await (await page.request.get(`${ctx.url}models/index.json`)).json();
@@ -209,7 +209,8 @@ export const tests = [
         'closeness = 1 - the calibrated variety');
       assert.match(await page.innerText('#closeness-text'), /from the clip noised to step/);
       assert.equal(Number(await page.inputValue('#steps')), manifest.sampling.steps, 'the crowd starts at the calibrated steps');
-      assert.equal(Number(await page.inputValue('#takes')), manifest.sampling.takes ?? 1, 'the crowd starts at the calibrated takes');
+      assert.equal(Number(await page.inputValue('#takes')), 1, 'the crowd starts at one take per agent, whatever the model\'s sampling.takes');
+      assert.ok((manifest.sampling.takes ?? 1) > 1, 'the bundled model calibrates more takes than the crowd starts at');
       const full = await generateCrowd(page, { count: 4, min: 2, max: 2, steps: 8, seed: 5, loop: false, closeness: 0 });
       assert.equal(full.netCalls, full.batches * 8);
       // A seed gives the same crowd: the same placements again.

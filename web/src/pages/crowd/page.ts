@@ -41,6 +41,8 @@ export type { CrowdState } from './agents';
 
 /** Agents the stage holds at most. */
 const CAPACITY = 500;
+/** The crowd's Takes at load: one per agent (issue 16's crowd times); the single view starts at the model's sampling.takes. */
+export const CROWD_TAKES = 1;
 
 export class CrowdPage {
   private shape = poolSize();
@@ -214,10 +216,12 @@ export class CrowdPage {
       closeness.disabled = !clip;
       closeness.value = String(clip ? Math.round((1 - (m.sampling?.variety ?? 1)) * 100) : 0);
       closeness.dispatchEvent(new Event('input'));
-      // Takes start at the model's calibrated sampling.takes; they need the clip to compare with.
+      // Takes start at CROWD_TAKES, not the model's sampling.takes as in the single view: each take is a
+      // whole sampling of every agent (the spider's 3 took 200 agents from 9 s to 48 s, docs/benchmarks.md
+      // "Crowd: calibrated steps"); they need the clip to compare with.
       const takes = $<HTMLInputElement>('takes');
       takes.disabled = !clip;
-      takes.value = String(clip ? m.sampling?.takes ?? 1 : 1);
+      takes.value = String(CROWD_TAKES);
       this.state.model = m.name;
       this.state.info = info;
       this.state.files = files.used.length ? { used: files.used, ignored: files.ignored } : null;
