@@ -162,8 +162,11 @@ export const tests = [
       await quickSettings(page, { n: 2, seconds: 3 });
       await generate(page, { n: 2, seconds: 3, steps: 6, mode: 'dpmpp2m' });
       const a = await downloadVariation(ctx, page, 0, 'parts-a');
-      await page.click('#play'); // pause: the click lands where the joint is drawn
+      // Paused (the Play button toggles, so only if playing), so that the click lands where the joint is drawn.
+      if ((await state(page, () => window.__herd.playback())).playing) await page.click('#play');
+      await page.waitForFunction(() => !window.__herd.playback().playing);
       await page.keyboard.press('Home');
+      await page.waitForFunction(() => window.__herd.playback().frame === 0);
       await page.selectOption('#edit-kind', 'parts');
       // A leg's first joint: a child of the root with a subtree of its own.
       const top = parents.findIndex((p, j) => p === 0 && parents.some((q) => q === j));
