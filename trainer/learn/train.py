@@ -64,16 +64,11 @@ class Losses:
         """pred, x0: (B, C, L); weight: (B,) per-crop weight of the x0 term (None: 1)."""
         import torch.nn.functional as F
 
-        cw = self.channel_weight
-        if weight is None:
-            loss = F.mse_loss(pred, x0) if cw is None else (cw * (pred - x0) ** 2).mean()
-        else:
-            se = (pred - x0) ** 2 if cw is None else cw * (pred - x0) ** 2
-            loss = (se.mean(dim=(1, 2)) * weight).mean()
+        se = self.squared(pred - x0)
+        loss = se.mean() if weight is None else (se.mean(dim=(1, 2)) * weight).mean()
         parts = {"x0": loss}
         if self.cfg.velocity_loss:
-            dv = pred.diff(dim=2) - x0.diff(dim=2)
-            parts["velocity"] = (dv ** 2).mean() if cw is None else (cw * dv ** 2).mean()
+            parts["velocity"] = self.squared(pred.diff(dim=2) - x0.diff(dim=2)).mean()
             loss = loss + self.cfg.velocity_loss * parts["velocity"]
         if self.cfg.fk_loss or self.cfg.contact_loss:
             p_pos, g_pos = self.positions(pred), self.positions(x0)
@@ -84,6 +79,10 @@ class Losses:
                 parts["contact"] = self.contact(pred, p_pos, x0)
                 loss = loss + self.cfg.contact_loss * parts["contact"]
         return loss, parts
+
+    def squared(self, d):
+        """(B, C, L) -> (B, C, L): d squared, times the root channels' weight (TrainConfig.root_loss_weight)."""
+        return d * d if self.channel_weight is None else self.channel_weight * d * d
 
     def positions(self, z):
         """(B, C, L) normalised features -> (B, L, J, 3) root-relative joint positions / rest size."""

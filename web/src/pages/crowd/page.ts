@@ -42,7 +42,7 @@ export type { CrowdState } from './agents';
 /** Agents the stage holds at most. */
 const CAPACITY = 500;
 /** The crowd's Takes at load: one per agent (issue 16's crowd times); the single view starts at the model's sampling.takes. */
-export const CROWD_TAKES = 1;
+const CROWD_TAKES = 1;
 
 export class CrowdPage {
   private shape = poolSize();
