@@ -43,6 +43,46 @@ def test_choose_keeps_the_highest_variety_within_keep_of_the_best_coverage():
     assert cv.choose([[1.0, 0.0], [0.5, 0.0]]) == 1.0  # nothing reproduced anywhere: fully new
 
 
+def test_choose_steps_down_to_the_highest_kept_variety_whose_locked_feet_stay_planted():
+    table = [[1.0, 0.30], [0.98, 0.90], [0.95, 0.92], [0.9, 0.95], [0.5, 1.0]]
+    assert cv.choose(table, 0.85) == 0.98  # coverage alone
+    skates = {1.0: 1.0, 0.98: 1.8, 0.95: 1.1, 0.9: 0.9, 0.5: 0.8}
+    assert cv.choose(table, 0.85, skates, 1.2) == 0.95  # 0.98's feet slide; 1.0 is not kept for its coverage
+    assert cv.choose(table, 0.85, skates, 1.0) == 0.9
+    assert cv.choose(table, 0.85, {v: 2.0 for v in skates}, 1.2) == 0.98  # no kept variety plants them: coverage decides
+    assert cv.choose(table, 0.85, {v: None for v in skates}, 1.2) == 0.98  # no feet: coverage decides
+    assert cv.choose(table, 0.85, {0.98: None, 0.95: 1.0}, 1.2) == 0.95  # the feet found at one, not the other
+
+
+def test_describe_says_when_the_feet_moved_the_default():
+    rec = {"keep": 0.85, "takes": 3, "feet": 1.2, "variety_coverage": [[0.98, 0.9, 1.0], [0.95, 0.92, 1.0], [0.5, 0.95, 0.0]],
+           "variety_skate": [[0.98, 1.84], [0.95, 1.03], [0.5, 0.9]]}
+    assert "more novel ones up to 0.98 show nearly as much, but their feet, locked, slide 1.84x" in cv.describe(rec, 0.95)
+    rec["variety_skate"] = [[0.98, 1.5], [0.95, 1.4], [0.5, 1.3]]
+    assert "its feet, locked, slide 1.50x the clip's (no variety tried keeps them within 1.2x)" in cv.describe(rec, 0.98)
+    rec["variety_skate"] = [[0.98, 1.0], [0.95, 1.0], [0.5, 1.0]]
+    assert "feet" not in cv.describe(rec, 0.98)
+    del rec["feet"]
+    assert "feet" not in cv.describe(rec, 0.98)  # calibrated before the feet counted
+
+
+def test_locked_skate_measures_the_feet_after_the_lock_and_is_none_without_feet():
+    from trainer.contract.vectors_footlock import creature_motion, folded_reference
+    from trainer.motion.footlock import foot_lock
+    from trainer.motion.metrics import metric_positions, skate_ratio
+
+    ref, walk = creature_motion(False), creature_motion(True)
+    got = cv.locked_skate(ref, [walk, walk], 1)
+    locked = metric_positions(foot_lock(walk, ref, 1)[0])
+    assert got == round(skate_ratio(metric_positions(ref), [locked, locked], 1), 4)
+    assert got < skate_ratio(metric_positions(ref), [metric_positions(walk)], 1)  # the lock holds some of the slide
+    assert cv.locked_skate(folded_reference(), [walk], 1) is None  # no feet: the lock leaves it as generated
+    flying = creature_motion(True, up_shift=30.0)  # never planted: counted as generated, as sampling hands it out
+    assert cv.locked_skate(ref, [flying], 1) is None
+    assert cv.locked_skate(ref, [walk, flying], 1) == round(
+        skate_ratio(metric_positions(ref), [locked, metric_positions(flying)], 1), 4)
+
+
 def test_a_model_that_copies_the_clip_stays_fully_new(setup):
     """A net that answers the clip itself covers it from noise already: nothing to gain lower."""
     manifest, motion, z = setup
@@ -94,8 +134,12 @@ def test_network_calls_count_the_steps_each_variety_visits():
 def test_training_writes_the_variety_and_sampling_uses_it(setup, model_dir, tmp_path):  # noqa: F811
     manifest, _, _ = setup
     rec = manifest["training"]["variety_calibration"]
-    assert manifest["sampling"]["variety"] == cv.choose(rec["variety_coverage"], rec["keep"])
+    assert manifest["sampling"]["variety"] == cv.choose(rec["variety_coverage"], rec["keep"], dict(rec["variety_skate"]), rec["feet"])
+    assert [v for v, _ in rec["variety_skate"]] == list(cv.VARIETIES) and rec["feet"] == cv.FEET
     assert cv.is_current(manifest) and not manifest_problems(manifest)
+    before_feet = json.loads(json.dumps(manifest))
+    del before_feet["training"]["variety_calibration"]["feet"]
+    assert not cv.is_current(before_feet)
     d, m = copy_with_variety(model_dir, tmp_path, 0.0)
     assert default_variety(m) == 0.0
     by_default = generate(d, 1, 40, 8, 3, progress=False, smoothing=0)
@@ -155,7 +199,8 @@ def test_calibrate_command_redoes_the_variety_when_its_settings_changed(model_di
     ensure_calibrated(d)
     new, _ = load_model_dir(d)
     assert is_current(new) and new["training"]["variety_calibration"]["keep"] == cv.KEEP
-    assert new["sampling"]["variety"] == cv.choose(new["training"]["variety_calibration"]["variety_coverage"])
+    rec = new["training"]["variety_calibration"]
+    assert new["sampling"]["variety"] == cv.choose(rec["variety_coverage"], rec["keep"], dict(rec["variety_skate"]))
     assert main(["calibrate", str(d)]) == 0
     out = capsys.readouterr().out
     assert "default variety " in out and "sampling.variety = " in out

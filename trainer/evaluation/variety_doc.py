@@ -8,11 +8,12 @@ from __future__ import annotations
 from .evaluate_doc import _clip, _peer_rows, _rows, _table
 
 KEEPS = (0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0)  # the calibration's KEEP, as it could have been
+FEETS = (1.0, 1.1, 1.2, 1.3, 1.5, None)  # the calibration's FEET, as it could have been (None: feet not looked at)
 
 
 def variety_section(res: list[dict], st: dict) -> list[str]:
     """The section's lines ([] without a sweep)."""
-    from ..learn.calibrate_variety import KEEP, choose
+    from ..learn.calibrate_variety import FEET, KEEP, choose
     from .scoring import goal_misses
 
     if not st.get("varieties"):
@@ -36,7 +37,8 @@ def variety_section(res: list[dict], st: dict) -> list[str]:
          f"`trainer/learn/sdedit.py`; variety 1 is the start from pure noise), seed {st['seed']}. Each cell is "
          "cov / gdiv / jitter, bold where the goal against GenMM is met. *calibrated*: the variety the trainer chose "
          "for the model after training (`trainer/learn/calibrate_variety.py`: 8 samples of its own seed at the clip's "
-         f"length at each of these varieties, the highest whose coverage is at least {KEEP:g} x the best one's; it "
+         f"length at each of these varieties, the highest whose coverage is at least {KEEP:g} x the best one's and "
+         f"whose samples' feet, locked, slide at most {FEET:g} x the clip's, where one of those does; it "
          "never sees GenMM), which the main tables use at every length. *best*: the highest variety that meets the "
          "goal.", ""]
     for length in lengths:
@@ -60,21 +62,41 @@ def variety_section(res: list[dict], st: dict) -> list[str]:
               f"variety per clip, picked with GenMM's numbers in hand, would on {n_best}.", ""]
 
     cal = {c: t["variety_coverage"] for c, t in tables.items() if t and c in clips}
+    skates = {c: dict(tables[c].get("variety_skate") or []) for c in cal}  # variety -> locked skate ratio
     if cal:
         L += ["What the calibration would choose with another KEEP (from each model's calibration table, which used "
               "its own samples, not these), and on how many clips that variety meets the goal in the sweep above:", ""]
         body = []
         for k in KEEPS:
-            picks = {c: choose(t, k) for c, t in cal.items()}
+            picks = {c: choose(t, k, skates[c]) for c, t in cal.items()}
             body.append([f"{k:g}" + (" (used)" if k == KEEP else "")]
                         + [str(sum(met(c, x, v) for c, v in picks.items())) for x in lengths]
                         + [f"{picks[c]:g}" for c in cal])
         L += _table(["KEEP"] + [f"clips meeting the goal at {x} (of {len(cal)})" for x in lengths] + list(cal),
                     body) + [""]
+        if any(skates.values()):
+            L += [f"And with another FEET (the highest locked skate ratio the default may have, KEEP {KEEP:g}; "
+                  "none: the coverage rule alone):", ""]
+            body = []
+            for f in FEETS:
+                picks = {c: choose(t, KEEP, skates[c] if f is not None else None, f or 0.0) for c, t in cal.items()}
+                body.append([("none" if f is None else f"{f:g}") + (" (used)" if f == FEET else "")]
+                            + [str(sum(met(c, x, v) for c, v in picks.items())) for x in lengths]
+                            + [f"{picks[c]:g}" for c in cal])
+            L += _table(["FEET"] + [f"clips meeting the goal at {x} (of {len(cal)})" for x in lengths] + list(cal),
+                        body) + [""]
         per_variety = all(len(row) > 2 for t in cal.values() for row in t)  # a sigma per variety (calibrate_variety)
+        with_feet = any(skates.values())
         L += ["Each model's calibration table (coverage of its 8 calibration samples at each variety"
-              + (", and the smoothing sigma in frames those samples got" if per_variety else "") + "):", ""]
-        cell = (lambda row: f"{row[1]:.3f} / {row[2]:g}") if per_variety else (lambda row: f"{row[1]:.3f}")
+              + (", and the smoothing sigma in frames those samples got" if per_variety else "")
+              + (", and their skate ratio with the feet locked, - where the lock finds no feet" if with_feet else "") + "):", ""]
+
+        def cell(c: str, row: list) -> str:
+            text = f"{row[1]:.3f} / {row[2]:g}" if per_variety else f"{row[1]:.3f}"
+            if with_feet:
+                skate = skates[c].get(row[0])
+                text += " / -" if skate is None else f" / {skate:.2f}"
+            return text
         L += _table(["clip"] + [f"{row[0]:g}" for row in next(iter(cal.values()))],
-                    [[c] + [cell(row) for row in t] for c, t in cal.items()]) + [""]
+                    [[c] + [cell(c, row) for row in t] for c, t in cal.items()]) + [""]
     return L

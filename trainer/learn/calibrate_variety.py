@@ -22,6 +22,16 @@ the variety it runs with (trainer.learn.smoothing.smoothing_for). It keeps the h
 the most novel setting that still shows nearly as much of the clip as this model can show. Coverage rises and novelty
 falls as the variety goes down, so the rule stops where the rise has flattened out.
 
+Feet: the motions the user gets have their feet locked (trainer.motion.footlock, on by default), and
+the lock holds a planted foot only as far as its leash: where the generated feet drift under the
+body the locked feet still slide (docs/footlock.md). Each variety's kept takes are locked against
+the clip and their skate ratio measured (trainer.motion.metrics.skate_ratio: the planted feet's
+speed over the clip's; issue 17's bar FEET). Of the varieties the coverage rule keeps, the highest
+whose locked feet are within FEET is the default; where none of them is (or the skeleton has no
+feet the lock finds), the coverage rule alone decides, as before. On normal.bvh the most novel
+kept varieties walk with their feet dragged along (locked skate 1.8 at 0.97-0.98, 1.03 at 0.95:
+docs/quality.md, "Feet in the variety calibration").
+
 Nothing here looks at another method's outputs: the rule uses the model and its own clip only.
 KEEP and the candidates were chosen on the broad evaluation set (docs/quality.md says how, and
 how many clips each KEEP would pass).
@@ -41,6 +51,7 @@ KEEP = 0.85   # the chosen variety keeps at least this share of the best candida
 SAMPLES = 8
 SEED = 101    # as the smoothing calibration's: not the app's or the evaluation's seed 0
 STEPS = 50    # DDIM steps, the app's default
+FEET = 1.2    # the highest locked skate ratio the default may have where a kept variety reaches it (issue 17's bar)
 TAKE_CHOICE = "novel among the near-best"  # how the kept take was chosen (takes.kept_takes); "coverage" before it
 
 
@@ -57,15 +68,17 @@ def network_calls(T: int, steps: int = STEPS, varieties=VARIETIES, samples: int 
 
 def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray, n: int = SAMPLES,
                       steps: int = STEPS, seed: int = SEED, keep: float = KEEP, varieties=VARIETIES,
-                      target: float = TARGET_JITTER, takes: int = TAKES) -> tuple[float, list[list]]:
-    """(variety, [[variety, coverage, sigma, [[sigma, jitter ratio], ...], coverage of all takes], ...]
-    for every candidate) for the model of `manifest` run by `net` (any net(x, t) -> x0), against
+                      target: float = TARGET_JITTER, takes: int = TAKES, feet: float = FEET) -> tuple[float, list[list]]:
+    """(variety, [[variety, coverage, sigma, [[sigma, jitter ratio], ...], coverage of all takes,
+    locked skate ratio or None], ...] for every candidate) for the model of `manifest` run by `net`
+    (any net(x, t) -> x0), against
     the training clip `clip_motion` (training fps) whose normalized features are `clip_z`
     (C, clip_frames). Each of the n samples is drawn `takes` times (take j with
     takes.take_seed(seed, j)); each variety's takes are smoothed with their own smallest_sigma
     (jitter ratio <= target), and the coverage is the mean over the samples of their kept take's
     (takes.judge_takes), both against the clip decoded from clip_z, as sampling compares takes
-    (takes.takes_reference)."""
+    (takes.takes_reference); the kept takes' skate ratio once their feet are locked against
+    clip_motion (locked_skate). The variety is choose(table, keep, skates, feet)."""
     from ..motion.metrics import metric_positions
     from .sample import sample_features, to_motion
 
@@ -80,14 +93,35 @@ def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarr
         sigma, jitter, motions = smallest_sigma(manifest, z, pos_in, target)
         kept_j, cov = judge_takes(reference, motions, takes, up)
         kept = cov[kept_j, np.arange(n)]
-        table.append([float(v), round(float(kept.mean()), 4), sigma, jitter, round(float(cov.mean()), 4)])
-    return choose(table, keep), table
+        skate = locked_skate(clip_motion, [motions[j * n + i] for i, j in enumerate(kept_j)], up)
+        table.append([float(v), round(float(kept.mean()), 4), sigma, jitter, round(float(cov.mean()), 4), skate])
+    return choose(table, keep, {row[0]: row[5] for row in table}, feet), table
 
 
-def choose(table: list[list], keep: float = KEEP) -> float:
-    """The highest variety of [[variety, coverage, ...], ...] whose coverage is >= keep * the best coverage."""
+def locked_skate(clip_motion: Motion, motions: list[Motion], up: int) -> float | None:
+    """The skate ratio (trainer.motion.metrics.skate_ratio, rounded to 4 places) of the motions with
+    their feet locked against the clip (trainer.motion.footlock.foot_lock at its default leash; a
+    motion the lock leaves as generated counts as generated, as sampling hands it out), or None
+    where the lock leaves every motion as generated (no feet found, nothing planted) or the clip's
+    planted feet never move (no ratio)."""
+    from ..motion.footlock import foot_lock
+    from ..motion.metrics import metric_positions, skate_ratio
+
+    outs = [foot_lock(m, clip_motion, up) for m in motions]
+    if not any(report.applied for _, report in outs):
+        return None
+    ratio = skate_ratio(metric_positions(clip_motion), [metric_positions(m) for m, _ in outs], up)
+    return None if not np.isfinite(ratio) else round(float(ratio), 4)
+
+
+def choose(table: list[list], keep: float = KEEP, skates: dict | None = None, feet: float = FEET) -> float:
+    """The variety of [[variety, coverage, ...], ...]: of those whose coverage is >= keep * the best
+    coverage, the highest whose locked skate ratio (skates: variety -> ratio or None) is <= feet;
+    the highest of them all where none is (or no skates are given)."""
     best = max(row[1] for row in table)
-    return max(row[0] for row in table if row[1] >= keep * best)
+    kept = [row[0] for row in table if row[1] >= keep * best]
+    planted = [v for v in kept if skates and skates.get(v) is not None and skates[v] <= feet]
+    return max(planted or kept)
 
 
 def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarray,
@@ -99,7 +133,8 @@ def calibrate_manifest(manifest: dict, net, clip_motion: Motion, clip_z: np.ndar
     variety, table = calibrate_variety(manifest, net, clip_motion, clip_z, target=target)
     record = {"keep": KEEP, "samples": SAMPLES, "seed": SEED, "steps": STEPS, "candidates": list(VARIETIES),
               "smoothing": "per variety", "takes": TAKES, "take_choice": TAKE_CHOICE, "variety_coverage": [row[:3] for row in table],
-              "all_takes_coverage": [[row[0], row[4]] for row in table]}
+              "all_takes_coverage": [[row[0], row[4]] for row in table],
+              "feet": FEET, "variety_skate": [[row[0], row[5]] for row in table]}
     chosen = next(row for row in table if row[0] == variety)
     manifest["sampling"]["variety"] = variety
     manifest["sampling"]["takes"] = TAKES
@@ -119,12 +154,27 @@ def describe(record: dict, variety: float) -> str:
     line = f"default variety {variety:g}: its samples{kept} each show {cov[variety]:.0%} of the clip's 1-s windows"
     if best_v != variety:
         line += f" (the most any variety tried showed: {cov[best_v]:.0%}, at {best_v:g})"
-    return line + "; 1 = fully new motion, lower = closer to the clip (--variety, the Variety slider)"
+    return line + _feet_clause(record, variety) + "; 1 = fully new motion, lower = closer to the clip (--variety, the Variety slider)"
+
+
+def _feet_clause(record: dict, variety: float) -> str:
+    """Where the feet moved the default below the coverage rule's choice, or the chosen variety's
+    locked feet still slide more than the record's bar: a clause that says so (else "")."""
+    skates, feet = dict(record.get("variety_skate") or []), record.get("feet")
+    if feet is None or skates.get(variety) is None:
+        return ""
+    by_coverage = choose(record["variety_coverage"], record["keep"])
+    if by_coverage != variety:
+        return (f"; more novel ones up to {by_coverage:g} show nearly as much, but their feet, locked, slide "
+                f"{skates[by_coverage]:.2f}x the clip's (at most {feet:g} kept)")
+    if skates[variety] > feet:
+        return f"; its feet, locked, slide {skates[variety]:.2f}x the clip's (no variety tried keeps them within {feet:g}x)"
+    return ""
 
 
 def is_current(manifest: dict) -> bool:
     """Whether the manifest's variety was calibrated with this module's settings."""
     rec = manifest.get("training", {}).get("variety_calibration") or {}
     return ((rec.get("keep"), rec.get("samples"), rec.get("seed"), rec.get("steps"), rec.get("candidates"),
-             rec.get("smoothing"), rec.get("takes", 1), rec.get("take_choice", "coverage")) ==
-            (KEEP, SAMPLES, SEED, STEPS, list(VARIETIES), "per variety", TAKES, TAKE_CHOICE))
+             rec.get("smoothing"), rec.get("takes", 1), rec.get("take_choice", "coverage"), rec.get("feet")) ==
+            (KEEP, SAMPLES, SEED, STEPS, list(VARIETIES), "per variety", TAKES, TAKE_CHOICE, FEET))
