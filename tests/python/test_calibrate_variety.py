@@ -58,6 +58,8 @@ def test_describe_says_when_the_feet_moved_the_default():
     rec = {"keep": 0.85, "takes": 3, "feet": 1.2, "variety_coverage": [[0.98, 0.9, 1.0], [0.95, 0.92, 1.0], [0.5, 0.95, 0.0]],
            "variety_skate": [[0.98, 1.84], [0.95, 1.03], [0.5, 0.9]]}
     assert "more novel ones up to 0.98 show nearly as much, but their feet, locked, slide 1.84x" in cv.describe(rec, 0.95)
+    rec["variety_skate"] = [[0.98, None], [0.95, 1.03], [0.5, 0.9]]
+    assert "up to 0.98 show nearly as much, but their feet never stand" in cv.describe(rec, 0.95)
     rec["variety_skate"] = [[0.98, 1.5], [0.95, 1.4], [0.5, 1.3]]
     assert "its feet, locked, slide 1.50x the clip's (no variety tried keeps them within 1.2x)" in cv.describe(rec, 0.98)
     rec["variety_skate"] = [[0.98, 1.0], [0.95, 1.0], [0.5, 1.0]]

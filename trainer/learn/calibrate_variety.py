@@ -165,8 +165,10 @@ def _feet_clause(record: dict, variety: float) -> str:
         return ""
     by_coverage = choose(record["variety_coverage"], record["keep"])
     if by_coverage != variety:
-        return (f"; more novel ones up to {by_coverage:g} show nearly as much, but their feet, locked, slide "
-                f"{skates[by_coverage]:.2f}x the clip's (at most {feet:g} kept)")
+        other = skates.get(by_coverage)
+        why = ("their feet never stand (the lock finds nothing to hold)" if other is None else
+               f"their feet, locked, slide {other:.2f}x the clip's (at most {feet:g} kept)")
+        return f"; more novel ones up to {by_coverage:g} show nearly as much, but {why}"
     if skates[variety] > feet:
         return f"; its feet, locked, slide {skates[variety]:.2f}x the clip's (no variety tried keeps them within {feet:g}x)"
     return ""
