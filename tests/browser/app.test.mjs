@@ -50,6 +50,11 @@ export const tests = [
       assert.ok(variety > 0 && variety < 1, `the bundled model is calibrated: sampling.variety ${variety}`);
       assert.equal(Number(await page.inputValue('#variety')), Math.round(variety * 100));
       assert.match(await page.innerText('#variety-text'), /this model's calibrated default/);
+      const measured = manifest.training.variety_calibration;  // the calibration's numbers at the default, under the slider
+      const at = (rows) => rows.find((r) => Math.round(r[0] * 100) === Math.round(variety * 100))[1];
+      assert.ok((await page.innerText('#variety-text')).includes(
+        `its samples show ${Math.round(100 * at(measured.variety_coverage))}% of the clip's 1-s windows, ` +
+        `their locked feet slide ${at(measured.variety_skate).toFixed(2)}x as fast as the clip's`));
       const t = await generate(page, { n: 3, seconds: 10, steps: 50 });
       assert.equal(t.params.batch, 3);
       const t0 = Math.floor(10 + 989 * variety + 0.5);

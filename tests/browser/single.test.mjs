@@ -257,12 +257,14 @@ export const tests = [
       });
       await page.locator('#variety').fill('0');
       assert.match(await page.innerText('#variety-text'), /from the clip noised to step 10 of 1000/);
+      assert.doesNotMatch(await page.innerText('#variety-text'), /measured after training/, 'variety 0 was not a calibration candidate');
       const near = await generate(page, { n: 1, seconds: 3, steps: 50, seed: 4 });
       assert.equal(near.netCalls, 2, 'variety 0 starts at step 10: the respaced steps below it are just 0');
       assert.equal(near.params.startStep, 10);
       const dNear = await nearestToClip();
       await page.locator('#variety').fill('100');
       assert.match(await page.innerText('#variety-text'), /fully new/);
+      assert.match(await page.innerText('#variety-text'), /measured after training: its samples show \d+% of the clip's 1-s windows, their locked feet slide \d+\.\d\dx/);
       const far = await generate(page, { n: 1, seconds: 3, steps: 50, seed: 4 });
       assert.equal(far.netCalls, 50);
       assert.equal(far.params.startStep, undefined);

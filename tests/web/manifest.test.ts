@@ -1,7 +1,7 @@
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
 import { resolve } from 'node:path';
-import { MAX_VALUES, checkModelIO, ManifestError, manifestProblems, parseManifest, sizeProblem, warmUpFrames, type Manifest } from '../../web/src/core';
+import { MAX_VALUES, checkModelIO, ManifestError, manifestProblems, parseManifest, sizeProblem, varietyMeasured, warmUpFrames, type Manifest } from '../../web/src/core';
 import { ROOT, goldenSuite } from './util';
 
 /** A small valid manifest: a root and one joint, 6D heading features, C = 16. */
@@ -216,5 +216,32 @@ describe('manifest: the warm-up goes through the size cap', () => {
   it('shorter for a wide skeleton, none when min_frames do not fit', () => {
     expect(warmUpFrames(m(60000, 7))).toBe(133); // floor(8e6 / 60000), not 300
     expect(warmUpFrames(m(6004, 4096))).toBe(0);
+  });
+});
+
+describe('manifest: varietyMeasured', () => {
+  const training = (variety_calibration?: unknown) => ({ training: { source_file: 'a.bvh', clip_frames: 60, config: {}, date: '', variety_calibration } as Manifest['training'] });
+  const rec = { variety_coverage: [[1.0, 0.46, 1.5], [0.98, 0.867, 2.5], [0.95, 0.946, 2]], variety_skate: [[1.0, 1.8], [0.98, 1.84], [0.95, null]] };
+
+  it('reads the calibration\'s coverage and locked skate at a candidate, matched to the percent', () => {
+    expect(varietyMeasured(training(rec), 0.98)).toEqual({ coverage: 0.867, skate: 1.84 });
+    expect(varietyMeasured(training(rec), 98 / 100)).toEqual({ coverage: 0.867, skate: 1.84 });
+    expect(varietyMeasured(training(rec), 1)).toEqual({ coverage: 0.46, skate: 1.8 });
+  });
+  it('no feet found, or a calibration from before the feet: the coverage alone', () => {
+    expect(varietyMeasured(training(rec), 0.95)).toEqual({ coverage: 0.946, skate: null });
+    expect(varietyMeasured(training({ variety_coverage: rec.variety_coverage }), 0.98)).toEqual({ coverage: 0.867, skate: null });
+  });
+  it('a variety it did not try, no record, or a malformed one: null', () => {
+    expect(varietyMeasured(training(rec), 0.5)).toBeNull();
+    expect(varietyMeasured(training(), 0.98)).toBeNull();
+    expect(varietyMeasured(training({ variety_coverage: 'no' }), 0.98)).toBeNull();
+    expect(varietyMeasured(training({ variety_coverage: [[0.98, 'x']] }), 0.98)).toBeNull();
+  });
+  it('the bundled spider\'s manifest has both at its calibrated default', () => {
+    const m = JSON.parse(readFileSync(resolve(ROOT, 'web/public/models/spider/manifest.json'), 'utf8')) as Manifest;
+    const got = varietyMeasured(m, m.sampling!.variety!);
+    expect(got?.coverage).toBeGreaterThan(0);
+    expect(got?.skate).toBeGreaterThan(0);
   });
 });

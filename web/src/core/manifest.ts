@@ -123,6 +123,10 @@ export interface Manifest {
     steps?: number;
     seconds?: number;
     final_loss?: number;
+    /** What the variety calibration measured (trainer/learn/calibrate_variety.py), per candidate variety:
+     *  [variety, coverage of its samples' kept takes (share of the clip's 1-s windows), smoothing sigma]
+     *  and [variety, their skate ratio with the feet locked, null where the lock found no feet]. */
+    variety_calibration?: { variety_coverage?: number[][]; variety_skate?: (number | null)[][]; feet?: number; [key: string]: unknown };
     [key: string]: unknown;
   };
   /** variety: the calibrated default (trainer/learn/calibrate_variety.py), absent = 1. sampler and
@@ -296,6 +300,19 @@ function crossFieldProblems(m: Manifest): string[] {
 }
 
 /** Every way `json` breaks the schema or the cross-field rules, as plain sentences. */
+/** What the variety calibration measured at variety v (0..1; matched to a candidate to the percent,
+ *  as the slider sets it), or null where the manifest has no such candidate: the coverage of its
+ *  samples (share of the clip's 1-s windows) and their locked skate ratio (foot sliding over the
+ *  clip's; null where not measured or no feet were found). */
+export function varietyMeasured(m: Pick<Manifest, 'training'>, v: number): { coverage: number; skate: number | null } | null {
+  const rec = m.training.variety_calibration;
+  const at = (rows: unknown) => (Array.isArray(rows) ? rows : []).find(
+    (r): r is unknown[] => Array.isArray(r) && typeof r[0] === 'number' && Math.round(r[0] * 100) === Math.round(v * 100));
+  const cov = at(rec?.variety_coverage)?.[1], skate = at(rec?.variety_skate)?.[1];
+  if (typeof cov !== 'number') return null;
+  return { coverage: cov, skate: typeof skate === 'number' ? skate : null };
+}
+
 export function manifestProblems(json: unknown): string[] {
   const validate = schemaValidator();
   if (!validate(json)) {

@@ -4,7 +4,7 @@
  * rules, so variation b of a seed is the same motion as `trainer sample --variety`); the form set
  * to a model's defaults, the Variety slider's text; the runtime's settings from the page URL.
  */
-import { MAX_TAKES, MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, smoothing_for, take_seed, varietyStep } from '../../core/index';
+import { MAX_TAKES, MAX_VALUES, clipOffset, clipWindow, clip_travel, defaultSampler, sampleSeed, smoothing_for, take_seed, varietyMeasured, varietyStep } from '../../core/index';
 import type { Manifest } from '../../core/index';
 import { ModelFileError } from '../../runtime/models';
 import type { GenerateParams, GenerateTimings } from '../../runtime/protocol';
@@ -129,7 +129,17 @@ export function showVariety(model: VarietyModel): void {
   const v = Number($<HTMLInputElement>('variety').value) / 100;
   const T = model?.manifest.diffusion.timesteps ?? 1000, t0 = varietyStep(v, T);
   $('variety-text').textContent = (t0 === undefined ? 'fully new (from noise)' : `from the clip noised to step ${t0} of ${T}`) +
-    (Math.round(v * 100) === calibratedVariety(model) ? ' (this model\'s calibrated default)' : '');
+    (Math.round(v * 100) === calibratedVariety(model) ? ' (this model\'s calibrated default)' : '') +
+    measuredText(model, v);
+}
+
+/** What the model's variety calibration measured at this variety, for the line under the slider:
+ *  "" where it did not try it. */
+function measuredText(model: VarietyModel, v: number): string {
+  const got = model?.clipFeatures ? varietyMeasured(model.manifest, v) : null;
+  if (!got) return '';
+  const feet = got.skate === null ? '' : `, their locked feet slide ${got.skate.toFixed(2)}x as fast as the clip's`;
+  return `; measured after training: its samples show ${Math.round(100 * got.coverage)}% of the clip's 1-s windows${feet}`;
 }
 
 /** The model's calibrated variety in percent (manifest sampling.variety), or null when it has
