@@ -299,7 +299,6 @@ function crossFieldProblems(m: Manifest): string[] {
   return problems;
 }
 
-/** Every way `json` breaks the schema or the cross-field rules, as plain sentences. */
 /** What the variety calibration measured at variety v (0..1; matched to a candidate to the percent,
  *  as the slider sets it), or null where the manifest has no such candidate: the coverage of its
  *  samples (share of the clip's 1-s windows) and their locked skate ratio (foot sliding over the
@@ -313,6 +312,7 @@ export function varietyMeasured(m: Pick<Manifest, 'training'>, v: number): { cov
   return { coverage: cov, skate: typeof skate === 'number' ? skate : null };
 }
 
+/** Every way `json` breaks the schema or the cross-field rules, as plain sentences. */
 export function manifestProblems(json: unknown): string[] {
   const validate = schemaValidator();
   if (!validate(json)) {
