@@ -77,6 +77,7 @@ def test_locked_skate_measures_the_feet_after_the_lock_and_is_none_without_feet(
     got = cv.locked_skate(ref, [walk, walk], 1)
     locked = metric_positions(foot_lock(walk, ref, 1)[0])
     assert got == round(skate_ratio(metric_positions(ref), [locked, locked], 1), 4)
+    assert cv.locked_skate(ref, [walk, walk], 1, metric_positions(ref)) == got  # the clip's positions given
     assert got < skate_ratio(metric_positions(ref), [metric_positions(walk)], 1)  # the lock holds some of the slide
     assert cv.locked_skate(folded_reference(), [walk], 1) is None  # no feet: the lock leaves it as generated
     flying = creature_motion(True, up_shift=30.0)  # never planted: counted as generated, as sampling hands it out

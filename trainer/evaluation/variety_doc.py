@@ -63,6 +63,7 @@ def variety_section(res: list[dict], st: dict) -> list[str]:
 
     cal = {c: t["variety_coverage"] for c, t in tables.items() if t and c in clips}
     skates = {c: dict(tables[c].get("variety_skate") or []) for c in cal}  # variety -> locked skate ratio
+    with_feet = any(skates.values())
     if cal:
         L += ["What the calibration would choose with another KEEP (from each model's calibration table, which used "
               "its own samples, not these), and on how many clips that variety meets the goal in the sweep above:", ""]
@@ -74,7 +75,7 @@ def variety_section(res: list[dict], st: dict) -> list[str]:
                         + [f"{picks[c]:g}" for c in cal])
         L += _table(["KEEP"] + [f"clips meeting the goal at {x} (of {len(cal)})" for x in lengths] + list(cal),
                     body) + [""]
-        if any(skates.values()):
+        if with_feet:
             L += [f"And with another FEET (the highest locked skate ratio the default may have, KEEP {KEEP:g}; "
                   "none: the coverage rule alone):", ""]
             body = []
@@ -86,7 +87,6 @@ def variety_section(res: list[dict], st: dict) -> list[str]:
             L += _table(["FEET"] + [f"clips meeting the goal at {x} (of {len(cal)})" for x in lengths] + list(cal),
                         body) + [""]
         per_variety = all(len(row) > 2 for t in cal.values() for row in t)  # a sigma per variety (calibrate_variety)
-        with_feet = any(skates.values())
         L += ["Each model's calibration table (coverage of its 8 calibration samples at each variety"
               + (", and the smoothing sigma in frames those samples got" if per_variety else "")
               + (", and their skate ratio with the feet locked, - where the lock finds no feet" if with_feet else "") + "):", ""]

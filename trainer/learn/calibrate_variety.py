@@ -93,24 +93,26 @@ def calibrate_variety(manifest: dict, net, clip_motion: Motion, clip_z: np.ndarr
         sigma, jitter, motions = smallest_sigma(manifest, z, pos_in, target)
         kept_j, cov = judge_takes(reference, motions, takes, up)
         kept = cov[kept_j, np.arange(n)]
-        skate = locked_skate(clip_motion, [motions[j * n + i] for i, j in enumerate(kept_j)], up)
+        skate = locked_skate(clip_motion, [motions[j * n + i] for i, j in enumerate(kept_j)], up, pos_in)
         table.append([float(v), round(float(kept.mean()), 4), sigma, jitter, round(float(cov.mean()), 4), skate])
     return choose(table, keep, {row[0]: row[5] for row in table}, feet), table
 
 
-def locked_skate(clip_motion: Motion, motions: list[Motion], up: int) -> float | None:
+def locked_skate(clip_motion: Motion, motions: list[Motion], up: int, pos_in: np.ndarray | None = None) -> float | None:
     """The skate ratio (trainer.motion.metrics.skate_ratio, rounded to 4 places) of the motions with
     their feet locked against the clip (trainer.motion.footlock.foot_lock at its default leash; a
     motion the lock leaves as generated counts as generated, as sampling hands it out), or None
     where the lock leaves every motion as generated (no feet found, nothing planted) or the clip's
-    planted feet never move (no ratio)."""
+    planted feet never move (no ratio). pos_in: the clip's metric positions where the caller has them
+    (trainer.motion.metrics.metric_positions(clip_motion))."""
     from ..motion.footlock import foot_lock
     from ..motion.metrics import metric_positions, skate_ratio
 
     outs = [foot_lock(m, clip_motion, up) for m in motions]
     if not any(report.applied for _, report in outs):
         return None
-    ratio = skate_ratio(metric_positions(clip_motion), [metric_positions(m) for m, _ in outs], up)
+    pos_in = metric_positions(clip_motion) if pos_in is None else pos_in
+    ratio = skate_ratio(pos_in, [metric_positions(m) for m, _ in outs], up)
     return None if not np.isfinite(ratio) else round(float(ratio), 4)
 
 
